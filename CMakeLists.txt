@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(switchtune VERSION 0.1.0 LANGUAGES CXX)
+
+option(SWITCHTUNE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SWITCHTUNE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(src)
+
+if(SWITCHTUNE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(SWITCHTUNE_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+# --- package config so other projects can find_package(switchtune) ---
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/switchtuneConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/switchtuneConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/switchtune)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/switchtuneConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(EXPORT switchtuneTargets NAMESPACE switchtune::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/switchtune)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/switchtuneConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/switchtuneConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/switchtune)
+install(DIRECTORY data/scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/switchtune)

@@ -1,0 +1,85 @@
+// simulate: run one scenario and write trace.csv, events.csv, summary.json.
+// Exit codes: 0 ok, 2 bad input, 3 simulation failed, 4 cannot write results.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+
+#include "switchtune/metrics.hpp"
+#include "switchtune/output.hpp"
+#include "switchtune/scenario.hpp"
+#include "switchtune/simulator.hpp"
+
+using namespace switchtune;
+
+int main(int argc, char** argv) {
+  CLI::App app{"Simulate the switched-constraint manipulator of a scenario file"};
+  std::string scenario_path, out_dir;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  app.add_option("scenario", scenario_path, "Scenario YAML (default: the embedded paper scenario)");
+  app.add_option("--set", sets, "Override a field: --set controller.gamma=20 (repeatable)");
+  app.add_option("--out", out_dir, "Output folder (default results/<scenario name>/)");
+  app.add_flag("--quiet", quiet, "Print nothing but errors");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  Scenario sc;
+  try {
+    sc = scenario_path.empty() ? load_default_scenario(sets) : load_scenario_file(scenario_path, sets);
+  } catch (const InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+  if (out_dir.empty()) out_dir = "results/" + sc.name;
+  SimulationResult res;
+  SystemModel sys = [&]() -> SystemModel {
+    try {
+      return build_system(sc);
+    } catch (const InputError& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      std::exit(2);
+    }
+  }();
+  try {
+    res = simulate(sys, sc.simulation, initial_state(sc));
+  } catch (const InputError& e) {
+    std::cerr << "error: " << sc.source << ": " << e.what() << "\n";
+    return 2;
+  }
+  if (!res.ok()) {
+    std::cerr << "error: " << sc.source << ": simulation failed (" << to_string(res.status) << "): " << res.message << "\n";
+    return 3;
+  }
+  const Vec bound = run_bound(res.trace);
+  fill_lyapunov(sys, bound, res.trace);
+  const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics);
+  try {
+    write_files_atomically(out_dir, {{"trace.csv", trace_csv(res.trace)},
+                                     {"events.csv", events_csv(res.trace)},
+                                     {"summary.json", summary_json(sc, res, m, bound).dump(2) + "\n"}});
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 4;
+  }
+  if (!quiet) {
+    std::printf("scenario %s (%s): %s, %.4f s simulated, %d switches, %d reference events\n", sc.name.c_str(),
+                sc.source.c_str(), std::string(to_string(sc.controller.type)).c_str(), m.duration_s, m.switch_count,
+                m.reference_event_count);
+    for (int i = 0; i < res.trace.n; ++i)
+      std::printf("  joint %d: e_rms %.3e rad (settled %.3e), e_max %.3e rad, tau_rms %.3f N m, tv_tau %.2f N m/s, "
+                  "switch_rate %.1f 1/s, B = max|f| %.3f N m (MB %.3f)\n",
+                  i + 1, m.e_rms[i], m.e_rms_settled[i], m.e_max[i], m.tau_rms[i], m.tv_tau[i], m.switch_rate[i], m.f_max[i],
+                  sc.controller.mb[i]);
+    std::printf("  end effector: rms error (%.3e, %.3e) m; constraint residual max %.2e m\n", m.ee_rms[0], m.ee_rms[1],
+                m.constraint_residual_max);
+    std::printf("  integrator %s: %ld steps, %ld RHS evaluations, %.3f s wall\n",
+                std::string(to_string(sc.simulation.integrator.kind)).c_str(), res.stats.steps, res.stats.rhs_evals,
+                res.stats.wall_time_s);
+    std::printf("  wrote %s/{trace.csv,events.csv,summary.json}\n", out_dir.c_str());
+  }
+  return 0;
+}

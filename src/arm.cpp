@@ -1,0 +1,139 @@
+#include "switchtune/arm.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace switchtune {
+
+bool ArmParameters::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  const std::size_t n = link_length_m.size();
+  if (n < 1 || n > static_cast<std::size_t>(kMaxJoints))
+    return fail("robot.link_lengths_m: needs 1.." + std::to_string(kMaxJoints) + " links, got " + std::to_string(n));
+  if (mass_kg.size() != n)
+    return fail("robot.masses_kg: needs " + std::to_string(n) + " entries (one per link), got " +
+                std::to_string(mass_kg.size()));
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(link_length_m[i] > 0.0) || !std::isfinite(link_length_m[i])) {
+      std::ostringstream s;
+      s << "robot.link_lengths_m[" << i << "]: " << link_length_m[i] << ": must be > 0";
+      return fail(s.str());
+    }
+    if (!(mass_kg[i] >= 0.0) || !std::isfinite(mass_kg[i])) {
+      std::ostringstream s;
+      s << "robot.masses_kg[" << i << "]: " << mass_kg[i] << ": must be >= 0";
+      return fail(s.str());
+    }
+  }
+  if (!(mass_kg[n - 1] > 0.0)) {
+    std::ostringstream s;
+    s << "robot.masses_kg[" << n - 1 << "]: " << mass_kg[n - 1] << ": the tip mass must be > 0 (else M is singular)";
+    return fail(s.str());
+  }
+  if (!std::isfinite(gravity_m_per_s2)) return fail("robot.gravity_m_per_s2: must be finite");
+  return true;
+}
+
+PlanarArm::PlanarArm(ArmParameters p) : p_(std::move(p)) {
+  std::string why;
+  if (!p_.IsValid(&why)) throw InputError(why);
+  n_ = static_cast<int>(p_.link_length_m.size());
+  Vec mu(n_);
+  double acc = 0.0;
+  for (int k = n_ - 1; k >= 0; --k) {
+    acc += p_.mass_kg[k];
+    mu[k] = acc;
+  }
+  a_.resize(n_, n_);
+  g_coef_.resize(n_);
+  for (int i = 0; i < n_; ++i) {
+    for (int j = 0; j < n_; ++j) a_(i, j) = p_.link_length_m[i] * p_.link_length_m[j] * mu[std::max(i, j)];
+    g_coef_[i] = p_.gravity_m_per_s2 * p_.link_length_m[i] * mu[i];
+  }
+}
+
+Mat PlanarArm::mass_matrix(const Vec& q) const {
+  Mat m(n_, n_);
+  for (int i = 0; i < n_; ++i) {
+    m(i, i) = a_(i, i);
+    for (int j = i + 1; j < n_; ++j) m(i, j) = m(j, i) = a_(i, j) * std::cos(q[i] - q[j]);
+  }
+  return m;
+}
+
+Mat PlanarArm::mass_matrix_derivative(const Vec& q, const Vec& dq) const {
+  Mat md = Mat::Zero(n_, n_);
+  for (int i = 0; i < n_; ++i)
+    for (int j = i + 1; j < n_; ++j) md(i, j) = md(j, i) = -a_(i, j) * std::sin(q[i] - q[j]) * (dq[i] - dq[j]);
+  return md;
+}
+
+Mat PlanarArm::coriolis_matrix(const Vec& q, const Vec& dq) const {
+  Mat c = Mat::Zero(n_, n_);
+  for (int i = 0; i < n_; ++i)
+    for (int j = 0; j < n_; ++j) {
+      if (i == j) continue;
+      // Christoffel: C_ij = a_ij sin(q_i - q_j) qdot_j.  Paper eq. (61) prints
+      // a(c1 s2 - s1 c2)[[0, -qd2], [-qd1, 0]] = a sin(q1 - q2)[[0, qd2], [qd1, 0]]:
+      // right above the diagonal, sign-flipped below it.
+      const int lo = std::min(i, j), hi = std::max(i, j);
+      const double s = (p_.coriolis == CoriolisModel::paper_eq61) ? std::sin(q[lo] - q[hi]) : std::sin(q[i] - q[j]);
+      c(i, j) = a_(i, j) * s * dq[j];
+    }
+  return c;
+}
+
+Vec PlanarArm::gravity(const Vec& q) const {
+  Vec g(n_);
+  for (int j = 0; j < n_; ++j) g[j] = -g_coef_[j] * std::sin(q[j]);
+  return g;
+}
+
+Vec2 PlanarArm::end_effector(const Vec& q) const {
+  Vec2 p = Vec2::Zero();
+  for (int j = 0; j < n_; ++j) {
+    p.x() += p_.link_length_m[j] * std::sin(q[j]);
+    p.y() += p_.link_length_m[j] * std::cos(q[j]);
+  }
+  return p;
+}
+
+Jac PlanarArm::jacobian(const Vec& q) const {
+  Jac jac(2, n_);
+  for (int j = 0; j < n_; ++j) {
+    jac(0, j) = p_.link_length_m[j] * std::cos(q[j]);
+    jac(1, j) = -p_.link_length_m[j] * std::sin(q[j]);
+  }
+  return jac;
+}
+
+Vec2 PlanarArm::jacobian_dot_times_dq(const Vec& q, const Vec& dq) const {
+  Vec2 r = Vec2::Zero();
+  for (int j = 0; j < n_; ++j) {
+    const double w2 = dq[j] * dq[j] * p_.link_length_m[j];
+    r.x() -= w2 * std::sin(q[j]);
+    r.y() -= w2 * std::cos(q[j]);
+  }
+  return r;
+}
+
+double PlanarArm::kinetic_energy(const Vec& q, const Vec& dq) const { return 0.5 * dq.dot(mass_matrix(q) * dq); }
+
+double PlanarArm::potential_energy(const Vec& q) const {
+  double u = 0.0;
+  for (int j = 0; j < n_; ++j) u += g_coef_[j] * std::cos(q[j]);
+  return u;
+}
+
+PlanarArm PlanarArm::scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const {
+  ArmParameters p = p_;
+  for (auto& m : p.mass_kg) m *= mass_scale;
+  for (auto& l : p.link_length_m) l *= length_scale;
+  p.coriolis = coriolis;
+  return PlanarArm(p);
+}
+
+}  // namespace switchtune

@@ -1,0 +1,114 @@
+#include "switchtune/controller.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace switchtune {
+
+double sgn(double x) { return (x > 0.0) ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
+double sat(double x) { return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x); }
+
+bool ControllerParameters::IsValid(int n, std::string* why) const {
+  auto bad = [&](const char* field, double v, const char* rule) {
+    if (why) {
+      std::ostringstream s;
+      s << "controller." << field << ": " << v << ": " << rule;
+      *why = s.str();
+    }
+    return false;
+  };
+  if (!(gamma > 0.0) || !std::isfinite(gamma)) return bad("gamma", gamma, "must be > 0");
+  if (!(epsilon > 0.0) || !std::isfinite(epsilon)) return bad("epsilon", epsilon, "must be > 0");
+  if (!(kd >= 0.0) || !std::isfinite(kd)) return bad("kd", kd, "must be >= 0");
+  if (!(eta > 0.0) || !std::isfinite(eta)) return bad("eta", eta, "must be > 0");
+  if (!(torque_limit_nm >= 0.0) || !std::isfinite(torque_limit_nm))
+    return bad("torque_limit_nm", torque_limit_nm, "must be >= 0 (0 = no limit)");
+  if (!(model_mass_scale > 0.0) || !std::isfinite(model_mass_scale))
+    return bad("model_mass_scale", model_mass_scale, "must be > 0");
+  if (!(model_length_scale > 0.0) || !std::isfinite(model_length_scale))
+    return bad("model_length_scale", model_length_scale, "must be > 0");
+  if (mb.size() != static_cast<std::size_t>(n)) {
+    if (why) *why = "controller.mb: needs " + std::to_string(n) + " entries (one per joint), got " + std::to_string(mb.size());
+    return false;
+  }
+  if (bhat0.size() != static_cast<std::size_t>(n)) {
+    if (why)
+      *why = "controller.bhat0: needs " + std::to_string(n) + " entries (one per joint), got " + std::to_string(bhat0.size());
+    return false;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!(mb[i] >= 0.0) || !std::isfinite(mb[i])) {
+      std::ostringstream s;
+      s << "controller.mb[" << i << "]: " << mb[i] << ": must be >= 0";
+      if (why) *why = s.str();
+      return false;
+    }
+    if (!(bhat0[i] >= 0.0 && bhat0[i] <= mb[i])) {
+      std::ostringstream s;
+      s << "controller.bhat0[" << i << "]: " << bhat0[i] << ": must be in [0, mb[" << i << "]] = [0, " << mb[i] << "]";
+      if (why) *why = s.str();
+      return false;
+    }
+  }
+  return true;
+}
+
+ControlLaw::ControlLaw(ControllerParameters p, const PlanarArm& plant)
+    : p_(std::move(p)), model_(plant.scaled(p_.model_mass_scale, p_.model_length_scale, p_.model_coriolis)) {
+  std::string why;
+  if (!p_.IsValid(plant.dof(), &why)) throw InputError(why);
+  const int n = plant.dof();
+  mb_ = Eigen::Map<const Eigen::VectorXd>(p_.mb.data(), n);
+  bhat0_ = Eigen::Map<const Eigen::VectorXd>(p_.bhat0.data(), n);
+}
+
+Vec ControlLaw::initial_bound() const {
+  switch (p_.type) {
+    case ControllerType::sliding_mode: return mb_;
+    case ControllerType::none: return Vec::Zero(mb_.size());
+    default: return bhat0_;
+  }
+}
+
+ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointReference& ref, const Vec& bhat) const {
+  const int n = model_.dof();
+  ControlOutput o;
+  o.e = q - ref.q;
+  o.de = dq - ref.dq;
+  o.s = o.de + p_.gamma * o.e;
+  o.se = o.s;
+  if (p_.type == ControllerType::none) {
+    o.tau = Vec::Zero(n);
+    return o;
+  }
+  const Vec dqr = ref.dq - p_.gamma * o.e;   // eq. (12)
+  const Vec ddqr = ref.ddq - p_.gamma * o.de;
+  const Mat m = model_.mass_matrix(q);
+  const Mat c = model_.coriolis_matrix(q, dq);
+  const Vec g = model_.gravity(q);
+  Vec robust(n);
+  if (p_.type == ControllerType::robust_adaptive) {
+    Vec esat(n);
+    for (int i = 0; i < n; ++i) {
+      esat[i] = p_.epsilon * sat(o.s[i] / p_.epsilon);
+      o.se[i] = o.s[i] - esat[i];  // eq. (45)
+      robust[i] = bhat[i] * sgn(o.se[i]);
+    }
+    o.tau = c * (esat + dqr) + m * ddqr + g - robust - p_.kd * o.s;  // Theorem 3, eq. (46)
+  } else {
+    for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.s[i]);
+    o.tau = c * dqr + g + m * ddqr - robust - p_.kd * o.s;  // eqs. (15), (31)
+  }
+  if (p_.torque_limit_nm > 0.0) o.tau = o.tau.cwiseMax(-p_.torque_limit_nm).cwiseMin(p_.torque_limit_nm);
+  return o;
+}
+
+Vec ControlLaw::update_bound(const Vec& bhat, const ControlOutput& out, double ts) const {
+  if (p_.type == ControllerType::robust_adaptive || p_.type == ControllerType::adaptive) {
+    // eqs. (32)/(47): Bhat only grows, the projection stops it at MB.
+    return (bhat + ts * p_.eta * out.se.cwiseAbs()).cwiseMin(mb_);
+  }
+  return bhat;
+}
+
+}  // namespace switchtune

@@ -1,0 +1,65 @@
+#pragma once
+/// @file arm.hpp
+/// Planar serial chain with point masses at the link tips, joint angles
+/// *absolute* and measured from the +y axis (SPEC section 1). The paper's
+/// 2-link arm (eqs. 60-62) is the default instance.
+
+#include <vector>
+
+#include "switchtune/types.hpp"
+
+namespace switchtune {
+
+/// Parameters of a planar chain. Plain value struct; see PlanarArm.
+struct ArmParameters {
+  std::vector<double> link_length_m{1.0, 1.0};  ///< l_i [m], > 0
+  std::vector<double> mass_kg{1.0, 1.0};        ///< point mass at tip of link i [kg], >= 0, last > 0
+  double gravity_m_per_s2 = 9.8;                ///< g [m/s^2], acts along -y
+  CoriolisModel coriolis = CoriolisModel::christoffel;
+
+  /// True if the parameters describe a valid arm; otherwise `why` says what.
+  bool IsValid(std::string* why) const;
+};
+
+/// Immutable robot model: M, C, G, J, Jdot*qdot and forward kinematics.
+///
+/// With mu_k = sum_{j >= k} m_j and a_ij = l_i l_j mu_max(i,j):
+///   M_ij = a_ij cos(q_i - q_j),   C_ij = a_ij sin(q_i - q_j) qdot_j (Christoffel),
+///   G_j = -g l_j mu_j sin q_j,    x = sum l_j sin q_j,  y = sum l_j cos q_j.
+/// For n = 2 these are exactly SPEC section 1 (paper eqs. 60-62 with eq. 61 corrected).
+class PlanarArm {
+ public:
+  /// @throws InputError if `p` is not valid.
+  explicit PlanarArm(ArmParameters p = {});
+
+  int dof() const { return n_; }
+  const ArmParameters& parameters() const { return p_; }
+
+  Mat mass_matrix(const Vec& q) const;
+  /// dM/dt along qdot (analytic).
+  Mat mass_matrix_derivative(const Vec& q, const Vec& dq) const;
+  /// Coriolis/centripetal matrix, in the variant chosen by parameters().coriolis.
+  Mat coriolis_matrix(const Vec& q, const Vec& dq) const;
+  Vec gravity(const Vec& q) const;
+  /// End-effector position (x, y) [m].
+  Vec2 end_effector(const Vec& q) const;
+  /// End-effector Jacobian d(x,y)/dq, 2 x n.
+  Jac jacobian(const Vec& q) const;
+  /// Jdot(q, qdot) * qdot, the velocity-product acceleration of the end effector.
+  Vec2 jacobian_dot_times_dq(const Vec& q, const Vec& dq) const;
+  /// Kinetic energy 1/2 qdot' M qdot [J].
+  double kinetic_energy(const Vec& q, const Vec& dq) const;
+  /// Potential energy sum m_k g y_k [J].
+  double potential_energy(const Vec& q) const;
+
+  /// A copy with masses and lengths scaled (controller-model mismatch studies).
+  PlanarArm scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const;
+
+ private:
+  ArmParameters p_;
+  int n_;
+  Mat a_;      // a_ij = l_i l_j mu_max(i,j)
+  Vec g_coef_; // g l_j mu_j
+};
+
+}  // namespace switchtune

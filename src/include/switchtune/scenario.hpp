@@ -1,0 +1,58 @@
+#pragma once
+/// @file scenario.hpp
+/// Scenario files (YAML): every input of a run, with documented defaults
+/// (docs/scenario.md). Parsing rejects unknown fields (with a did-you-mean),
+/// wrong types and out-of-range values with one InputError whose message
+/// names the file, the field and the value.
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "switchtune/metrics.hpp"
+#include "switchtune/simulator.hpp"
+
+namespace switchtune {
+
+struct Scenario {
+  std::string name = "paper";   ///< used for the default output folder results/<name>/
+  std::string source = "<embedded paper.yaml>";  ///< where it was read from (for messages)
+  ArmParameters robot;
+  GuideParameters environment;
+  ReferenceParameters reference;
+  ControllerParameters controller;
+  SensorParameters sensors;
+  std::optional<std::vector<double>> initial_q_rad;   ///< default qd(0)
+  std::vector<double> initial_dq_rad_per_s;           ///< default zeros
+  int initial_sigma = 1;                              ///< 1-based segment
+  SimulationOptions simulation;
+  MetricsOptions metrics;
+};
+
+/// The YAML text of data/scenarios/paper.yaml, embedded at build time.
+const char* embedded_paper_scenario_yaml();
+
+/// Parse a scenario from YAML text. `source` names it in error messages;
+/// `overrides` are "dotted.key=value" strings (value in YAML syntax) applied
+/// before validation. @throws InputError.
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
+                        const std::vector<std::string>& overrides = {});
+/// Read and parse a scenario file. @throws InputError (also if unreadable).
+Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides = {});
+/// The embedded paper scenario with overrides.
+Scenario load_default_scenario(const std::vector<std::string>& overrides = {});
+
+/// Build the immutable system from a scenario. @throws InputError naming the
+/// scenario source and field (reach, singularity, ranges).
+SystemModel build_system(const Scenario& sc);
+InitialState initial_state(const Scenario& sc);
+
+/// The scenario with every default filled in, as YAML (a replayable file).
+YAML::Node to_yaml(const Scenario& sc);
+/// Generic YAML -> JSON conversion (numbers, booleans, strings, lists, maps).
+nlohmann::json yaml_to_json(const YAML::Node& node);
+
+}  // namespace switchtune

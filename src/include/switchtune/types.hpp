@@ -1,0 +1,72 @@
+#pragma once
+/// @file types.hpp
+/// Small shared vocabulary of the core: fixed-capacity Eigen vectors (no heap
+/// allocation in the simulation step), the project exception type and the
+/// enum <-> string tables used by scenario files and reports.
+
+#include <Eigen/Core>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace switchtune {
+
+/// Largest number of joints a planar chain may have. Vectors and matrices are
+/// dynamically sized up to this capacity and live on the stack.
+inline constexpr int kMaxJoints = 8;
+/// Largest number of simultaneously active constraint rows (a corner: 2).
+inline constexpr int kMaxConstraints = 2;
+
+using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxJoints, 1>;
+using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, kMaxJoints>;
+using Vec2 = Eigen::Vector2d;
+/// Jacobian of the planar end-effector position: 2 x n.
+using Jac = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxJoints>;
+/// Active constraint rows A = D_sigma J: m x n, m <= kMaxConstraints.
+using ConstraintMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxJoints>;
+using ConstraintVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxConstraints, 1>;
+
+/// The one exception type for invalid input at the API boundary. The message
+/// names the source (file or "--set"), the field, the value and the broken
+/// limit, e.g. `paper.yaml: controller.gamma: -1: must be > 0`.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Coriolis matrix variant of a robot model.
+enum class CoriolisModel {
+  christoffel,  ///< Christoffel-symbol C of M: satisfies P2 exactly.
+  paper_eq61,   ///< As printed in the paper's eq. (61): wrong sign of the (2,1) entry; fails P2.
+};
+
+/// Controller law (SPEC section 4).
+enum class ControllerType {
+  none,             ///< tau = 0: passive plant (tests, energy checks).
+  sliding_mode,     ///< Theorem 1 (T1), known bound B = mb.
+  adaptive,         ///< Theorem 2 (T2), adaptive bound on s.
+  robust_adaptive,  ///< Theorem 3 (T3), adaptive bound on s_epsilon: the paper's choice.
+};
+
+enum class ReferenceKind { paper, smoothed };
+enum class ElbowBranch { positive, negative };  ///< sign of q2 - q1 (relative elbow angle)
+enum class IntegratorKind { accurate, fast };
+enum class VelocityEstimate { ideal, difference };
+
+std::string_view to_string(CoriolisModel v);
+std::string_view to_string(ControllerType v);
+std::string_view to_string(ReferenceKind v);
+std::string_view to_string(ElbowBranch v);
+std::string_view to_string(IntegratorKind v);
+std::string_view to_string(VelocityEstimate v);
+
+/// Parse an enum from its string; returns false if unknown. `choices` receives
+/// the list of valid names (for error messages).
+bool from_string(std::string_view s, CoriolisModel& out, std::string* choices = nullptr);
+bool from_string(std::string_view s, ControllerType& out, std::string* choices = nullptr);
+bool from_string(std::string_view s, ReferenceKind& out, std::string* choices = nullptr);
+bool from_string(std::string_view s, ElbowBranch& out, std::string* choices = nullptr);
+bool from_string(std::string_view s, IntegratorKind& out, std::string* choices = nullptr);
+bool from_string(std::string_view s, VelocityEstimate& out, std::string* choices = nullptr);
+
+}  // namespace switchtune

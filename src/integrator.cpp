@@ -1,0 +1,191 @@
+#include "switchtune/integrator.hpp"
+
+#include <arkode/arkode_erkstep.h>
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include <stdexcept>
+
+namespace switchtune {
+namespace {
+
+int rhs(sunrealtype /*t*/, N_Vector y, N_Vector ydot, void* user) {
+  auto* ctx = static_cast<FlowContext*>(user);
+  const int n = ctx->arm->dof();
+  const double* yy = N_VGetArrayPointer(y);
+  double* yd = N_VGetArrayPointer(ydot);
+  const Vec q = Eigen::Map<const Eigen::VectorXd>(yy, n);
+  const Vec dq = Eigen::Map<const Eigen::VectorXd>(yy + n, n);
+  const ConstrainedAcceleration ca = constrained_dynamics(*ctx->arm, *ctx->guide, ctx->mode, q, dq, ctx->tau);
+  ++ctx->rhs_evals;
+  for (int i = 0; i < n; ++i) {
+    yd[i] = dq[i];
+    yd[n + i] = ca.ddq[i];
+  }
+  return ca.ddq.allFinite() ? 0 : 1;  // recoverable: lets SUNDIALS cut the step
+}
+
+int root_fn(sunrealtype /*t*/, N_Vector y, sunrealtype* gout, void* user) {
+  auto* ctx = static_cast<FlowContext*>(user);
+  const int n = ctx->arm->dof();
+  const double* yy = N_VGetArrayPointer(y);
+  const Vec q = Eigen::Map<const Eigen::VectorXd>(yy, n);
+  const Vec dq = Eigen::Map<const Eigen::VectorXd>(yy + n, n);
+  ++ctx->guard_evals;
+  guards(*ctx->arm, *ctx->guide, ctx->mode, q, dq, ctx->tau, gout);
+  return 0;
+}
+
+void check(int flag, const char* what) {
+  if (flag < 0) throw std::runtime_error(std::string("SUNDIALS setup failed in ") + what + " (flag " + std::to_string(flag) + ")");
+}
+
+class SundialsBase : public FlowIntegrator {
+ protected:
+  SundialsBase(int n, FlowContext* ctx) : n_(n), ctx_(ctx) {
+    check(SUNContext_Create(nullptr, &sunctx_), "SUNContext_Create");
+    y_ = N_VNew_Serial(2 * n, sunctx_);
+    N_VConst(0.0, y_);
+  }
+  ~SundialsBase() override {
+    if (y_) N_VDestroy(y_);
+    if (sunctx_) SUNContext_Free(&sunctx_);
+  }
+  void load(const Vec& y) {
+    double* p = N_VGetArrayPointer(y_);
+    for (int i = 0; i < 2 * n_; ++i) p[i] = y[i];
+  }
+  void store(Vec& y) const {
+    const double* p = N_VGetArrayPointer(y_);
+    y.resize(2 * n_);
+    for (int i = 0; i < 2 * n_; ++i) y[i] = p[i];
+  }
+  void count_steps(long nst) {
+    // Some SUNDIALS re-initialisations zero the counters, others keep them.
+    steps_ += (nst >= last_nst_) ? nst - last_nst_ : nst;
+    last_nst_ = nst;
+  }
+  int n_;
+  FlowContext* ctx_;
+  SUNContext sunctx_ = nullptr;
+  N_Vector y_ = nullptr;
+  long steps_ = 0, last_nst_ = 0;
+  int dir_[kGuardCount] = {-1, -1};
+};
+
+class CvodeIntegrator final : public SundialsBase {
+ public:
+  CvodeIntegrator(const IntegratorOptions& opt, int n, FlowContext* ctx) : SundialsBase(n, ctx) {
+    mem_ = CVodeCreate(CV_ADAMS, sunctx_);
+    if (!mem_) throw std::runtime_error("CVodeCreate failed");
+    check(CVodeInit(mem_, rhs, 0.0, y_), "CVodeInit");
+    check(CVodeSStolerances(mem_, opt.rtol, opt.atol), "CVodeSStolerances");
+    check(CVodeSetUserData(mem_, ctx_), "CVodeSetUserData");
+    nls_ = SUNNonlinSol_FixedPoint(y_, 0, sunctx_);
+    check(CVodeSetNonlinearSolver(mem_, nls_), "CVodeSetNonlinearSolver");
+    check(CVodeSetMaxNumSteps(mem_, 200000), "CVodeSetMaxNumSteps");
+    check(CVodeRootInit(mem_, kGuardCount, root_fn), "CVodeRootInit");
+    check(CVodeSetRootDirection(mem_, dir_), "CVodeSetRootDirection");
+    check(CVodeSetNoInactiveRootWarn(mem_), "CVodeSetNoInactiveRootWarn");
+  }
+  ~CvodeIntegrator() override {
+    if (mem_) CVodeFree(&mem_);
+    if (nls_) SUNNonlinSolFree(nls_);
+  }
+  void reset(double t, const Vec& y) override {
+    load(y);
+    long nst = 0;
+    CVodeGetNumSteps(mem_, &nst);
+    count_steps(nst);
+    check(CVodeReInit(mem_, t, y_), "CVodeReInit");
+    CVodeGetNumSteps(mem_, &nst);
+    last_nst_ = nst;
+  }
+  AdvanceResult advance(double t_stop, Vec& y) override {
+    AdvanceResult r;
+    CVodeSetStopTime(mem_, t_stop);
+    sunrealtype t = 0;
+    const int flag = CVode(mem_, t_stop, y_, &t, CV_NORMAL);
+    long nst = 0;
+    CVodeGetNumSteps(mem_, &nst);
+    count_steps(nst);
+    r.t = t;
+    store(y);
+    if (flag == CV_ROOT_RETURN) {
+      r.status = AdvanceStatus::root;
+      CVodeGetRootInfo(mem_, r.roots);
+    } else if (flag < 0) {
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = CVodeGetReturnFlagName(flag);
+    }
+    return r;
+  }
+  long steps() override { return steps_; }
+
+ private:
+  void* mem_ = nullptr;
+  SUNNonlinearSolver nls_ = nullptr;
+};
+
+class ErkIntegrator final : public SundialsBase {
+ public:
+  ErkIntegrator(const IntegratorOptions& opt, int n, FlowContext* ctx) : SundialsBase(n, ctx) {
+    mem_ = ERKStepCreate(rhs, 0.0, y_, sunctx_);
+    if (!mem_) throw std::runtime_error("ERKStepCreate failed");
+    check(ERKStepSetUserData(mem_, ctx_), "ERKStepSetUserData");
+    check(ERKStepSetOrder(mem_, opt.fast_order), "ERKStepSetOrder");
+    check(ERKStepSetFixedStep(mem_, opt.fast_step_s), "ERKStepSetFixedStep");
+    check(ERKStepSetMaxNumSteps(mem_, 200000), "ERKStepSetMaxNumSteps");
+    check(ERKStepRootInit(mem_, kGuardCount, root_fn), "ERKStepRootInit");
+    check(ERKStepSetRootDirection(mem_, dir_), "ERKStepSetRootDirection");
+    check(ERKStepSetNoInactiveRootWarn(mem_), "ERKStepSetNoInactiveRootWarn");
+  }
+  ~ErkIntegrator() override {
+    if (mem_) ERKStepFree(&mem_);
+  }
+  void reset(double t, const Vec& y) override {
+    load(y);
+    long nst = 0;
+    ERKStepGetNumSteps(mem_, &nst);
+    count_steps(nst);
+    check(ERKStepReset(mem_, t, y_), "ERKStepReset");
+    ERKStepGetNumSteps(mem_, &nst);
+    last_nst_ = nst;
+  }
+  AdvanceResult advance(double t_stop, Vec& y) override {
+    AdvanceResult r;
+    ERKStepSetStopTime(mem_, t_stop);
+    sunrealtype t = 0;
+    const int flag = ERKStepEvolve(mem_, t_stop, y_, &t, ARK_NORMAL);
+    long nst = 0;
+    ERKStepGetNumSteps(mem_, &nst);
+    count_steps(nst);
+    r.t = t;
+    store(y);
+    if (flag == ARK_ROOT_RETURN) {
+      r.status = AdvanceStatus::root;
+      ERKStepGetRootInfo(mem_, r.roots);
+    } else if (flag < 0) {
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = ERKStepGetReturnFlagName(flag);
+    }
+    return r;
+  }
+  long steps() override { return steps_; }
+
+ private:
+  void* mem_ = nullptr;
+};
+
+}  // namespace
+
+std::unique_ptr<FlowIntegrator> make_integrator(const IntegratorOptions& opt, int n, FlowContext* ctx) {
+  if (opt.kind == IntegratorKind::accurate) return std::make_unique<CvodeIntegrator>(opt, n, ctx);
+  return std::make_unique<ErkIntegrator>(opt, n, ctx);
+}
+
+}  // namespace switchtune

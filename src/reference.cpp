@@ -1,0 +1,226 @@
+#include "switchtune/reference.hpp"
+
+#include <algorithm>
+#include <Eigen/LU>
+
+#include <cmath>
+#include <sstream>
+
+namespace switchtune {
+namespace {
+std::string fmt_point(const Vec2& p) {
+  std::ostringstream s;
+  s << "(" << p.x() << ", " << p.y() << ")";
+  return s.str();
+}
+// Minimal |det J| / (l1 l2) accepted along the path: sin(q1 - q2) bounded away from 0.
+constexpr double kMinSingularity = 1e-3;
+}  // namespace
+
+bool ReferenceParameters::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (waypoints_m.size() < 2) return fail("reference.waypoints_m: needs at least 2 points");
+  for (std::size_t j = 1; j < waypoints_m.size(); ++j)
+    if ((waypoints_m[j] - waypoints_m[j - 1]).norm() < 1e-9)
+      return fail("reference.waypoints_m[" + std::to_string(j) + "]: repeats the previous waypoint");
+  if (!(speed_m_per_s > 0.0) || !std::isfinite(speed_m_per_s)) {
+    std::ostringstream s;
+    s << "reference.speed_m_per_s: " << speed_m_per_s << ": must be > 0";
+    return fail(s.str());
+  }
+  if (!(max_accel_m_per_s2 > 0.0) || !std::isfinite(max_accel_m_per_s2)) {
+    std::ostringstream s;
+    s << "reference.max_accel_m_per_s2: " << max_accel_m_per_s2 << ": must be > 0";
+    return fail(s.str());
+  }
+  return true;
+}
+
+bool Reference::inverse_kinematics(const PlanarArm& arm, const Vec2& p, ElbowBranch elbow, Vec& q) {
+  const double l1 = arm.parameters().link_length_m[0], l2 = arm.parameters().link_length_m[1];
+  const double r2 = p.squaredNorm();
+  const double c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+  if (!(c >= -1.0 && c <= 1.0)) return false;
+  const double beta = (elbow == ElbowBranch::positive ? 1.0 : -1.0) * std::acos(c);  // q2 - q1
+  const double psi = std::atan2(p.x(), p.y());  // direction of p measured from +y towards +x
+  q.resize(2);
+  q[0] = psi - std::atan2(l2 * std::sin(beta), l1 + l2 * std::cos(beta));
+  q[1] = q[0] + beta;
+  return true;
+}
+
+Reference::Reference(ReferenceParameters p, const PlanarArm& arm) : p_(std::move(p)), arm_(arm) {
+  std::string why;
+  if (!p_.IsValid(&why)) throw InputError(why);
+  if (arm_.dof() != 2)
+    throw InputError("robot.link_lengths_m: the closed-form inverse kinematics of the reference needs a 2-link arm, got " +
+                     std::to_string(arm_.dof()) + " links");
+  closed_ = (p_.waypoints_m.front() - p_.waypoints_m.back()).norm() < 1e-12;
+  leg_start_.push_back(0.0);
+  const double v = p_.speed_m_per_s, a = p_.max_accel_m_per_s2;
+  for (std::size_t j = 0; j + 1 < p_.waypoints_m.size(); ++j) {
+    const double len = (p_.waypoints_m[j + 1] - p_.waypoints_m[j]).norm();
+    leg_length_.push_back(len);
+    double dur = len / v;
+    if (p_.kind == ReferenceKind::smoothed) {
+      // Trapezoidal speed profile (zero speed at both vertices), triangular if the leg is short.
+      dur = (len >= v * v / a) ? len / v + v / a : 2.0 * std::sqrt(len / a);
+    }
+    leg_start_.push_back(leg_start_.back() + dur);
+  }
+  // Reachability and distance from singularity: check every waypoint, then
+  // sample every leg densely (the path is a straight line between them).
+  const double l1 = arm_.parameters().link_length_m[0], l2 = arm_.parameters().link_length_m[1];
+  for (std::size_t j = 0; j < p_.waypoints_m.size(); ++j) {
+    Vec q;
+    const Vec2& w = p_.waypoints_m[j];
+    if (!inverse_kinematics(arm_, w, p_.elbow, q)) {
+      std::ostringstream s;
+      s << "reference.waypoints_m[" << j << "]: " << fmt_point(w) << ": out of reach (|p| = " << w.norm()
+        << " m, reach [" << std::abs(l1 - l2) << ", " << l1 + l2 << "] m)";
+      throw InputError(s.str());
+    }
+  }
+  for (int k = 0; k < leg_count(); ++k) {
+    for (int i = 0; i <= 200; ++i) {
+      const Vec2 w = p_.waypoints_m[k] + (p_.waypoints_m[k + 1] - p_.waypoints_m[k]) * (i / 200.0);
+      Vec q;
+      if (!inverse_kinematics(arm_, w, p_.elbow, q)) {
+        std::ostringstream s;
+        s << "reference.waypoints_m: leg " << k << " passes through " << fmt_point(w) << ", out of reach";
+        throw InputError(s.str());
+      }
+      if (std::abs(std::sin(q[0] - q[1])) < kMinSingularity) {
+        std::ostringstream s;
+        s << "reference.waypoints_m: leg " << k << " passes through " << fmt_point(w)
+          << ", a singular configuration of the arm (|sin(q1 - q2)| < " << kMinSingularity << ")";
+        throw InputError(s.str());
+      }
+    }
+  }
+}
+
+TaskReference Reference::eval_leg(int leg_abs, double tau) const {
+  const int n = leg_count();
+  const int k = leg_abs % n;
+  const Vec2& a0 = p_.waypoints_m[k];
+  const Vec2 dir = (p_.waypoints_m[k + 1] - a0) / leg_length_[k];
+  const double len = leg_length_[k];
+  const double dur = leg_start_[k + 1] - leg_start_[k];
+  tau = std::clamp(tau, 0.0, dur);
+  double s = 0, sd = 0, sdd = 0;
+  if (p_.kind == ReferenceKind::paper) {
+    s = p_.speed_m_per_s * tau;
+    sd = p_.speed_m_per_s;
+  } else {
+    const double a = p_.max_accel_m_per_s2;
+    const double vpk = std::min(p_.speed_m_per_s, std::sqrt(len * a));
+    const double ta = vpk / a;
+    if (tau < ta) {
+      s = 0.5 * a * tau * tau;
+      sd = a * tau;
+      sdd = a;
+    } else if (tau <= dur - ta) {
+      s = 0.5 * a * ta * ta + vpk * (tau - ta);
+      sd = vpk;
+    } else {
+      const double r = dur - tau;
+      s = len - 0.5 * a * r * r;
+      sd = a * r;
+      sdd = -a;
+    }
+  }
+  TaskReference tr;
+  tr.p = a0 + dir * s;
+  tr.v = dir * sd;
+  tr.a = dir * sdd;
+  tr.leg = leg_abs;
+  return tr;
+}
+
+TaskReference Reference::task(double t) const {
+  const double T = cycle_duration_s();
+  int cycle = 0;
+  double tl = t;
+  if (t >= T) {
+    if (!closed_) return eval_leg(leg_count() - 1, leg_start_[leg_count()] - leg_start_[leg_count() - 1]);
+    cycle = static_cast<int>(std::floor(t / T));
+    tl = t - cycle * T;
+    if (tl >= T) {  // rounding
+      ++cycle;
+      tl -= T;
+    }
+  }
+  const int k = static_cast<int>(std::upper_bound(leg_start_.begin(), leg_start_.end(), tl) - leg_start_.begin()) - 1;
+  const int kk = std::clamp(k, 0, leg_count() - 1);
+  TaskReference tr = eval_leg(cycle * leg_count() + kk, tl - leg_start_[kk]);
+  if (!closed_ && t >= T) tr.v.setZero(), tr.a.setZero();
+  return tr;
+}
+
+TaskReference Reference::task_left(double t) const {
+  // Find the leg that ends at or contains t from the left.
+  const double T = cycle_duration_s();
+  if (t <= 0.0) return task(0.0);
+  int cycle = static_cast<int>(std::floor(t / T));
+  double tl = t - cycle * T;
+  if (tl <= 0.0) {  // exactly at a cycle boundary: the end of the previous cycle
+    --cycle;
+    tl += T;
+  }
+  if (!closed_ && cycle > 0) return task(t);
+  const int k = static_cast<int>(std::lower_bound(leg_start_.begin(), leg_start_.end(), tl) - leg_start_.begin()) - 1;
+  const int kk = std::clamp(k, 0, leg_count() - 1);
+  return eval_leg(cycle * leg_count() + kk, tl - leg_start_[kk]);
+}
+
+JointReference Reference::to_joint(const TaskReference& tr) const {
+  JointReference jr;
+  jr.leg = tr.leg;
+  if (!inverse_kinematics(arm_, tr.p, p_.elbow, jr.q))
+    throw InputError("reference: point " + fmt_point(tr.p) + " out of reach");  // excluded by the constructor
+  const Jac jac = arm_.jacobian(jr.q);
+  const Eigen::Matrix2d j2 = jac;
+  const Eigen::Matrix2d jinv = j2.inverse();
+  jr.dq = jinv * tr.v;
+  jr.ddq = jinv * (tr.a - arm_.jacobian_dot_times_dq(jr.q, jr.dq));
+  return jr;
+}
+
+JointReference Reference::joint(double t) const { return to_joint(task(t)); }
+JointReference Reference::joint_left(double t) const { return to_joint(task_left(t)); }
+
+std::vector<ReferenceEvent> Reference::events(double t_end) const {
+  std::vector<ReferenceEvent> out;
+  const double T = cycle_duration_s();
+  for (int cycle = 0;; ++cycle) {
+    if (!closed_ && cycle > 0) break;
+    bool any = false;
+    for (int k = 1; k <= leg_count(); ++k) {
+      const double t = cycle * T + leg_start_[k];
+      if (t > t_end) break;
+      any = true;
+      if (!closed_ && k == leg_count()) {
+        // end of an open path: the reference stops
+        ReferenceEvent ev{t, leg_count() - 1, leg_count() - 1, joint_left(t).dq, Vec::Zero(2)};
+        out.push_back(ev);
+        break;
+      }
+      ReferenceEvent ev;
+      ev.t = t;
+      const JointReference lm = joint_left(t), lp = joint(t);
+      ev.from_leg = lm.leg;
+      ev.to_leg = lp.leg;
+      ev.dqd_minus = lm.dq;
+      ev.dqd_plus = lp.dq;
+      out.push_back(ev);
+    }
+    if (!any || cycle * T > t_end) break;
+  }
+  return out;
+}
+
+}  // namespace switchtune
