@@ -1,1 +1,11 @@
-
+# One GoogleTest executable from every tests/test_*.cpp; ctest runs each test.
+file(GLOB SWITCHTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES})
+target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(switchtune_tests PRIVATE switchtune::core GTest::gtest_main)
+target_compile_definitions(switchtune_tests PRIVATE
+  SWITCHTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  SWITCHTUNE_SIMULATE_EXE="$<TARGET_FILE:simulate>")
+add_dependencies(switchtune_tests simulate)
+include(GoogleTest)
+gtest_discover_tests(switchtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

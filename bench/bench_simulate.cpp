@@ -1,0 +1,42 @@
+// Speed of one paper cycle (4.1667 s simulated, 1 kHz control), single thread,
+// in the fast (ARKODE ERK, fixed step) and accurate (CVODE, rtol 1e-10) modes.
+// Counters: RHS evaluations and steps per cycle, peak resident memory.
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include "switchtune/scenario.hpp"
+#include "switchtune/simulator.hpp"
+
+using namespace switchtune;
+
+namespace {
+double peak_rss_mib() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;  // Linux: KiB
+}
+
+void run_cycle(benchmark::State& state, const char* integrator) {
+  const Scenario sc = load_default_scenario({std::string("simulation.integrator=") + integrator,
+                                              "simulation.duration_s=4.1667", "simulation.rtol=1e-10"});
+  const SystemModel sys = build_system(sc);
+  const InitialState init = initial_state(sc);
+  SimulationStats stats;
+  for (auto _ : state) {
+    SimulationResult r = simulate(sys, sc.simulation, init);
+    if (!r.ok()) state.SkipWithError(r.message.c_str());
+    stats = r.stats;
+    benchmark::DoNotOptimize(r.trace.samples.data());
+  }
+  state.counters["rhs_evals"] = static_cast<double>(stats.rhs_evals);
+  state.counters["steps"] = static_cast<double>(stats.steps);
+  state.counters["peak_rss_MiB"] = peak_rss_mib();
+}
+}  // namespace
+
+static void BM_PaperCycleFast(benchmark::State& s) { run_cycle(s, "fast"); }
+static void BM_PaperCycleAccurate(benchmark::State& s) { run_cycle(s, "accurate"); }
+BENCHMARK(BM_PaperCycleFast)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_PaperCycleAccurate)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+
+BENCHMARK_MAIN();
