@@ -128,6 +128,44 @@ double PlanarArm::potential_energy(const Vec& q) const {
   return u;
 }
 
+ArmTerms PlanarArm::terms(const Vec& q, const Vec& dq) const {
+  ArmTerms t;
+  Vec sn(n_), cs(n_);
+  for (int j = 0; j < n_; ++j) {
+    sn[j] = std::sin(q[j]);
+    cs[j] = std::cos(q[j]);
+  }
+  t.M.resize(n_, n_);
+  t.J.resize(2, n_);
+  t.h.resize(n_);
+  t.p.setZero();
+  t.jdq.setZero();
+  for (int i = 0; i < n_; ++i) {
+    const double l = p_.link_length_m[i];
+    t.M(i, i) = a_(i, i);
+    t.J(0, i) = l * cs[i];
+    t.J(1, i) = -l * sn[i];
+    t.p.x() += l * sn[i];
+    t.p.y() += l * cs[i];
+    t.jdq.x() -= l * dq[i] * dq[i] * sn[i];
+    t.jdq.y() -= l * dq[i] * dq[i] * cs[i];
+    t.h[i] = -g_coef_[i] * sn[i];
+  }
+  for (int i = 0; i < n_; ++i)
+    for (int j = i + 1; j < n_; ++j) {
+      const double cij = cs[i] * cs[j] + sn[i] * sn[j];  // cos(q_i - q_j)
+      const double sij = sn[i] * cs[j] - cs[i] * sn[j];  // sin(q_i - q_j)
+      t.M(i, j) = t.M(j, i) = a_(i, j) * cij;
+      if (p_.coriolis == CoriolisModel::christoffel) {
+        // (C dq)_i = sum_j a_ij sin(q_i - q_j) dq_j^2
+        t.h[i] += a_(i, j) * sij * dq[j] * dq[j];
+        t.h[j] -= a_(i, j) * sij * dq[i] * dq[i];
+      }
+    }
+  if (p_.coriolis != CoriolisModel::christoffel) t.h += coriolis_matrix(q, dq) * dq;
+  return t;
+}
+
 PlanarArm PlanarArm::scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const {
   ArmParameters p = p_;
   for (auto& m : p.mass_kg) m *= mass_scale;

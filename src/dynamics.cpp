@@ -15,27 +15,42 @@ ConstraintMat constraint_rows(const PlanarArm& arm, const Guide& guide, const Mo
 
 ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q,
                                              const Vec& dq, const Vec& tau) {
-  const int n = arm.dof();
   const int m = guide.rows(mode);
   const double wb = guide.parameters().baumgarte_rate_per_s;
-  const Mat mm = arm.mass_matrix(q);
-  const Vec rhs1 = tau - arm.coriolis_matrix(q, dq) * dq - arm.gravity(q);
-  const ConstraintMat a = constraint_rows(arm, guide, mode, q);
-  const Vec2 p = arm.end_effector(q);
-  const Vec2 jdq = arm.jacobian_dot_times_dq(q, dq);
+  const ArmTerms t = arm.terms(q, dq);
+  const Vec rhs1 = tau - t.h;
+  ConstraintMat a(m, arm.dof());
   ConstraintVec rhs2(m);
-  const ConstraintVec adq = a * dq;
-  for (int r = 0; r < m; ++r)
-    rhs2[r] = -guide.row_normal(mode, r).dot(jdq) - 2.0 * wb * adq[r] - wb * wb * guide.row_phi(mode, r, p);
-  Eigen::LLT<Mat> llt(mm);
-  const Vec minv_rhs1 = llt.solve(rhs1);
-  const Mat minv_at = llt.solve(Mat(a.transpose()));
-  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxConstraints> s = a * minv_at;
+  for (int r = 0; r < m; ++r) {
+    const Vec2& nr = guide.row_normal(mode, r);
+    a.row(r) = nr.transpose() * t.J;
+    rhs2[r] = -nr.dot(t.jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * guide.row_phi(mode, r, t.p);
+  }
   ConstrainedAcceleration out;
-  out.lambda = s.partialPivLu().solve(ConstraintVec(rhs2 - a * minv_rhs1));
+  if (arm.dof() == 2 && m == 1) {
+    // Fixed-size fast path for the paper's arm (the tuner's hot loop).
+    const Eigen::Matrix2d minv = Eigen::Matrix2d(t.M).inverse();
+    const Eigen::Vector2d a0 = a.row(0).transpose();
+    const Eigen::Vector2d mr = minv * Eigen::Vector2d(rhs1);
+    const Eigen::Vector2d ma = minv * a0;
+    const double lam = (rhs2[0] - a0.dot(mr)) / a0.dot(ma);
+    out.lambda = ConstraintVec::Constant(1, lam);
+    out.ddq = mr + ma * lam;
+    out.f = a0 * lam;
+    return out;
+  }
+  Eigen::LLT<Mat> llt(t.M);
+  const Vec minv_rhs1 = llt.solve(rhs1);
+  Mat minv_at(arm.dof(), m);
+  for (int r = 0; r < m; ++r) minv_at.col(r) = llt.solve(Vec(a.row(r).transpose()));
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxConstraints> s = a * minv_at;
+  if (m == 1) {
+    out.lambda = ConstraintVec::Constant(1, (rhs2[0] - a.row(0).dot(minv_rhs1)) / s(0, 0));
+  } else {
+    out.lambda = s.partialPivLu().solve(ConstraintVec(rhs2 - a * minv_rhs1));
+  }
   out.ddq = minv_rhs1 + minv_at * out.lambda;
   out.f = a.transpose() * out.lambda;
-  (void)n;
   return out;
 }
 

@@ -1,5 +1,9 @@
 # One GoogleTest executable from every tests/test_*.cpp; ctest runs each test.
 file(GLOB SWITCHTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+if(NOT SWITCHTUNE_TEST_SOURCES)
+  message(WARNING "no tests/test_*.cpp found")
+  return()
+endif()
 add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES})
 target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(switchtune_tests PRIVATE switchtune::core GTest::gtest_main)

@@ -21,6 +21,16 @@ struct ArmParameters {
   bool IsValid(std::string* why) const;
 };
 
+/// Everything the constrained dynamics needs at one state, from one
+/// evaluation of sin/cos per joint (the simulation's hot path).
+struct ArmTerms {
+  Mat M;      ///< mass matrix
+  Vec h;      ///< C(q, dq) dq + G(q)
+  Jac J;      ///< end-effector Jacobian
+  Vec2 jdq;   ///< Jdot dq
+  Vec2 p;     ///< end-effector position
+};
+
 /// Immutable robot model: M, C, G, J, Jdot*qdot and forward kinematics.
 ///
 /// With mu_k = sum_{j >= k} m_j and a_ij = l_i l_j mu_max(i,j):
@@ -51,6 +61,9 @@ class PlanarArm {
   double kinetic_energy(const Vec& q, const Vec& dq) const;
   /// Potential energy sum m_k g y_k [J].
   double potential_energy(const Vec& q) const;
+
+  /// M, C dq + G, J, Jdot dq and p together (same values as the separate calls).
+  ArmTerms terms(const Vec& q, const Vec& dq) const;
 
   /// A copy with masses and lengths scaled (controller-model mismatch studies).
   PlanarArm scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const;

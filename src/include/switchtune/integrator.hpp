@@ -31,7 +31,7 @@ struct IntegratorOptions {
   double rtol = 1e-10;       ///< accurate mode: relative tolerance
   double atol = 1e-12;       ///< accurate mode: absolute tolerance
   double fast_step_s = 1e-3; ///< fast mode: fixed step [s] (shortened to land on sample instants and events)
-  int fast_order = 4;        ///< fast mode: ERK order (2..8, SUNDIALS default table of that order)
+  int fast_order = 3;        ///< fast mode: ERK order (2..8; SUNDIALS default table of that order; 3 = Bogacki-Shampine, 4 stages)
 };
 
 enum class AdvanceStatus { reached, root, failure };
