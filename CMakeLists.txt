@@ -17,6 +17,8 @@ include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
+find_package(NLopt 2.7 REQUIRED)   # tuning/
+find_package(Ceres 2.1 REQUIRED)   # tuning/ least-squares stage
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

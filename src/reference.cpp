@@ -141,40 +141,53 @@ TaskReference Reference::eval_leg(int leg_abs, double tau) const {
   return tr;
 }
 
-TaskReference Reference::task(double t) const {
+// Locate t on the path: absolute leg index and time into that leg. Times
+// within 1e-9 s of a vertex are snapped to it (vertex times are sums of
+// leg durations, sample times are k / rate: they must compare equal when
+// they mean the same instant). right = true: at a vertex, the leg that
+// starts there; false: the leg that ends there.
+std::pair<int, double> Reference::locate(double t, bool right) const {
   const double T = cycle_duration_s();
-  int cycle = 0;
-  double tl = t;
-  if (t >= T) {
-    if (!closed_) return eval_leg(leg_count() - 1, leg_start_[leg_count()] - leg_start_[leg_count() - 1]);
-    cycle = static_cast<int>(std::floor(t / T));
-    tl = t - cycle * T;
-    if (tl >= T) {  // rounding
-      ++cycle;
-      tl -= T;
-    }
+  const int n = leg_count();
+  constexpr double kSnap = 1e-9;
+  if (t <= 0.0) return {0, 0.0};
+  if (!closed_ && t >= T - kSnap) {
+    if (right || t > T + kSnap) return {n - 1, leg_start_[n] - leg_start_[n - 1]};
   }
-  const int k = static_cast<int>(std::upper_bound(leg_start_.begin(), leg_start_.end(), tl) - leg_start_.begin()) - 1;
-  const int kk = std::clamp(k, 0, leg_count() - 1);
-  TaskReference tr = eval_leg(cycle * leg_count() + kk, tl - leg_start_[kk]);
-  if (!closed_ && t >= T) tr.v.setZero(), tr.a.setZero();
+  int cycle = static_cast<int>(std::floor(t / T));
+  double tl = t - cycle * T;
+  if (tl > T - kSnap) {  // at (or within round-off of) the end of a cycle
+    ++cycle;
+    tl = 0.0;
+  }
+  if (tl < kSnap) tl = 0.0;
+  int k = static_cast<int>(std::upper_bound(leg_start_.begin(), leg_start_.end(), tl + kSnap) - leg_start_.begin()) - 1;
+  k = std::clamp(k, 0, n - 1);
+  double tau = tl - leg_start_[k];
+  if (std::abs(tau) <= kSnap) tau = 0.0;
+  if (!right && tau == 0.0 && (cycle > 0 || k > 0)) {  // at a vertex: the leg that ends here
+    if (k == 0) {
+      --cycle;
+      k = n - 1;
+    } else {
+      --k;
+    }
+    tau = leg_start_[k + 1] - leg_start_[k];
+  }
+  if (!closed_) cycle = 0;
+  return {cycle * n + k, tau};
+}
+
+TaskReference Reference::task(double t) const {
+  const auto [leg, tau] = locate(t, true);
+  TaskReference tr = eval_leg(leg, tau);
+  if (!closed_ && t >= cycle_duration_s()) tr.v.setZero(), tr.a.setZero();
   return tr;
 }
 
 TaskReference Reference::task_left(double t) const {
-  // Find the leg that ends at or contains t from the left.
-  const double T = cycle_duration_s();
-  if (t <= 0.0) return task(0.0);
-  int cycle = static_cast<int>(std::floor(t / T));
-  double tl = t - cycle * T;
-  if (tl <= 0.0) {  // exactly at a cycle boundary: the end of the previous cycle
-    --cycle;
-    tl += T;
-  }
-  if (!closed_ && cycle > 0) return task(t);
-  const int k = static_cast<int>(std::lower_bound(leg_start_.begin(), leg_start_.end(), tl) - leg_start_.begin()) - 1;
-  const int kk = std::clamp(k, 0, leg_count() - 1);
-  return eval_leg(cycle * leg_count() + kk, tl - leg_start_[kk]);
+  const auto [leg, tau] = locate(t, false);
+  return eval_leg(leg, tau);
 }
 
 JointReference Reference::to_joint(const TaskReference& tr) const {
@@ -195,30 +208,26 @@ JointReference Reference::joint_left(double t) const { return to_joint(task_left
 
 std::vector<ReferenceEvent> Reference::events(double t_end) const {
   std::vector<ReferenceEvent> out;
+  const int n = leg_count();
   const double T = cycle_duration_s();
-  for (int cycle = 0;; ++cycle) {
-    if (!closed_ && cycle > 0) break;
-    bool any = false;
-    for (int k = 1; k <= leg_count(); ++k) {
-      const double t = cycle * T + leg_start_[k];
-      if (t > t_end) break;
-      any = true;
-      if (!closed_ && k == leg_count()) {
-        // end of an open path: the reference stops
-        ReferenceEvent ev{t, leg_count() - 1, leg_count() - 1, joint_left(t).dq, Vec::Zero(2)};
-        out.push_back(ev);
-        break;
-      }
-      ReferenceEvent ev;
-      ev.t = t;
-      const JointReference lm = joint_left(t), lp = joint(t);
-      ev.from_leg = lm.leg;
-      ev.to_leg = lp.leg;
-      ev.dqd_minus = lm.dq;
-      ev.dqd_plus = lp.dq;
+  for (int leg = 0;; ++leg) {
+    const int cycle = leg / n, k = leg % n;
+    const double t = cycle * T + leg_start_[k + 1];  // end of this leg
+    if (t > t_end + 1e-9) break;
+    ReferenceEvent ev;
+    ev.t = t;
+    ev.from_leg = leg;
+    const double dur = leg_start_[k + 1] - leg_start_[k];
+    ev.dqd_minus = to_joint(eval_leg(leg, dur)).dq;
+    if (!closed_ && k == n - 1) {  // end of an open path: the reference stops there
+      ev.to_leg = leg;
+      ev.dqd_plus = Vec::Zero(2);
       out.push_back(ev);
+      break;
     }
-    if (!any || cycle * T > t_end) break;
+    ev.to_leg = leg + 1;
+    ev.dqd_plus = to_joint(eval_leg(leg + 1, 0.0)).dq;
+    out.push_back(ev);
   }
   return out;
 }

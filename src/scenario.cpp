@@ -68,8 +68,12 @@ class Reader {
   [[noreturn]] void fail(const std::string& field, const YAML::Node& value, const std::string& why) const {
     throw InputError(label(field) + ": " + field + ": " + scalar_text(value) + ": " + why);
   }
-  std::string label(const std::string& field) const {
-    return overridden_.count(field) ? std::string("--set") : source_;
+  /// "--set" if the field (or its section, or a field inside it) came from an override.
+  std::string label(const std::string& field) const { return from_override(field, overridden_) ? "--set" : source_; }
+  static bool from_override(const std::string& field, const std::set<std::string>& ov) {
+    for (const std::string& k : ov)
+      if (k == field || k.rfind(field + ".", 0) == 0 || field.rfind(k + ".", 0) == 0) return true;
+    return false;
   }
 
   double number(const YAML::Node& n, const std::string& field) const {
@@ -142,7 +146,7 @@ void apply_override(YAML::Node& root, const std::string& ov) {
   } catch (const YAML::Exception& e) {
     throw InputError("--set: " + key + ": " + value + ": malformed value: " + e.msg);
   }
-  if (parts.empty() || parts.size() > 2) throw InputError("--set: " + key + ": expected section.field (or name)");
+  if (parts.empty() || parts.size() > 2) throw InputError("--set: " + key + ": expected section.field (or section=map, or name=...)");
   if (parts.size() == 1) {
     root[parts[0]] = parsed;
     return;
@@ -207,6 +211,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
 
   Scenario sc;
   sc.source = source;
+  sc.overridden_fields.assign(overridden.begin(), overridden.end());
   if (root["name"]) sc.name = rd.text(root["name"], "name");
   const YAML::Node& croot = root;
   auto get = [&](const char* sec, const char* key) -> std::optional<YAML::Node> {
@@ -335,7 +340,11 @@ SystemModel build_system(const Scenario& sc) {
     SensorModel sensors(sc.sensors);
     return SystemModel{arm, guide, ref, law, sensors};
   } catch (const InputError& e) {
-    throw InputError(sc.source + ": " + e.what());
+    const std::string msg = e.what();
+    std::string field = msg.substr(0, msg.find(':'));
+    field = field.substr(0, field.find('['));
+    const std::set<std::string> ov(sc.overridden_fields.begin(), sc.overridden_fields.end());
+    throw InputError((Reader::from_override(field, ov) ? std::string("--set") : sc.source) + ": " + msg);
   }
 }
 

@@ -1,7 +1,7 @@
-# The paper scenario with 20-bit encoders and velocity by backward difference
-# 2-link arm, L-shaped guide with the corner at (0.5, 1.2), constant-speed
-# reference with hard edges, controller of Theorem 3 with the paper's gains,
-# ideal sensors, two full cycles. Every field is documented in docs/scenario.md.
+# The paper scenario (paper.yaml) with the sensors of a real arm: 20-bit
+# encoders (2*pi/2^20 = 6.0e-6 rad) and joint velocity by backward difference of
+# the measured positions, no filter. This is where chattering against epsilon
+# becomes visible (SPEC section 4). Fields: docs/scenario.md.
 name: paper-encoder
 robot:
   link_lengths_m: [1.0, 1.0]

@@ -1,7 +1,7 @@
-# The paper scenario with a smoothed reference (speed brought to zero at every vertex)
-# 2-link arm, L-shaped guide with the corner at (0.5, 1.2), constant-speed
-# reference with hard edges, controller of Theorem 3 with the paper's gains,
-# ideal sensors, two full cycles. Every field is documented in docs/scenario.md.
+# The paper scenario (paper.yaml) with a smoothed reference: on every leg the
+# speed ramps up from 0 and back down to 0 at the vertex with |a| <= 2.4 m/s^2
+# (trapezoidal profile), so dqd is continuous; each leg takes 0.1 s longer, one
+# cycle 4.5667 s, two cycles 9.1333 s. Fields: docs/scenario.md.
 name: paper-smoothed
 robot:
   link_lengths_m: [1.0, 1.0]
@@ -31,4 +31,4 @@ sensors:
 simulation:
   integrator: accurate
   control_rate_hz: 1000
-  duration_s: 8.3333
+  duration_s: 9.1333

@@ -4,6 +4,7 @@
 /// and its joint-space image by closed-form inverse kinematics.
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "switchtune/arm.hpp"
@@ -68,6 +69,7 @@ class Reference {
 
  private:
   TaskReference eval_leg(int leg_abs, double tau) const;
+  std::pair<int, double> locate(double t, bool right) const;
   int leg_count() const { return static_cast<int>(leg_start_.size()) - 1; }
   ReferenceParameters p_;
   PlanarArm arm_;

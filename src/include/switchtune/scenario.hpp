@@ -30,6 +30,7 @@ struct Scenario {
   int initial_sigma = 1;                              ///< 1-based segment
   SimulationOptions simulation;
   MetricsOptions metrics;
+  std::vector<std::string> overridden_fields;  ///< keys given by --set (errors name "--set" as their source)
 };
 
 /// The YAML text of data/scenarios/paper.yaml, embedded at build time.
