@@ -55,13 +55,28 @@ PlanarArm::PlanarArm(ArmParameters p) : p_(std::move(p)) {
   }
 }
 
-Mat PlanarArm::mass_matrix(const Vec& q) const {
+void PlanarArm::trig(const Vec& q, Vec& sn, Vec& cs) const {
+  sn.resize(n_);
+  cs.resize(n_);
+  for (int j = 0; j < n_; ++j) {
+    sn[j] = std::sin(q[j]);
+    cs[j] = std::cos(q[j]);
+  }
+}
+
+Mat PlanarArm::mass_matrix(const Vec& sn, const Vec& cs) const {
   Mat m(n_, n_);
   for (int i = 0; i < n_; ++i) {
     m(i, i) = a_(i, i);
-    for (int j = i + 1; j < n_; ++j) m(i, j) = m(j, i) = a_(i, j) * std::cos(q[i] - q[j]);
+    for (int j = i + 1; j < n_; ++j) m(i, j) = m(j, i) = a_(i, j) * (cs[i] * cs[j] + sn[i] * sn[j]);
   }
   return m;
+}
+
+Mat PlanarArm::mass_matrix(const Vec& q) const {
+  Vec sn, cs;
+  trig(q, sn, cs);
+  return mass_matrix(sn, cs);
 }
 
 Mat PlanarArm::mass_matrix_derivative(const Vec& q, const Vec& dq) const {
@@ -71,7 +86,7 @@ Mat PlanarArm::mass_matrix_derivative(const Vec& q, const Vec& dq) const {
   return md;
 }
 
-Mat PlanarArm::coriolis_matrix(const Vec& q, const Vec& dq) const {
+Mat PlanarArm::coriolis_matrix(const Vec& sn, const Vec& cs, const Vec& dq) const {
   Mat c = Mat::Zero(n_, n_);
   for (int i = 0; i < n_; ++i)
     for (int j = 0; j < n_; ++j) {
@@ -79,11 +94,25 @@ Mat PlanarArm::coriolis_matrix(const Vec& q, const Vec& dq) const {
       // Christoffel: C_ij = a_ij sin(q_i - q_j) qdot_j.  Paper eq. (61) prints
       // a(c1 s2 - s1 c2)[[0, -qd2], [-qd1, 0]] = a sin(q1 - q2)[[0, qd2], [qd1, 0]]:
       // right above the diagonal, sign-flipped below it.
-      const int lo = std::min(i, j), hi = std::max(i, j);
-      const double s = (p_.coriolis == CoriolisModel::paper_eq61) ? std::sin(q[lo] - q[hi]) : std::sin(q[i] - q[j]);
-      c(i, j) = a_(i, j) * s * dq[j];
+      const int lo = (p_.coriolis == CoriolisModel::paper_eq61) ? std::min(i, j) : i;
+      const int hi = (p_.coriolis == CoriolisModel::paper_eq61) ? std::max(i, j) : j;
+      c(i, j) = a_(i, j) * (sn[lo] * cs[hi] - cs[lo] * sn[hi]) * dq[j];
     }
   return c;
+}
+
+Mat PlanarArm::coriolis_matrix(const Vec& q, const Vec& dq) const {
+  Vec sn, cs;
+  trig(q, sn, cs);
+  return coriolis_matrix(sn, cs, dq);
+}
+
+ControlTerms PlanarArm::control_terms(const Vec& q, const Vec& dq) const {
+  Vec sn, cs;
+  trig(q, sn, cs);
+  ControlTerms t{mass_matrix(sn, cs), coriolis_matrix(sn, cs, dq), Vec(n_)};
+  for (int j = 0; j < n_; ++j) t.G[j] = -g_coef_[j] * sn[j];
+  return t;
 }
 
 Vec PlanarArm::gravity(const Vec& q) const {
@@ -162,7 +191,7 @@ ArmTerms PlanarArm::terms(const Vec& q, const Vec& dq) const {
         t.h[j] -= a_(i, j) * sij * dq[i] * dq[i];
       }
     }
-  if (p_.coriolis != CoriolisModel::christoffel) t.h += coriolis_matrix(q, dq) * dq;
+  if (p_.coriolis != CoriolisModel::christoffel) t.h += coriolis_matrix(sn, cs, dq) * dq;
   return t;
 }
 

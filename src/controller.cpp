@@ -83,9 +83,10 @@ ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointRefere
   }
   const Vec dqr = ref.dq - p_.gamma * o.e;   // eq. (12)
   const Vec ddqr = ref.ddq - p_.gamma * o.de;
-  const Mat m = model_.mass_matrix(q);
-  const Mat c = model_.coriolis_matrix(q, dq);
-  const Vec g = model_.gravity(q);
+  const ControlTerms mt = model_.control_terms(q, dq);
+  const Mat& m = mt.M;
+  const Mat& c = mt.C;
+  const Vec& g = mt.G;
   Vec robust(n);
   if (p_.type == ControllerType::robust_adaptive) {
     Vec esat(n);

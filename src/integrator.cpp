@@ -47,6 +47,7 @@ class SundialsBase : public FlowIntegrator {
   SundialsBase(int n, FlowContext* ctx) : n_(n), ctx_(ctx) {
     check(SUNContext_Create(nullptr, &sunctx_), "SUNContext_Create");
     y_ = N_VNew_Serial(2 * n, sunctx_);
+    N_VEnableFusedOps_Serial(y_, SUNTRUE);  // fused vector kernels: fewer calls per RK stage
     N_VConst(0.0, y_);
   }
   ~SundialsBase() override {

@@ -195,11 +195,16 @@ JointReference Reference::to_joint(const TaskReference& tr) const {
   jr.leg = tr.leg;
   if (!inverse_kinematics(arm_, tr.p, p_.elbow, jr.q))
     throw InputError("reference: point " + fmt_point(tr.p) + " out of reach");  // excluded by the constructor
-  const Jac jac = arm_.jacobian(jr.q);
-  const Eigen::Matrix2d j2 = jac;
+  // J and Jdot dq of the 2-link arm from one sin/cos per joint.
+  const double l1 = arm_.parameters().link_length_m[0], l2 = arm_.parameters().link_length_m[1];
+  const double s1 = std::sin(jr.q[0]), c1 = std::cos(jr.q[0]), s2 = std::sin(jr.q[1]), c2 = std::cos(jr.q[1]);
+  Eigen::Matrix2d j2;
+  j2 << l1 * c1, l2 * c2, -l1 * s1, -l2 * s2;
   const Eigen::Matrix2d jinv = j2.inverse();
   jr.dq = jinv * tr.v;
-  jr.ddq = jinv * (tr.a - arm_.jacobian_dot_times_dq(jr.q, jr.dq));
+  const double w1 = jr.dq[0] * jr.dq[0], w2 = jr.dq[1] * jr.dq[1];
+  const Eigen::Vector2d jdq(-l1 * w1 * s1 - l2 * w2 * s2, -l1 * w1 * c1 - l2 * w2 * c2);
+  jr.ddq = jinv * (tr.a - jdq);
   return jr;
 }
 

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "switchtune/metrics.hpp"
+#include "switchtune/model_check.hpp"
 #include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
@@ -57,10 +58,20 @@ int main(int argc, char** argv) {
   const Vec bound = run_bound(res.trace);
   fill_lyapunov(sys, bound, res.trace);
   const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics);
+  nlohmann::json summary = summary_json(sc, res, m, bound);
+  const ModelCheckResult plant_check = check_model(sys.plant), model_check = check_model(sys.law.model());
+  auto check_json = [](const ModelCheckResult& c) {
+    return nlohmann::json{{"p1_holds", c.p1_holds},
+                          {"p2_holds", c.p2_holds},
+                          {"min_eigenvalue", c.min_eigenvalue},
+                          {"max_p2_violation", c.max_p2_violation},
+                          {"message", c.message}};
+  };
+  summary["model_check"] = {{"plant", check_json(plant_check)}, {"controller_model", check_json(model_check)}};
   try {
     write_files_atomically(out_dir, {{"trace.csv", trace_csv(res.trace)},
                                      {"events.csv", events_csv(res.trace)},
-                                     {"summary.json", summary_json(sc, res, m, bound).dump(2) + "\n"}});
+                                     {"summary.json", summary.dump(2) + "\n"}});
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
@@ -76,6 +87,9 @@ int main(int argc, char** argv) {
                   sc.controller.mb[i]);
     std::printf("  end effector: rms error (%.3e, %.3e) m; constraint residual max %.2e m\n", m.ee_rms[0], m.ee_rms[1],
                 m.constraint_residual_max);
+    std::printf("  plant model: %s\n", plant_check.message.c_str());
+    if (!model_check.p2_holds || !model_check.p1_holds)
+      std::printf("  controller model: %s\n", model_check.message.c_str());
     std::printf("  integrator %s: %ld steps, %ld RHS evaluations, %.3f s wall\n",
                 std::string(to_string(sc.simulation.integrator.kind)).c_str(), res.stats.steps, res.stats.rhs_evals,
                 res.stats.wall_time_s);

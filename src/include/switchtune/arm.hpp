@@ -31,6 +31,13 @@ struct ArmTerms {
   Vec2 p;     ///< end-effector position
 };
 
+/// M, C and G together (what a model-based control law needs), from one
+/// evaluation of sin/cos per joint.
+struct ControlTerms {
+  Mat M, C;
+  Vec G;
+};
+
 /// Immutable robot model: M, C, G, J, Jdot*qdot and forward kinematics.
 ///
 /// With mu_k = sum_{j >= k} m_j and a_ij = l_i l_j mu_max(i,j):
@@ -65,6 +72,8 @@ class PlanarArm {
   /// M, C dq + G, J, Jdot dq and p together (same values as the separate calls).
   ArmTerms terms(const Vec& q, const Vec& dq) const;
 
+  ControlTerms control_terms(const Vec& q, const Vec& dq) const;
+
   /// A copy with masses and lengths scaled (controller-model mismatch studies).
   PlanarArm scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const;
 
@@ -73,6 +82,9 @@ class PlanarArm {
   int n_;
   Mat a_;      // a_ij = l_i l_j mu_max(i,j)
   Vec g_coef_; // g l_j mu_j
+  void trig(const Vec& q, Vec& sn, Vec& cs) const;
+  Mat mass_matrix(const Vec& sn, const Vec& cs) const;
+  Mat coriolis_matrix(const Vec& sn, const Vec& cs, const Vec& dq) const;
 };
 
 }  // namespace switchtune
