@@ -17,7 +17,11 @@ include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
-find_package(NLopt 2.7 REQUIRED)   # tuning/
+# Debian ships the C++ API (libnlopt-cxx-dev) with its own config in cmake/nlopt_cxx/.
+find_package(NLopt 2.7 REQUIRED CONFIG NAMES nlopt_cxx CONFIGS NLoptConfig.cmake)  # verification/, tuning/
+if(NOT TARGET NLopt::nlopt_cxx)
+  message(FATAL_ERROR "NLopt C++ API not found (Debian: libnlopt-cxx-dev); NLopt_DIR=${NLopt_DIR}")
+endif()
 find_package(Ceres 2.1 REQUIRED)   # tuning/ least-squares stage
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -25,6 +29,7 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(src)
+add_subdirectory(verification)
 
 if(SWITCHTUNE_BUILD_TESTS)
   enable_testing()

@@ -19,7 +19,8 @@ bool ControllerParameters::IsValid(int n, std::string* why) const {
   };
   if (!(gamma > 0.0) || !std::isfinite(gamma)) return bad("gamma", gamma, "must be > 0");
   if (!(epsilon > 0.0) || !std::isfinite(epsilon)) return bad("epsilon", epsilon, "must be > 0");
-  if (!(kd >= 0.0) || !std::isfinite(kd)) return bad("kd", kd, "must be >= 0");
+  // kd < 0 breaks Theorems 1-3 but is accepted: the verifier must be able to show what fails.
+  if (!std::isfinite(kd)) return bad("kd", kd, "must be finite");
   if (!(eta > 0.0) || !std::isfinite(eta)) return bad("eta", eta, "must be > 0");
   if (!(torque_limit_nm >= 0.0) || !std::isfinite(torque_limit_nm))
     return bad("torque_limit_nm", torque_limit_nm, "must be >= 0 (0 = no limit)");

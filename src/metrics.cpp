@@ -106,6 +106,9 @@ Metrics compute_metrics(const Trace& tr, double gamma, double eps, const Metrics
       }
     }
   }
+  for (const Event& ev : tr.events)
+    if (ev.f_plus.size() == n)
+      for (int i = 0; i < n; ++i) m.f_max[i] = std::max(m.f_max[i], std::abs(ev.f_plus[i]));
   const double dK = static_cast<double>(K), dS = std::max<double>(1.0, static_cast<double>(nset));
   for (int a = 0; a < 2; ++a) {
     m.ee_rms[a] = std::sqrt(m.ee_rms[a] / dK);

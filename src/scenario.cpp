@@ -62,18 +62,21 @@ std::string scalar_text(const YAML::Node& n) {
 
 class Reader {
  public:
-  Reader(std::string source, std::set<std::string> overridden)
+  Reader(std::string source, std::vector<std::pair<std::string, std::string>> overridden)
       : source_(std::move(source)), overridden_(std::move(overridden)) {}
 
   [[noreturn]] void fail(const std::string& field, const YAML::Node& value, const std::string& why) const {
     throw InputError(label(field) + ": " + field + ": " + scalar_text(value) + ": " + why);
   }
-  /// "--set" if the field (or its section, or a field inside it) came from an override.
-  std::string label(const std::string& field) const { return from_override(field, overridden_) ? "--set" : source_; }
-  static bool from_override(const std::string& field, const std::set<std::string>& ov) {
-    for (const std::string& k : ov)
-      if (k == field || k.rfind(field + ".", 0) == 0 || field.rfind(k + ".", 0) == 0) return true;
-    return false;
+  /// The label of the last override that set the field (or its section, or a field inside it); else the file.
+  std::string label(const std::string& field) const { return label_of(field, overridden_, source_); }
+  static std::string label_of(const std::string& field, const std::vector<std::pair<std::string, std::string>>& ov,
+                              const std::string& source) {
+    for (auto it = ov.rbegin(); it != ov.rend(); ++it) {
+      const std::string& k = it->first;
+      if (k == field || k.rfind(field + ".", 0) == 0 || field.rfind(k + ".", 0) == 0) return it->second;
+    }
+    return source;
   }
 
   double number(const YAML::Node& n, const std::string& field) const {
@@ -129,7 +132,7 @@ class Reader {
 
  private:
   std::string source_;
-  std::set<std::string> overridden_;
+  std::vector<std::pair<std::string, std::string>> overridden_;
 };
 
 void apply_override(YAML::Node& root, const std::string& ov) {
@@ -192,6 +195,10 @@ void check_unknown(const YAML::Node& root, const Reader& rd) {
 }  // namespace
 
 Scenario parse_scenario(const std::string& yaml_text, const std::string& source, const std::vector<std::string>& overrides) {
+  return parse_scenario(yaml_text, source, std::vector<OverrideGroup>{OverrideGroup{overrides, "--set"}});
+}
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source, const std::vector<OverrideGroup>& groups) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -201,17 +208,24 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) throw InputError(source + ": the scenario must be a YAML map of sections");
-  std::set<std::string> overridden;
-  for (const auto& ov : overrides) {
-    apply_override(root, ov);
-    overridden.insert(ov.substr(0, ov.find('=')));
-  }
+  std::vector<std::pair<std::string, std::string>> overridden;
+  for (const auto& g : groups)
+    for (const auto& ov : g.overrides) {
+      try {
+        apply_override(root, ov);
+      } catch (const InputError& e) {
+        std::string m = e.what();
+        if (g.label != "--set" && m.rfind("--set: ", 0) == 0) m = g.label + ": " + m.substr(7);
+        throw InputError(m);
+      }
+      overridden.emplace_back(ov.substr(0, ov.find('=')), g.label);
+    }
   const Reader rd(source, overridden);
   check_unknown(root, rd);
 
   Scenario sc;
   sc.source = source;
-  sc.overridden_fields.assign(overridden.begin(), overridden.end());
+  sc.overridden_fields = overridden;
   if (root["name"]) sc.name = rd.text(root["name"], "name");
   const YAML::Node& croot = root;
   auto get = [&](const char* sec, const char* key) -> std::optional<YAML::Node> {
@@ -327,6 +341,15 @@ Scenario load_scenario_file(const std::string& path, const std::vector<std::stri
   return parse_scenario(ss.str(), path, overrides);
 }
 
+Scenario load_scenario(const std::string& path, const std::vector<OverrideGroup>& groups) {
+  if (path.empty()) return parse_scenario(embedded_paper_scenario_yaml(), "<embedded paper.yaml>", groups);
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the scenario file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_scenario(ss.str(), path, groups);
+}
+
 Scenario load_default_scenario(const std::vector<std::string>& overrides) {
   return parse_scenario(embedded_paper_scenario_yaml(), "<embedded paper.yaml>", overrides);
 }
@@ -343,8 +366,7 @@ SystemModel build_system(const Scenario& sc) {
     const std::string msg = e.what();
     std::string field = msg.substr(0, msg.find(':'));
     field = field.substr(0, field.find('['));
-    const std::set<std::string> ov(sc.overridden_fields.begin(), sc.overridden_fields.end());
-    throw InputError((Reader::from_override(field, ov) ? std::string("--set") : sc.source) + ": " + msg);
+    throw InputError(Reader::label_of(field, sc.overridden_fields, sc.source) + ": " + msg);
   }
 }
 

@@ -142,6 +142,9 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
     ev.dqd_minus = rl.dq;
     ev.dqd_plus = rr.dq;
     ev.bhat = bhat;
+    // The constraint torque peaks right after an impact, usually between two
+    // samples: keep it so that the run's bound B does not depend on sampling.
+    ev.f_plus = constrained_dynamics(arm, guide, to, ev.q, dqp, ctx.tau).f;
     tr.events.push_back(ev);
   };
   // Leave a corner if a released constraint would be pulling (guard < 0 now).
@@ -286,6 +289,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
         ev.dqd_minus = re.dqd_minus;
         ev.dqd_plus = re.dqd_plus;
         ev.bhat = bhat;
+        ev.f_plus = constrained_dynamics(arm, guide, mode, ev.q, ev.dq_plus, ctx.tau).f;
         tr.events.push_back(ev);
         if (stop < tnext) continue;
       }
@@ -304,19 +308,25 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
 Vec run_bound(const Trace& trace) {
   Vec b = Vec::Zero(trace.n);
   for (const Sample& s : trace.samples) b = b.cwiseMax(s.f.cwiseAbs());
+  for (const Event& e : trace.events)
+    if (e.f_plus.size() == b.size()) b = b.cwiseMax(e.f_plus.cwiseAbs());
   return b;
 }
 
+double lyapunov_value(const SystemModel& sys, const Vec& q, const Vec& dq, const Vec& qd, const Vec& dqd, const Vec& bhat,
+                      const Vec& bound) {
+  const ControllerParameters& cp = sys.law.parameters();
+  Vec z = (dq - dqd) + cp.gamma * (q - qd);
+  if (cp.type == ControllerType::robust_adaptive)
+    for (int i = 0; i < z.size(); ++i) z[i] -= cp.epsilon * sat(z[i] / cp.epsilon);
+  double v = 0.5 * z.dot(sys.plant.mass_matrix(q) * z);
+  if (cp.type == ControllerType::adaptive || cp.type == ControllerType::robust_adaptive)
+    v += (bhat - bound).squaredNorm() / (2.0 * cp.eta);
+  return v;
+}
+
 void fill_lyapunov(const SystemModel& sys, const Vec& bound, Trace& trace) {
-  const ControllerType type = sys.law.parameters().type;
-  const double eta = sys.law.parameters().eta;
-  for (Sample& s : trace.samples) {
-    const Vec& z = (type == ControllerType::robust_adaptive) ? s.se : s.s;
-    double v = 0.5 * z.dot(sys.plant.mass_matrix(s.q) * z);
-    if (type == ControllerType::adaptive || type == ControllerType::robust_adaptive)
-      v += (s.bhat - bound).squaredNorm() / (2.0 * eta);
-    s.V = v;
-  }
+  for (Sample& s : trace.samples) s.V = lyapunov_value(sys, s.q, s.dq, s.qd, s.dqd, s.bhat, bound);
 }
 
 }  // namespace switchtune

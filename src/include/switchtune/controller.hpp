@@ -16,7 +16,7 @@ struct ControllerParameters {
   ControllerType type = ControllerType::robust_adaptive;
   double gamma = 10.0;     ///< gamma > 0 [1/s]: s = de + gamma e
   double epsilon = 0.01;   ///< epsilon > 0 [rad/s]: boundary-layer width (T3)
-  double kd = 30.0;        ///< kd >= 0 [N m s/rad]
+  double kd = 30.0;        ///< [N m s/rad]; the theorems need kd >= 0, negative values are accepted (verifier studies)
   double eta = 1.0;        ///< eta > 0: adaptation gain (T2, T3)
   std::vector<double> mb{0.2, 0.2};     ///< MB_i >= 0 [N m]: projection bound of Bhat_i; for T1 the known bound B
   std::vector<double> bhat0{0.0, 0.0};  ///< Bhat_i(0) in [0, MB_i] [N m]

@@ -30,7 +30,7 @@ struct Scenario {
   int initial_sigma = 1;                              ///< 1-based segment
   SimulationOptions simulation;
   MetricsOptions metrics;
-  std::vector<std::string> overridden_fields;  ///< keys given by --set (errors name "--set" as their source)
+  std::vector<std::pair<std::string, std::string>> overridden_fields;  ///< (key, label) of overrides, for error messages
 };
 
 /// The YAML text of data/scenarios/paper.yaml, embedded at build time.
@@ -41,6 +41,16 @@ const char* embedded_paper_scenario_yaml();
 /// before validation. @throws InputError.
 Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
                         const std::vector<std::string>& overrides = {});
+/// Overrides that share one source label in error messages (e.g. a gains file).
+struct OverrideGroup {
+  std::vector<std::string> overrides;  ///< "dotted.key=value"
+  std::string label = "--set";
+};
+/// As above with several groups applied in order (later groups win).
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source, const std::vector<OverrideGroup>& groups);
+/// Read a scenario file (or the embedded default if `path` is empty) with override groups.
+Scenario load_scenario(const std::string& path, const std::vector<OverrideGroup>& groups);
+
 /// Read and parse a scenario file. @throws InputError (also if unreadable).
 Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides = {});
 /// The embedded paper scenario with overrides.

@@ -65,11 +65,17 @@ struct SystemModel {
 /// @throws InputError if the initial state is inconsistent (wrong size).
 SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, const InitialState& init = {});
 
+/// The Lyapunov function of SPEC section 6 at one state:
+/// V = 1/2 z' M(q) z + 1/(2 eta) sum (Bhat - B)^2 with z = s_eps (T3) or s (T1, T2; T1 has no bound term),
+/// s = (dq - dqd) + gamma (q - qd), M of the plant.
+double lyapunov_value(const SystemModel& sys, const Vec& q, const Vec& dq, const Vec& qd, const Vec& dqd, const Vec& bhat,
+                      const Vec& bound);
+
 /// Fill Sample::V: V = 1/2 se' M se + 1/(2 eta) sum (Bhat - B)^2 (T3; s for T2;
 /// no bound term for T1), with B the given per-joint bound.
 void fill_lyapunov(const SystemModel& sys, const Vec& bound, Trace& trace);
 
-/// The run's constraint-torque bound B_i = max_k |f_i|.
+/// The run's constraint-torque bound B_i = max |f_i| over the samples and just after every event.
 Vec run_bound(const Trace& trace);
 
 }  // namespace switchtune

@@ -42,6 +42,7 @@ struct Event {
   Vec dq_minus, dq_plus;   ///< joint velocity before / after (impact)
   Vec dqd_minus, dqd_plus; ///< joint reference velocity before / after
   Vec bhat;                ///< Bhat at the event
+  Vec f_plus;              ///< f_sigma just after the event (new mode, held tau) [N m]
 };
 
 struct Trace {

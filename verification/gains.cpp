@@ -1,0 +1,68 @@
+#include "switchtune/verification/gains.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "switchtune/types.hpp"
+
+namespace switchtune {
+
+GainsFile load_gains_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the gains file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  YAML::Node root;
+  try {
+    root = YAML::Load(ss.str());
+  } catch (const YAML::ParserException& e) {
+    throw InputError(path + ": line " + std::to_string(e.mark.line + 1) + ", column " + std::to_string(e.mark.column + 1) +
+                     ": malformed YAML: " + e.msg);
+  }
+  if (!root.IsMap()) throw InputError(path + ": a gains file is a YAML map with a 'controller' section");
+  GainsFile g;
+  g.path = path;
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    if (key == "source") {
+      if (!kv.second.IsScalar()) throw InputError(path + ": source: expected a string");
+      g.source = kv.second.Scalar();
+    } else if (key != "controller") {
+      throw InputError(path + ": " + key + ": unknown field (a gains file has 'controller' and 'source')");
+    }
+  }
+  const YAML::Node c = root["controller"];
+  if (!c || !c.IsMap()) throw InputError(path + ": controller: missing or not a map of gains");
+  static const char* allowed[] = {"type", "gamma", "epsilon", "kd", "eta", "mb", "bhat0", "torque_limit_nm"};
+  for (const auto& kv : c) {
+    const std::string key = kv.first.as<std::string>();
+    bool ok = false;
+    for (const char* a : allowed) ok = ok || key == a;
+    if (!ok)
+      throw InputError(path + ": controller." + key +
+                       ": unknown field (gains files take type, gamma, epsilon, kd, eta, mb, bhat0, torque_limit_nm)");
+    YAML::Emitter e;
+    e << YAML::Flow << kv.second;
+    g.overrides.push_back("controller." + key + "=" + e.c_str());
+  }
+  return g;
+}
+
+std::string gains_yaml(const std::string& type, double gamma, double epsilon, double kd, double eta,
+                       const std::vector<double>& mb, const std::string& source) {
+  YAML::Emitter e;
+  e << YAML::BeginMap << YAML::Key << "controller" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "type" << YAML::Value << type;
+  e << YAML::Key << "gamma" << YAML::Value << gamma;
+  e << YAML::Key << "epsilon" << YAML::Value << epsilon;
+  e << YAML::Key << "kd" << YAML::Value << kd;
+  e << YAML::Key << "eta" << YAML::Value << eta;
+  e << YAML::Key << "mb" << YAML::Value << YAML::Flow << mb;
+  e << YAML::EndMap;
+  e << YAML::Key << "source" << YAML::Value << source << YAML::EndMap;
+  return std::string(e.c_str()) + "\n";
+}
+
+}  // namespace switchtune

@@ -1,0 +1,44 @@
+#pragma once
+/// @file falsify.hpp
+/// Falsification: an NLopt global search (CRS2 with local mutation), then a
+/// local derivative-free one (BOBYQA), over the initial state in the
+/// verifier's box, Bhat(0) in [0, MB], optionally a plant mass mismatch and
+/// the sensor-noise seed, maximising the worst violation of the Lyapunov
+/// checks (largest Delta V at a switch, largest rise between switches,
+/// largest Vdot excess, largest rise along the switching sequence).
+
+#include <cstdint>
+#include <string>
+
+#include "switchtune/verification/verifier.hpp"
+
+namespace switchtune {
+
+struct FalsifyOptions {
+  int evaluations = 200;       ///< simulation budget, >= 10
+  std::uint64_t seed = 1;      ///< NLopt's random seed (CRS2 is randomised): same seed, same search
+  double mismatch = 0.0;       ///< plant masses scaled by (1 + d), |d| <= mismatch; the controller keeps the nominal model
+  double local_share = 0.3;    ///< share of the budget for the local refinement
+  bool IsValid(std::string* why) const;
+};
+
+struct FalsifyResult {
+  double worst_score = 0.0;    ///< the largest violation found [J] (0: none above zero)
+  double worst_excess = 0.0;   ///< worst_score minus the verifier's tolerance at that point (> 0: a violation)
+  InitialCondition worst;      ///< its initial condition
+  double mass_scale = 1.0;     ///< plant mass factor of the worst case
+  std::uint64_t noise_seed = 0;
+  TrajectoryReport worst_report;
+  Scenario worst_scenario;     ///< replayable: simulate/verifier accept it as it is
+  long simulations = 0;
+  int simulation_failures = 0;
+  double score_nominal = 0.0;  ///< the nominal trajectory's score, for comparison
+  std::string global_algorithm, local_algorithm, termination;
+  double wall_time_s = 0.0;
+};
+
+/// @throws InputError on invalid options or scenario. Numerical failures of a
+/// candidate are scored as violations, never thrown.
+FalsifyResult falsify(const Scenario& sc, const VerifierOptions& vopt, const FalsifyOptions& fopt);
+
+}  // namespace switchtune

@@ -1,0 +1,33 @@
+#pragma once
+/// @file gains.hpp
+/// The gains file shared by the tuner (writes it) and the verifier (reads it):
+///
+///     controller:            # any subset of the scenario's controller fields
+///       type: robust_adaptive
+///       gamma: 10
+///       epsilon: 0.01
+///       kd: 30
+///       eta: 1
+///       mb: [0.2, 0.2]
+///     source: "paper, section IV"   # where the gains came from (free text)
+
+#include <string>
+#include <vector>
+
+namespace switchtune {
+
+struct GainsFile {
+  std::vector<std::string> overrides;  ///< "controller.gamma=10", ... in file order
+  std::string source;                  ///< free text
+  std::string path;
+};
+
+/// Read a gains file. @throws InputError naming the file and field
+/// (missing file, malformed YAML, unknown field, wrong type).
+GainsFile load_gains_file(const std::string& path);
+
+/// Write a gains file (atomically) from a resolved controller section.
+std::string gains_yaml(const std::string& type, double gamma, double epsilon, double kd, double eta,
+                       const std::vector<double>& mb, const std::string& source);
+
+}  // namespace switchtune

@@ -1,0 +1,128 @@
+#pragma once
+/// @file verifier.hpp
+/// Switch-by-switch verification of the paper's common Lyapunov function
+/// (SPEC section 6) along simulated trajectories of the switched closed loop.
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "switchtune/model_check.hpp"
+#include "switchtune/scenario.hpp"
+#include "switchtune/simulator.hpp"
+
+namespace switchtune {
+
+enum class Verdict { verified, violated, inconclusive };
+std::string_view to_string(Verdict v);
+
+struct VerifierOptions {
+  int trajectories = 32;              ///< perturbed trajectories besides the nominal one, >= 0
+  std::uint64_t seed = 1;             ///< seed of the initial-state draws
+  double tol_abs = 1e-6;              ///< absolute tolerance on V [J]
+  double tol_rel = 1e-6;              ///< relative tolerance on V (times |V|)
+  std::optional<std::vector<double>> bound;  ///< B per joint; default: each run's max |f_i|
+  double box_position_m = 0.02;       ///< initial end-effector offset along the start segment, +/- [m]
+  double box_velocity_m_per_s = 0.05; ///< initial end-effector speed along the start segment, +/- [m/s]
+  double group_window_s = -1.0;       ///< reference events within this time of a switch count as simultaneous; < 0: one control period
+  int threads = 0;                    ///< worker threads; 0 = all cores. Results do not depend on it.
+  bool IsValid(std::string* why) const;
+};
+
+/// Initial condition of one trajectory.
+struct InitialCondition {
+  std::vector<double> q_rad, dq_rad_per_s, bhat0;
+};
+
+/// A constraint switch with the attribution of its Delta V.
+struct SwitchCheck {
+  double t = 0.0;
+  double sigma_from = 0.0, sigma_to = 0.0;
+  double v_minus = 0.0;    ///< before the impact and any simultaneous reference event
+  double v_impact = 0.0;   ///< impact velocity jump applied, reference still before
+  double v_plus = 0.0;     ///< after both
+  double dv = 0.0, dv_impact = 0.0, dv_reference = 0.0;
+  double t_reference = -1.0;  ///< time of the grouped reference event, -1 if none
+  bool violated = false;
+};
+
+/// A reference event (velocity jump of qd) not grouped with a switch.
+struct ReferenceJumpCheck {
+  double t = 0.0;
+  int from_leg = 0, to_leg = 0;
+  double v_minus = 0.0, v_plus = 0.0, dv = 0.0;
+  double dqd_jump = 0.0;  ///< |dqd+ - dqd-| [rad/s]
+};
+
+struct TrajectoryReport {
+  int index = 0;  ///< 0 = nominal
+  InitialCondition initial;
+  SimulationStatus status = SimulationStatus::ok;
+  std::string message;
+  double t_fail = 0.0;
+  std::vector<double> bound;   ///< B used in V
+  std::vector<double> run_bound;  ///< max |f_i| of this run
+  std::vector<SwitchCheck> switches;
+  std::vector<ReferenceJumpCheck> reference_jumps;
+  // Flow between events (control-sample resolution).
+  double flow_max_rise = 0.0, flow_max_rise_t = 0.0;       ///< largest V_k+1 - V_k over event-free intervals
+  double vdot_max_excess = 0.0, vdot_max_excess_t = 0.0;   ///< largest (V_k+1 - V_k) + kd Ts mean(se'se)
+  double sequence_max_rise = 0.0, sequence_max_rise_t = 0.0; ///< largest V+(switch j+1) - V+(switch j)
+  double switch_max_dv = 0.0, switch_max_dv_t = 0.0;
+  bool switch_ok = true, flow_ok = true, vdot_ok = true, sequence_ok = true;
+  // Assumptions along this run.
+  std::vector<double> ub_t_enter, ub_held_share;
+  bool ub_ok = true;
+  Metrics metrics;
+  double violation_score() const;  ///< largest normalised excess of any Lyapunov check (0 if none)
+};
+
+struct AssumptionReport {
+  std::vector<double> mb, bound_max, mb_margin;  ///< MB_i, max over trajectories of B_i, MB_i - B_i
+  bool mb_ok = true;
+  bool kd_ok = true;
+  int reference_velocity_jumps = 0;  ///< in the nominal run
+  bool reference_continuous = true;
+  bool ub_ok = true;
+  ModelCheckResult plant, controller_model;
+};
+
+struct VerificationReport {
+  Verdict verdict = Verdict::inconclusive;
+  std::vector<std::string> violated_checks;   ///< e.g. "switch_delta_v", "mb_ge_bound"
+  std::vector<std::string> notes;             ///< why inconclusive, etc.
+  std::vector<TrajectoryReport> trajectories; ///< [0] = nominal
+  AssumptionReport assumptions;
+  VerifierOptions options;
+  double tol_abs = 0.0, tol_rel = 0.0;
+  long simulations = 0;
+  double wall_time_s = 0.0;
+  bool simulation_failed = false;            ///< some trajectory did not simulate (exit 3)
+  int failed_trajectory = -1;
+};
+
+/// Initial conditions: [0] nominal (the scenario's own), then `n` seeded draws
+/// from the box (positions on the start segment, velocities tangent to it,
+/// Bhat(0) uniform in [0, MB]). @throws InputError if a draw is out of reach.
+std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const VerifierOptions& opt);
+
+/// The scenario with a trajectory's initial condition written in (replayable).
+Scenario with_initial(const Scenario& sc, const InitialCondition& ic);
+
+/// Check one trajectory (accurate integrator). Never throws for numerical failures.
+TrajectoryReport check_trajectory(const Scenario& sc, const InitialCondition& ic, int index, const VerifierOptions& opt);
+
+/// The whole verification. @throws InputError on invalid options or scenario.
+VerificationReport verify(const Scenario& sc, const VerifierOptions& opt);
+
+/// Machine-readable report (everything, plus the resolved scenario).
+nlohmann::json report_json(const Scenario& sc, const VerificationReport& r);
+/// One row per switch per trajectory.
+std::string switches_csv(const VerificationReport& r);
+/// Human-readable report, verdict first.
+std::string report_text(const Scenario& sc, const VerificationReport& r, bool all_trajectories);
+
+}  // namespace switchtune

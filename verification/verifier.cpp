@@ -1,0 +1,331 @@
+#include "switchtune/verification/verifier.hpp"
+
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "switchtune/metrics.hpp"
+
+namespace switchtune {
+
+std::string_view to_string(Verdict v) {
+  switch (v) {
+    case Verdict::verified: return "VERIFIED";
+    case Verdict::violated: return "VIOLATED";
+    case Verdict::inconclusive: return "INCONCLUSIVE";
+  }
+  return "?";
+}
+
+bool VerifierOptions::IsValid(std::string* why) const {
+  std::ostringstream s;
+  if (trajectories < 0) s << "--trajectories: " << trajectories << ": must be >= 0";
+  else if (!(tol_abs >= 0.0) || !std::isfinite(tol_abs)) s << "--tol: " << tol_abs << ": must be >= 0";
+  else if (!(tol_rel >= 0.0) || !std::isfinite(tol_rel)) s << "--tol-rel: " << tol_rel << ": must be >= 0";
+  else if (!(box_position_m >= 0.0)) s << "--box-position: " << box_position_m << ": must be >= 0";
+  else if (!(box_velocity_m_per_s >= 0.0)) s << "--box-velocity: " << box_velocity_m_per_s << ": must be >= 0";
+  else if (threads < 0) s << "--threads: " << threads << ": must be >= 0";
+  else if (bound) {
+    for (double b : *bound)
+      if (!(b >= 0.0) || !std::isfinite(b)) {
+        s << "--bound: " << b << ": every entry must be >= 0";
+        break;
+      }
+  }
+  if (s.str().empty()) return true;
+  if (why) *why = s.str();
+  return false;
+}
+
+double TrajectoryReport::violation_score() const {
+  return std::max({0.0, switch_max_dv, flow_max_rise, vdot_max_excess, sequence_max_rise});
+}
+
+namespace {
+
+std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+Vec to_vec(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<long>(v.size())); }
+
+// Sum of squares of the error the proof damps: s_eps for T3, s for T1/T2.
+double damped_square(const Sample& s, ControllerType type) {
+  return (type == ControllerType::robust_adaptive) ? s.se.squaredNorm() : s.s.squaredNorm();
+}
+
+}  // namespace
+
+std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const VerifierOptions& opt) {
+  const SystemModel sys = build_system(sc);
+  const InitialState nominal = initial_state(sc);
+  const int n = sys.plant.dof();
+  std::vector<InitialCondition> out;
+  const JointReference r0 = sys.reference.joint(0.0);
+  InitialCondition ic0;
+  ic0.q_rad = to_std(nominal.q ? *nominal.q : r0.q);
+  ic0.dq_rad_per_s = to_std(nominal.dq.size() ? nominal.dq : Vec(Vec::Zero(n)));
+  ic0.bhat0 = sc.controller.bhat0;
+  out.push_back(ic0);
+  // Box around the reference start, consistent with the start segment.
+  const int seg = sc.initial_sigma - 1;
+  const Vec2 p0 = sys.reference.task(0.0).p;
+  const Vec2 t = sys.guide.tangent(seg);
+  // Project the start point onto the segment so that the draws are on the constraint.
+  const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
+  std::mt19937_64 rng(opt.seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  for (int k = 0; k < opt.trajectories; ++k) {
+    const double du = opt.box_position_m * u(rng);
+    const double v = opt.box_velocity_m_per_s * u(rng);
+    InitialCondition ic;
+    const Vec2 p = base + du * t;
+    Vec q;
+    if (!Reference::inverse_kinematics(sys.plant, p, sc.reference.elbow, q))
+      throw InputError("verifier: initial-state box: point (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) +
+                       ") out of reach; reduce --box-position");
+    const Jac jac = sys.plant.jacobian(q);
+    const Eigen::Matrix2d j2 = jac;
+    const Vec dq = j2.inverse() * (v * t);
+    ic.q_rad = to_std(q);
+    ic.dq_rad_per_s = to_std(dq);
+    ic.bhat0.resize(n);
+    for (int i = 0; i < n; ++i) ic.bhat0[i] = sc.controller.mb[i] * u01(rng);
+    out.push_back(ic);
+  }
+  return out;
+}
+
+Scenario with_initial(const Scenario& sc, const InitialCondition& ic) {
+  Scenario s = sc;
+  s.initial_q_rad = ic.q_rad;
+  s.initial_dq_rad_per_s = ic.dq_rad_per_s;
+  s.controller.bhat0 = ic.bhat0;
+  return s;
+}
+
+TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition& ic, int index, const VerifierOptions& opt) {
+  TrajectoryReport tr;
+  tr.index = index;
+  tr.initial = ic;
+  Scenario sc = with_initial(sc_in, ic);
+  sc.simulation.integrator.kind = IntegratorKind::accurate;
+  const SystemModel sys = build_system(sc);
+  SimulationResult res = simulate(sys, sc.simulation, initial_state(sc));
+  tr.status = res.status;
+  tr.message = res.message;
+  tr.t_fail = res.t_fail;
+  if (!res.ok()) return tr;
+  const Vec run_b = run_bound(res.trace);
+  const Vec bound = opt.bound ? to_vec(*opt.bound) : run_b;
+  tr.run_bound = to_std(run_b);
+  tr.bound = to_std(bound);
+  fill_lyapunov(sys, bound, res.trace);
+  tr.metrics = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics);
+  const ControllerType type = sc.controller.type;
+  const double kd = sc.controller.kd;
+  const double ts = 1.0 / sc.simulation.control_rate_hz;
+  const double window = opt.group_window_s < 0.0 ? ts : opt.group_window_s;
+  auto tol = [&](double v) { return opt.tol_abs + opt.tol_rel * std::abs(v); };
+  auto V = [&](const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) {
+    return lyapunov_value(sys, q, dq, r.q, r.dq, bhat, bound);
+  };
+
+  const auto& events = res.trace.events;
+  std::vector<char> grouped(events.size(), 0);
+  // 1. Across every constraint switch (with any reference event within `window`).
+  double prev_vplus = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    const Event& e = events[i];
+    if (e.kind != EventKind::constraint_switch) continue;
+    std::size_t best = events.size();
+    for (std::size_t j = 0; j < events.size(); ++j)
+      if (events[j].kind == EventKind::reference && !grouped[j] && std::abs(events[j].t - e.t) <= window &&
+          (best == events.size() || std::abs(events[j].t - e.t) < std::abs(events[best].t - e.t)))
+        best = j;
+    SwitchCheck sw;
+    sw.t = e.t;
+    sw.sigma_from = e.from;
+    sw.sigma_to = e.to;
+    double t_first = e.t, t_last = e.t;
+    if (best < events.size()) {
+      grouped[best] = 1;
+      sw.t_reference = events[best].t;
+      t_first = std::min(e.t, events[best].t);
+      t_last = std::max(e.t, events[best].t);
+    }
+    const JointReference rm = sys.reference.joint_left(t_first), rp = sys.reference.joint(t_last);
+    sw.v_minus = V(e.q, e.dq_minus, rm, e.bhat);
+    sw.v_impact = V(e.q, e.dq_plus, rm, e.bhat);
+    sw.v_plus = V(e.q, e.dq_plus, rp, e.bhat);
+    sw.dv = sw.v_plus - sw.v_minus;
+    sw.dv_impact = sw.v_impact - sw.v_minus;
+    sw.dv_reference = sw.v_plus - sw.v_impact;
+    sw.violated = sw.dv > tol(sw.v_minus);
+    if (tr.switches.empty() || sw.dv > tr.switch_max_dv) {
+      tr.switch_max_dv = sw.dv;
+      tr.switch_max_dv_t = sw.t;
+    }
+    if (sw.violated) tr.switch_ok = false;
+    // 3. Switching sequence: V after successive switches non-increasing.
+    if (!std::isnan(prev_vplus)) {
+      const double rise = sw.v_plus - prev_vplus;
+      if (rise > tr.sequence_max_rise) {
+        tr.sequence_max_rise = rise;
+        tr.sequence_max_rise_t = sw.t;
+      }
+      if (rise > tol(prev_vplus)) tr.sequence_ok = false;
+    }
+    prev_vplus = sw.v_plus;
+    tr.switches.push_back(sw);
+  }
+  // Reference events not grouped with a switch: their own Delta V.
+  for (std::size_t j = 0; j < events.size(); ++j) {
+    const Event& e = events[j];
+    if (e.kind != EventKind::reference || grouped[j]) continue;
+    ReferenceJumpCheck rj;
+    rj.t = e.t;
+    rj.from_leg = static_cast<int>(e.from);
+    rj.to_leg = static_cast<int>(e.to);
+    const JointReference rm = sys.reference.joint_left(e.t), rp = sys.reference.joint(e.t);
+    rj.v_minus = V(e.q, e.dq_minus, rm, e.bhat);
+    rj.v_plus = V(e.q, e.dq_plus, rp, e.bhat);
+    rj.dv = rj.v_plus - rj.v_minus;
+    rj.dqd_jump = (e.dqd_plus - e.dqd_minus).norm();
+    tr.reference_jumps.push_back(rj);
+  }
+  // 2. Between events, at control-sample resolution.
+  const auto& smp = res.trace.samples;
+  std::size_t ev = 0;
+  for (std::size_t k = 0; k + 1 < smp.size(); ++k) {
+    const double t0 = smp[k].t, t1 = smp[k + 1].t;
+    while (ev < events.size() && events[ev].t <= t0) ++ev;
+    if (ev < events.size() && events[ev].t <= t1) continue;  // an event inside: accounted for above
+    const double dv = smp[k + 1].V - smp[k].V;
+    if (dv > tr.flow_max_rise) {
+      tr.flow_max_rise = dv;
+      tr.flow_max_rise_t = t0;
+    }
+    if (dv > tol(smp[k].V)) tr.flow_ok = false;
+    // Vdot <= -kd se'se, integrated over the sample by the trapezoidal rule.
+    const double excess = dv + kd * ts * 0.5 * (damped_square(smp[k], type) + damped_square(smp[k + 1], type));
+    if (excess > tr.vdot_max_excess) {
+      tr.vdot_max_excess = excess;
+      tr.vdot_max_excess_t = t0;
+    }
+    if (excess > tol(smp[k].V)) tr.vdot_ok = false;
+  }
+  // Ultimate bound of Theorem 3.
+  tr.ub_t_enter = tr.metrics.ub_t_enter;
+  tr.ub_held_share = tr.metrics.ub_held_share;
+  for (std::size_t i = 0; i < tr.ub_t_enter.size(); ++i)
+    if (tr.ub_t_enter[i] < 0.0 || tr.ub_held_share[i] < 1.0) tr.ub_ok = false;
+  return tr;
+}
+
+VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  std::string why;
+  if (!opt.IsValid(&why)) throw InputError(why);
+  const SystemModel sys = build_system(sc);
+  const int n = sys.plant.dof();
+  if (opt.bound && static_cast<int>(opt.bound->size()) != n)
+    throw InputError("--bound: needs " + std::to_string(n) + " entries (one per joint), got " + std::to_string(opt.bound->size()));
+  VerificationReport rep;
+  rep.options = opt;
+  rep.tol_abs = opt.tol_abs;
+  rep.tol_rel = opt.tol_rel;
+  const std::vector<InitialCondition> ics = draw_initial_conditions(sc, opt);
+  rep.trajectories.resize(ics.size());
+  // Parallel over trajectories; each result lands at its own index, so the
+  // report does not depend on the number of threads.
+  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int nthreads = std::min<int>(opt.threads > 0 ? opt.threads : hw, static_cast<int>(ics.size()));
+  std::atomic<std::size_t> next{0};
+  std::vector<std::string> errors(ics.size());
+  auto worker = [&] {
+    for (std::size_t i; (i = next.fetch_add(1)) < ics.size();) {
+      try {
+        rep.trajectories[i] = check_trajectory(sc, ics[i], static_cast<int>(i), opt);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < nthreads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  for (std::size_t i = 0; i < errors.size(); ++i)
+    if (!errors[i].empty()) throw InputError("trajectory " + std::to_string(i) + ": " + errors[i]);
+  rep.simulations = static_cast<long>(ics.size());
+
+  // Assumptions.
+  AssumptionReport& as = rep.assumptions;
+  as.mb = sc.controller.mb;
+  as.bound_max.assign(n, 0.0);
+  for (const TrajectoryReport& t : rep.trajectories) {
+    if (t.status != SimulationStatus::ok) {
+      if (!rep.simulation_failed) rep.failed_trajectory = t.index;
+      rep.simulation_failed = true;
+      continue;
+    }
+    for (int i = 0; i < n; ++i) as.bound_max[i] = std::max(as.bound_max[i], t.bound[i]);
+    if (!t.ub_ok) as.ub_ok = false;
+  }
+  as.mb_margin.resize(n);
+  for (int i = 0; i < n; ++i) {
+    as.mb_margin[i] = as.mb[i] - as.bound_max[i];
+    if (as.mb_margin[i] < 0.0) as.mb_ok = false;
+  }
+  as.kd_ok = sc.controller.kd >= 0.0;
+  for (const ReferenceJumpCheck& rj : rep.trajectories[0].reference_jumps)
+    if (rj.dqd_jump > 1e-9) ++as.reference_velocity_jumps;
+  for (const SwitchCheck& sw : rep.trajectories[0].switches) {
+    if (sw.t_reference < 0.0) continue;
+    const JointReference rm = sys.reference.joint_left(sw.t_reference), rp = sys.reference.joint(sw.t_reference);
+    if ((rp.dq - rm.dq).norm() > 1e-9) ++as.reference_velocity_jumps;
+  }
+  as.reference_continuous = as.reference_velocity_jumps == 0;
+  as.plant = check_model(sys.plant);
+  as.controller_model = check_model(sys.law.model());
+
+  // Verdict.
+  auto any = [&](auto pred) {
+    for (const TrajectoryReport& t : rep.trajectories)
+      if (t.status == SimulationStatus::ok && pred(t)) return true;
+    return false;
+  };
+  auto& v = rep.violated_checks;
+  if (any([](const TrajectoryReport& t) { return !t.switch_ok; })) v.push_back("switch_delta_v");
+  if (any([](const TrajectoryReport& t) { return !t.flow_ok; })) v.push_back("flow_rise");
+  if (any([](const TrajectoryReport& t) { return !t.vdot_ok; })) v.push_back("vdot_bound");
+  if (any([](const TrajectoryReport& t) { return !t.sequence_ok; })) v.push_back("switch_sequence");
+  if (!as.mb_ok) v.push_back("mb_ge_bound");
+  if (!as.kd_ok) v.push_back("kd_nonnegative");
+  if (!as.ub_ok) v.push_back("ultimate_bound");
+  if (!as.reference_continuous) v.push_back("reference_continuity");
+  if (!as.plant.p1_holds || !as.plant.p2_holds) v.push_back("plant_model_p1_p2");
+  if (!as.controller_model.p1_holds || !as.controller_model.p2_holds) v.push_back("controller_model_p1_p2");
+  int switches = 0;
+  for (const TrajectoryReport& t : rep.trajectories) switches += static_cast<int>(t.switches.size());
+  if (!v.empty()) {
+    rep.verdict = Verdict::violated;
+  } else if (rep.simulation_failed) {
+    rep.verdict = Verdict::inconclusive;
+    rep.notes.push_back("trajectory " + std::to_string(rep.failed_trajectory) + " did not simulate");
+  } else if (switches == 0) {
+    rep.verdict = Verdict::inconclusive;
+    rep.notes.push_back("no constraint switch happened on any trajectory: nothing to verify across switches");
+  } else {
+    rep.verdict = Verdict::verified;
+  }
+  rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return rep;
+}
+
+}  // namespace switchtune
