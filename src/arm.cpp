@@ -1,5 +1,7 @@
 #include "switchtune/arm.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <sstream>
 
@@ -34,6 +36,18 @@ bool ArmParameters::IsValid(std::string* why) const {
     return fail(s.str());
   }
   if (!std::isfinite(gravity_m_per_s2)) return fail("robot.gravity_m_per_s2: must be finite");
+  // Zero masses are allowed (e.g. a massless first link) as long as M is
+  // positive definite at a generic configuration (all links at different angles).
+  std::vector<double> mu(n);
+  double acc = 0.0;
+  for (std::size_t k = n; k-- > 0;) mu[k] = (acc += mass_kg[k]);
+  Eigen::MatrixXd m(n, n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j)
+      m(i, j) = link_length_m[i] * link_length_m[j] * mu[std::max(i, j)] * std::cos(0.7 * (double(i) - double(j)));
+  const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m).eigenvalues().minCoeff();
+  if (!(lmin > 1e-9 * m.cwiseAbs().maxCoeff()))
+    return fail("robot.masses_kg: these masses make the mass matrix M singular (too many zero masses)");
   return true;
 }
 

@@ -54,10 +54,16 @@ bool ControllerParameters::IsValid(int n, std::string* why) const {
   return true;
 }
 
-ControlLaw::ControlLaw(ControllerParameters p, const PlanarArm& plant)
-    : p_(std::move(p)), model_(plant.scaled(p_.model_mass_scale, p_.model_length_scale, p_.model_coriolis)) {
+namespace {
+const ControllerParameters& validated(const ControllerParameters& p, int n) {
   std::string why;
-  if (!p_.IsValid(plant.dof(), &why)) throw InputError(why);
+  if (!p.IsValid(n, &why)) throw InputError(why);
+  return p;
+}
+}  // namespace
+
+ControlLaw::ControlLaw(ControllerParameters p, const PlanarArm& plant)
+    : p_(validated(p, plant.dof())), model_(plant.scaled(p_.model_mass_scale, p_.model_length_scale, p_.model_coriolis)) {
   const int n = plant.dof();
   mb_ = Eigen::Map<const Eigen::VectorXd>(p_.mb.data(), n);
   bhat0_ = Eigen::Map<const Eigen::VectorXd>(p_.bhat0.data(), n);

@@ -76,9 +76,11 @@ void guards(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Ve
   }
   const ConstrainedAcceleration ca = constrained_dynamics(arm, guide, mode, q, dq, tau);
   // Leave onto segment k: release row 1 (segment k+1), move along -t_k.
-  g[0] = ca.lambda[1] * guide.normal(k + 1).dot(-guide.tangent(k));
+  // kCornerReleaseForce keeps round-off-sized forces (Baumgarte terms of an arm
+  // at rest in the corner) from toggling the mode.
+  g[0] = ca.lambda[1] * guide.normal(k + 1).dot(-guide.tangent(k)) + kCornerReleaseForce;
   // Leave onto segment k+1: release row 0 (segment k), move along +t_{k+1}.
-  g[1] = ca.lambda[0] * guide.normal(k).dot(guide.tangent(k + 1));
+  g[1] = ca.lambda[0] * guide.normal(k).dot(guide.tangent(k + 1)) + kCornerReleaseForce;
 }
 
 }  // namespace switchtune

@@ -6,6 +6,7 @@
 #include <sundials/sundials_context.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
+#include <cmath>
 #include <stdexcept>
 
 namespace switchtune {
@@ -36,6 +37,12 @@ int root_fn(sunrealtype /*t*/, N_Vector y, sunrealtype* gout, void* user) {
   ++ctx->guard_evals;
   guards(*ctx->arm, *ctx->guide, ctx->mode, q, dq, ctx->tau, gout);
   return 0;
+}
+
+// SUNDIALS' messages go into the result (the last one is kept), not to stderr.
+void record_message(int /*code*/, const char* module, const char* function, char* msg, void* data) {
+  auto* last = static_cast<std::string*>(data);
+  *last = std::string(module) + " " + function + ": " + msg;
 }
 
 void check(int flag, const char* what) {
@@ -74,6 +81,7 @@ class SundialsBase : public FlowIntegrator {
   N_Vector y_ = nullptr;
   long steps_ = 0, last_nst_ = 0;
   int dir_[kGuardCount] = {-1, -1};
+  std::string last_message_;
 };
 
 class CvodeIntegrator final : public SundialsBase {
@@ -90,6 +98,7 @@ class CvodeIntegrator final : public SundialsBase {
     check(CVodeRootInit(mem_, kGuardCount, root_fn), "CVodeRootInit");
     check(CVodeSetRootDirection(mem_, dir_), "CVodeSetRootDirection");
     check(CVodeSetNoInactiveRootWarn(mem_), "CVodeSetNoInactiveRootWarn");
+    check(CVodeSetErrHandlerFn(mem_, record_message, &last_message_), "CVodeSetErrHandlerFn");
   }
   ~CvodeIntegrator() override {
     if (mem_) CVodeFree(&mem_);
@@ -114,13 +123,19 @@ class CvodeIntegrator final : public SundialsBase {
     count_steps(nst);
     r.t = t;
     store(y);
-    if (flag == CV_ROOT_RETURN) {
+    if (flag >= 0 && flag != CV_ROOT_RETURN && t < t_stop - 1e-12 * std::max(1.0, std::abs(t_stop))) {
+      // CVODE returned "success" short of the stop time: the step size underflowed (t + h == t).
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = "no progress (step size underflow)" + (last_message_.empty() ? std::string() : "; " + last_message_);
+    } else if (flag == CV_ROOT_RETURN) {
       r.status = AdvanceStatus::root;
       CVodeGetRootInfo(mem_, r.roots);
     } else if (flag < 0) {
       r.status = AdvanceStatus::failure;
       r.flag = flag;
       r.flag_name = CVodeGetReturnFlagName(flag);
+      if (!last_message_.empty()) r.flag_name += "; " + last_message_;
     }
     return r;
   }
@@ -143,6 +158,7 @@ class ErkIntegrator final : public SundialsBase {
     check(ERKStepRootInit(mem_, kGuardCount, root_fn), "ERKStepRootInit");
     check(ERKStepSetRootDirection(mem_, dir_), "ERKStepSetRootDirection");
     check(ERKStepSetNoInactiveRootWarn(mem_), "ERKStepSetNoInactiveRootWarn");
+    check(ERKStepSetErrHandlerFn(mem_, record_message, &last_message_), "ERKStepSetErrHandlerFn");
   }
   ~ErkIntegrator() override {
     if (mem_) ERKStepFree(&mem_);
@@ -166,13 +182,18 @@ class ErkIntegrator final : public SundialsBase {
     count_steps(nst);
     r.t = t;
     store(y);
-    if (flag == ARK_ROOT_RETURN) {
+    if (flag >= 0 && flag != ARK_ROOT_RETURN && t < t_stop - 1e-12 * std::max(1.0, std::abs(t_stop))) {
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = "no progress (step size underflow)" + (last_message_.empty() ? std::string() : "; " + last_message_);
+    } else if (flag == ARK_ROOT_RETURN) {
       r.status = AdvanceStatus::root;
       ERKStepGetRootInfo(mem_, r.roots);
     } else if (flag < 0) {
       r.status = AdvanceStatus::failure;
       r.flag = flag;
       r.flag_name = ERKStepGetReturnFlagName(flag);
+      if (!last_message_.empty()) r.flag_name += "; " + last_message_;
     }
     return r;
   }

@@ -38,7 +38,8 @@ ModelCheckResult check_model(const PlanarArm& arm, const ModelCheckOptions& opt)
       r.worst_dq = dq;
     }
   }
-  r.p1_holds = r.min_eigenvalue > 0.0 && r.max_asymmetry <= 1e-12 * scale;
+  // Relative threshold: a singular M must not pass on the sign of round-off.
+  r.p1_holds = r.min_eigenvalue > 1e-12 * scale && r.max_asymmetry <= 1e-12 * scale;
   const double tol = opt.numeric_mdot ? std::max(opt.p2_tolerance, 1e-6) : opt.p2_tolerance;
   r.p2_holds = r.max_p2_violation <= tol;
   std::ostringstream s;

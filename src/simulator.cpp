@@ -33,7 +33,7 @@ bool SimulationOptions::IsValid(std::string* why) const {
   if (!(control_rate_hz > 0.0) || !std::isfinite(control_rate_hz)) return bad("control_rate_hz", control_rate_hz, "must be > 0");
   if (!(duration_s > 0.0) || !std::isfinite(duration_s)) return bad("duration_s", duration_s, "must be > 0");
   if (duration_s * control_rate_hz > 1e8) return bad("duration_s", duration_s, "too many control samples (> 1e8)");
-  if (!(integrator.rtol > 0.0 && integrator.rtol < 1.0)) return bad("rtol", integrator.rtol, "must be in (0, 1)");
+  if (!(integrator.rtol >= 1e-14 && integrator.rtol < 1.0)) return bad("rtol", integrator.rtol, "must be in [1e-14, 1)");
   if (!(integrator.atol > 0.0)) return bad("atol", integrator.atol, "must be > 0");
   if (!(integrator.fast_step_s > 0.0)) return bad("fast_step_s", integrator.fast_step_s, "must be > 0");
   if (integrator.fast_order < 2 || integrator.fast_order > 8) return bad("fast_order", integrator.fast_order, "must be in [2, 8]");
@@ -160,7 +160,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
     ctx.mode = mode;
   };
 
-  Vec qm, dqm;
+  Vec qm, dqm, prev_tau;
   for (long k = 0; k <= K; ++k) {
     const double tk = static_cast<double>(k) / rate;
     const JointReference ref = sys.reference.joint(tk);
@@ -177,6 +177,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
            "singular configuration reached at t = " + std::to_string(tk) + " s, q = " + vec_str(q) + " rad");
       break;
     }
+    const Mode mode_before = mode;
     corner_exit_now(tk);
 
     // --- trace row k ---
@@ -212,8 +213,13 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
 
     // --- flow over [t_k, t_k+1) with tau_k held ---
     const double tnext = static_cast<double>(k + 1) / rate;
-    integ->reset(tk, y);
-    ++res.stats.resets;
+    // Restart the integrator only where the right-hand side changed (new tau or
+    // mode): each restart costs accuracy (CVODE begins again at order 1).
+    if (k == 0 || mode != mode_before || !(out.tau.array() == prev_tau.array()).all()) {
+      integ->reset(tk, y);
+      ++res.stats.resets;
+    }
+    prev_tau = out.tau;
     double t = tk;
     bool failed = false;
     while (true) {
@@ -222,7 +228,20 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
       // A stop within round-off of where we are (a reference vertex that falls
       // on a sample instant): nothing to integrate, the state is already there.
       const bool at_stop = stop - t <= 1e-12 * std::max(1.0, std::abs(t));
-      const AdvanceResult r = at_stop ? AdvanceResult{AdvanceStatus::reached, stop, {0, 0}, 0, {}} : integ->advance(stop, y);
+      const Vec y_start = y;
+      const double t_start = t;
+      AdvanceResult r = at_stop ? AdvanceResult{AdvanceStatus::reached, stop, {0, 0}, 0, {}} : integ->advance(stop, y);
+      if (r.status == AdvanceStatus::reached && r.t > t_start && (y.array() == y_start.array()).all()) {
+        // SUNDIALS can report success without moving (step-size underflow on absurd
+        // accelerations). A state that should have changed and did not is a failure.
+        const ConstrainedAcceleration c0 = constrained_dynamics(arm, guide, mode, y.head(n), y.tail(n), ctx.tau);
+        const double rate_norm = std::sqrt(y.tail(n).squaredNorm() + c0.ddq.squaredNorm());
+        if (!(rate_norm * (r.t - t_start) <= 1e-14 * (1.0 + y.norm()))) {
+          r.status = AdvanceStatus::failure;
+          r.flag_name = "no progress: the integrator returned success but the state did not change (|ydot| = " +
+                        std::to_string(rate_norm) + ")";
+        }
+      }
       t = r.t;
       if (r.status == AdvanceStatus::failure) {
         std::ostringstream s;

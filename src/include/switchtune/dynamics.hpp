@@ -26,14 +26,18 @@ ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& 
 /// Impact map of a switch into `mode`: dq+ = dq- - (1+e) M^-1 A' (A M^-1 A')^-1 A dq-.
 Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
 
+/// A corner is left only once the released constraint pulls harder than this [N].
+inline constexpr double kCornerReleaseForce = 1e-6;
+
 /// Number of guard functions evaluated in every mode (unused ones are constant 1).
 inline constexpr int kGuardCount = 2;
 
 /// Guard values; an event is a crossing from positive to negative.
 ///  - on segment k: g[0] = L_k - arc (forward corner), g[1] = arc (backward corner);
 ///  - in a corner between k and k+1: g[0] = F . d_out for leaving onto k,
-///    g[1] = F . d_out for leaving onto k+1, F the force of the released row:
-///    negative when the constraint holds the end effector back from leaving.
+///    g[1] = F . d_out for leaving onto k+1, F the force of the released row
+///    (negative when the constraint holds the end effector back from leaving),
+///    plus kCornerReleaseForce.
 void guards(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
             double g[kGuardCount]);
 

@@ -1,0 +1,556 @@
+// Scenario parsing (library level) and the `simulate` command line: exit
+// codes, the one-line error messages of bad input, result files and their
+// columns, determinism of the written results.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "switchtune/scenario.hpp"
+#include "switchtune/simulator.hpp"
+
+namespace {
+
+using namespace switchtune;
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------
+// Helpers
+// ---------------------------------------------------------------------------
+
+const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
+const std::string kSimulate = SWITCHTUNE_SIMULATE_EXE;
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out << text;
+}
+
+std::string paper_yaml() { return read_text(fs::path(kSourceDir) / "data/scenarios/paper.yaml"); }
+
+/// `text` with the first occurrence of `from` replaced; empty if not found.
+std::string replaced(const std::string& text, const std::string& from, const std::string& to) {
+  const auto pos = text.find(from);
+  if (pos == std::string::npos) return {};
+  std::string out = text;
+  out.replace(pos, from.size(), to);
+  return out;
+}
+
+/// 1-based line number of the first line that equals `line`, 0 if none.
+int line_of(const std::string& text, const std::string& line) {
+  std::istringstream in(text);
+  int n = 0;
+  for (std::string l; std::getline(in, l);) {
+    ++n;
+    if (l == line) return n;
+  }
+  return 0;
+}
+
+testing::AssertionResult matches(const std::string& text, const std::string& re) {
+  if (std::regex_search(text, std::regex(re))) return testing::AssertionSuccess();
+  return testing::AssertionFailure() << "\"" << text << "\" does not match /" << re << "/";
+}
+
+/// Message of the InputError thrown by `f`; a marker if nothing or something else is thrown.
+template <class F>
+std::string input_error_of(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("<not an InputError: ") + e.what() + ">";
+  }
+  return "<no error>";
+}
+
+/// A fresh temporary folder per test, removed at the end.
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = std::string(info->test_suite_name()) + "-" + info->name();
+    for (char& c : name)
+      if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+    static int counter = 0;
+    path_ = fs::temp_directory_path() /
+            ("switchtune-" + name + "-" + std::to_string(::getpid()) + "-" + std::to_string(++counter));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  fs::path operator/(const std::string& s) const { return path_ / s; }
+
+ private:
+  fs::path path_;
+};
+
+struct CliResult {
+  int rc = -1;
+  std::string out, err;
+};
+
+std::string quoted(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// Run `simulate` with the arguments; stdout/stderr go to files in `tmp`.
+CliResult run_simulate(const TempDir& tmp, const std::vector<std::string>& args) {
+  static int counter = 0;
+  const std::string tag = std::to_string(++counter);
+  // Built with append(): `"literal" + std::string&&` trips a GCC 12 -Wrestrict false positive.
+  std::string out_name = "stdout", err_name = "stderr";
+  out_name.append(tag).append(".txt");
+  err_name.append(tag).append(".txt");
+  const fs::path out = tmp / out_name, err = tmp / err_name;
+  std::string cmd = quoted(kSimulate);
+  for (const auto& a : args) cmd.append(" ").append(quoted(a));
+  cmd.append(" > ").append(quoted(out.string())).append(" 2> ").append(quoted(err.string()));
+  const int status = std::system(cmd.c_str());
+  CliResult r;
+  r.rc = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
+  r.out = read_text(out);
+  r.err = read_text(err);
+  return r;
+}
+
+std::vector<std::string> split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  std::istringstream in(line);
+  while (std::getline(in, cur, sep)) out.push_back(cur);
+  if (!line.empty() && line.back() == sep) out.emplace_back();
+  return out;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+bool dir_is_empty_or_missing(const fs::path& p) { return !fs::exists(p) || fs::is_empty(p); }
+
+// ---------------------------------------------------------------------------
+// Bad input, shared by the library-level and the CLI tests
+// ---------------------------------------------------------------------------
+
+struct BadCase {
+  const char* name;
+  const char* from;  ///< a line of paper.yaml ...
+  const char* to;    ///< ... replaced by this
+  const char* regex; ///< the message must contain a match (source file is "bad.yaml")
+  bool at_build;     ///< rejected by build_system (geometry), not by parse_scenario
+};
+
+const BadCase kBadCases[] = {
+    {"malformed_yaml", "  eta: 1\n", "  eta: 1: 2\n", "bad\\.yaml: line @LINE@, column [0-9]+: malformed YAML", false},
+    {"unknown_field", "  gamma: 10\n", "  gama: 10\n",
+     "bad\\.yaml: controller\\.gama: unknown field.*did you mean 'controller\\.gamma'", false},
+    {"unknown_section", "controller:\n", "controler:\n", "bad\\.yaml: controler: unknown section.*did you mean 'controller'",
+     false},
+    {"wrong_type", "  gamma: 10\n", "  gamma: abc\n", "bad\\.yaml: controller\\.gamma: abc: expected a number", false},
+    {"wrong_type_list", "  gamma: 10\n", "  gamma: [10, 2]\n", "bad\\.yaml: controller\\.gamma: \\[10, 2\\]: expected a number",
+     false},
+    {"gamma_zero", "  gamma: 10\n", "  gamma: 0\n", "bad\\.yaml: controller\\.gamma: 0: must be > 0", false},
+    {"gamma_negative", "  gamma: 10\n", "  gamma: -3\n", "bad\\.yaml: controller\\.gamma: -3: must be > 0", false},
+    {"epsilon_zero", "  epsilon: 0.01\n", "  epsilon: 0\n", "bad\\.yaml: controller\\.epsilon: 0: must be > 0", false},
+    {"epsilon_negative", "  epsilon: 0.01\n", "  epsilon: -0.01\n", "bad\\.yaml: controller\\.epsilon: -0\\.01: must be > 0",
+     false},
+    {"negative_mass", "  masses_kg: [1.0, 1.0]\n", "  masses_kg: [-1.0, 1.0]\n",
+     "bad\\.yaml: robot\\.masses_kg\\[0\\]: -1: must be >= 0", false},
+    {"zero_tip_mass", "  masses_kg: [1.0, 1.0]\n", "  masses_kg: [1.0, 0.0]\n",
+     "bad\\.yaml: robot\\.masses_kg\\[1\\]: 0: the tip mass must be > 0", false},
+    {"zero_control_rate", "  control_rate_hz: 1000\n", "  control_rate_hz: 0\n",
+     "bad\\.yaml: simulation\\.control_rate_hz: 0: must be > 0", false},
+    {"restitution_above_1", "  restitution: 0.0\n", "  restitution: 1.5\n",
+     "bad\\.yaml: environment\\.restitution: 1\\.5: must be in \\[0, 1\\]", false},
+    {"restitution_negative", "  restitution: 0.0\n", "  restitution: -0.1\n",
+     "bad\\.yaml: environment\\.restitution: -0\\.1: must be in \\[0, 1\\]", false},
+    {"unknown_controller_type", "  type: robust_adaptive\n", "  type: pid\n",
+     "bad\\.yaml: controller\\.type: pid: unknown value.*robust_adaptive", false},
+    {"waypoint_out_of_reach", "  waypoints_m: [[0.3, 1.2], [0.5, 1.2], [0.5, 1.5], [0.5, 1.2], [0.3, 1.2]]\n",
+     "  waypoints_m: [[0.3, 1.2], [3, 0], [0.3, 1.2]]\n", "bad\\.yaml: reference\\.waypoints_m\\[1\\]: \\(3, 0\\): out of reach",
+     true},
+};
+
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
+/// The bad scenario text and the regex for a case (line number filled in).
+std::pair<std::string, std::string> bad_text(const BadCase& c) {
+  const std::string base = paper_yaml();
+  std::string text = replaced(base, c.from, c.to);
+  std::string re = c.regex;
+  const auto at = re.find("@LINE@");
+  if (at != std::string::npos) {
+    std::string broken = c.to;
+    broken.pop_back();  // the line without '\n'
+    re.replace(at, 6, std::to_string(line_of(text, broken)));
+  }
+  return {text, re};
+}
+
+class ScenarioBadInputTest : public testing::TestWithParam<BadCase> {};
+
+TEST_P(ScenarioBadInputTest, ParseOrBuildThrowsInputErrorNamingFieldAndValue) {
+  const BadCase& c = GetParam();
+  const auto [text, re] = bad_text(c);
+  ASSERT_FALSE(text.empty()) << "paper.yaml no longer contains '" << c.from << "'";
+  if (!c.at_build) {
+    const std::string msg = input_error_of([&] { (void)parse_scenario(text, "bad.yaml"); });
+    EXPECT_TRUE(matches(msg, re));
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << "one line: " << msg;
+  } else {
+    Scenario sc;
+    ASSERT_NO_THROW(sc = parse_scenario(text, "bad.yaml"));
+    const std::string msg = input_error_of([&] { (void)build_system(sc); });
+    EXPECT_TRUE(matches(msg, re));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ScenarioTest, ScenarioBadInputTest, testing::ValuesIn(kBadCases),
+                         [](const testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
+
+// ---------------------------------------------------------------------------
+// Scenario parsing
+// ---------------------------------------------------------------------------
+
+TEST(ScenarioTest, EmbeddedDefaultIsThePaperScenario) {
+  const Scenario sc = load_default_scenario();
+  EXPECT_EQ(sc.name, "paper");
+  EXPECT_EQ(sc.controller.type, ControllerType::robust_adaptive);
+  EXPECT_EQ(sc.controller.gamma, 10.0);
+  EXPECT_EQ(sc.controller.epsilon, 0.01);
+  EXPECT_EQ(sc.controller.kd, 30.0);
+  EXPECT_EQ(sc.controller.eta, 1.0);
+  EXPECT_EQ(sc.controller.mb, (std::vector<double>{0.2, 0.2}));
+  EXPECT_EQ(sc.robot.mass_kg, (std::vector<double>{1.0, 1.0}));
+  EXPECT_EQ(sc.robot.link_length_m, (std::vector<double>{1.0, 1.0}));
+  EXPECT_EQ(sc.robot.gravity_m_per_s2, 9.8);
+  ASSERT_EQ(sc.environment.vertices_m.size(), 3u);
+  EXPECT_TRUE(sc.environment.vertices_m[1] == Vec2(0.5, 1.2));
+  EXPECT_EQ(sc.reference.speed_m_per_s, 0.24);
+  EXPECT_EQ(sc.simulation.control_rate_hz, 1000.0);
+  EXPECT_EQ(sc.simulation.duration_s, 8.3333);
+  EXPECT_EQ(sc.simulation.integrator.kind, IntegratorKind::accurate);
+  EXPECT_EQ(sc.initial_sigma, 1);
+  EXPECT_FALSE(sc.initial_q_rad.has_value());
+  // The embedded text is the file in data/scenarios.
+  EXPECT_EQ(std::string(embedded_paper_scenario_yaml()), paper_yaml());
+}
+
+TEST(ScenarioTest, ShippedScenarioFilesParseAndBuild) {
+  for (const char* f : {"paper.yaml", "paper-smoothed.yaml", "paper-encoder.yaml"}) {
+    SCOPED_TRACE(f);
+    const std::string path = kSourceDir + "/data/scenarios/" + f;
+    Scenario sc;
+    ASSERT_NO_THROW(sc = load_scenario_file(path));
+    EXPECT_EQ(sc.source, path);
+    EXPECT_NO_THROW((void)build_system(sc));
+  }
+  EXPECT_EQ(load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml").reference.kind, ReferenceKind::smoothed);
+  EXPECT_EQ(load_scenario_file(kSourceDir + "/data/scenarios/paper-encoder.yaml").sensors.encoder_bits, 20);
+}
+
+TEST(ScenarioTest, OverridesChangeValuesAndAreNamedInErrors) {
+  const Scenario sc = load_default_scenario({"controller.gamma=20", "initial.q_rad=[0.1, 0.2]", "initial.sigma=2",
+                                             "robot.masses_kg=[0, 1]", "simulation.integrator=fast"});
+  EXPECT_EQ(sc.controller.gamma, 20.0);
+  ASSERT_TRUE(sc.initial_q_rad.has_value());
+  EXPECT_EQ(*sc.initial_q_rad, (std::vector<double>{0.1, 0.2}));
+  EXPECT_EQ(sc.initial_sigma, 2);
+  EXPECT_EQ(sc.robot.mass_kg, (std::vector<double>{0.0, 1.0}));
+  EXPECT_EQ(sc.simulation.integrator.kind, IntegratorKind::fast);
+  const InitialState is = initial_state(sc);
+  EXPECT_EQ(is.mode.segment, 1);
+
+  // A bad override is labelled "--set", not the file.
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"controller.gamma=-1"}); }),
+                      "^--set: controller\\.gamma: -1: must be > 0$"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"controller.gama=3"}); }),
+                      "^--set: controller\\.gama: unknown field.*did you mean 'controller\\.gamma'"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"controller.gamma"}); }),
+                      "^--set: controller\\.gamma: expected key=value"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"initial.sigma=3"}); }),
+                      "initial\\.sigma: 3: must be a segment index in \\[1, 2\\]"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"simulation.rtol=0"}); }),
+                      "^--set: simulation\\.rtol: 0: must be in \\[1e-14, 1\\)"));
+  // An error in the file itself still names the file.
+  EXPECT_TRUE(matches(input_error_of([] { (void)parse_scenario("controller:\n  eta: 0\n", "k.yaml"); }),
+                      "^k\\.yaml: controller\\.eta: 0: must be > 0$"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_scenario_file("/nonexistent/x.yaml"); }),
+                      "^/nonexistent/x\\.yaml: cannot open the scenario file"));
+}
+
+TEST(ScenarioTest, ResolvedScenarioReplaysToTheSameScenario) {
+  const Scenario sc = load_default_scenario({"controller.gamma=12.5", "controller.type=adaptive", "sensors.encoder_bits=16"});
+  const std::string dumped = YAML::Dump(to_yaml(sc));
+  Scenario back;
+  ASSERT_NO_THROW(back = parse_scenario(dumped, "replay.yaml")) << dumped;
+  EXPECT_EQ(YAML::Dump(to_yaml(back)), dumped);
+  EXPECT_EQ(back.controller.gamma, 12.5);
+  EXPECT_EQ(back.controller.type, ControllerType::adaptive);
+  EXPECT_EQ(back.sensors.encoder_bits, 16);
+}
+
+// ---------------------------------------------------------------------------
+// The simulate CLI
+// ---------------------------------------------------------------------------
+
+class CliBadInputTest : public testing::TestWithParam<BadCase> {};
+
+TEST_P(CliBadInputTest, ExitCode2OneLineMessageAndNoFiles) {
+  const BadCase& c = GetParam();
+  TempDir tmp;
+  const auto [text, re] = bad_text(c);
+  ASSERT_FALSE(text.empty());
+  write_text(tmp / "bad.yaml", text);
+  const fs::path out = tmp / "out";
+  const CliResult r = run_simulate(tmp, {(tmp / "bad.yaml").string(), "--out", out.string(), "--quiet"});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  const auto lines = lines_of(r.err);
+  ASSERT_EQ(lines.size(), 1u) << "stderr: " << r.err;
+  EXPECT_TRUE(matches(lines[0], "^error: " + std::regex_replace((tmp / "").string(), std::regex("[.^$|()\\[\\]{}*+?\\\\]"),
+                                                                  "\\$&") +
+                                    re));
+  EXPECT_TRUE(dir_is_empty_or_missing(out)) << "bad input must not write results";
+}
+
+INSTANTIATE_TEST_SUITE_P(CliTest, CliBadInputTest, testing::ValuesIn(kBadCases),
+                         [](const testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
+
+TEST(CliTest, BadOverridesAndArgumentsGiveExitCode2) {
+  TempDir tmp;
+  const fs::path out = tmp / "out";
+  struct Case {
+    std::vector<std::string> args;
+    const char* regex;
+  };
+  const std::vector<Case> cases{
+      {{"--set", "controller.gamma=-1"}, "^error: --set: controller\\.gamma: -1: must be > 0$"},
+      {{"--set", "controller.gama=3"}, "^error: --set: controller\\.gama: unknown field.*did you mean 'controller\\.gamma'"},
+      {{"--set", "simulation.control_rate_hz=0"}, "^error: --set: simulation\\.control_rate_hz: 0: must be > 0$"},
+      {{"--set", "environment.restitution=1.5"}, "^error: --set: environment\\.restitution: 1\\.5: must be in \\[0, 1\\]$"},
+      {{"--set", "simulation.rtol=1e-30"}, "^error: --set: simulation\\.rtol: 1e-30: must be in \\[1e-14, 1\\)$"},
+      {{"--set", "controller.type=pid"}, "^error: --set: controller\\.type: pid: unknown value"},
+      {{(tmp / "missing.yaml").string()}, "missing\\.yaml: cannot open the scenario file"},
+      {{"--bogus-option"}, "bogus-option"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = c.args;
+    args.insert(args.end(), {"--out", out.string(), "--quiet"});
+    const CliResult r = run_simulate(tmp, args);
+    SCOPED_TRACE(args.front() + " " + (args.size() > 1 ? args[1] : ""));
+    EXPECT_EQ(r.rc, 2) << r.err;
+    const auto lines = lines_of(r.err);
+    if (args.front() == "--bogus-option") {
+      EXPECT_TRUE(matches(r.err, c.regex));  // CLI11's own message (two lines, with a --help hint)
+    } else {
+      ASSERT_EQ(lines.size(), 1u) << r.err;
+      EXPECT_TRUE(matches(lines[0], c.regex));
+    }
+    EXPECT_TRUE(dir_is_empty_or_missing(out));
+  }
+}
+
+TEST(CliTest, OutputFilesHaveDocumentedColumnsAndSummary) {
+  TempDir tmp;
+  const fs::path out = tmp / "out";
+  const CliResult r = run_simulate(tmp, {"--out", out.string(), "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << "--quiet prints nothing: " << r.out;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  for (const char* f : {"trace.csv", "events.csv", "summary.json"}) EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  // No temporary files left behind by the atomic write.
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
+
+  // trace.csv
+  const auto trace = lines_of(read_text(out / "trace.csv"));
+  ASSERT_GE(trace.size(), 2u);
+  EXPECT_EQ(trace[0].rfind("t,sigma,q1,q2,dq1,dq2,qd1", 0), 0u) << trace[0];
+  const auto cols = split(trace[0], ',');
+  for (const char* c : {"t", "sigma", "q1", "q2", "dq1", "dq2", "qd1", "qd2", "e1", "e2", "s1", "s2", "se1", "se2", "Bhat1",
+                        "Bhat2", "tau1", "tau2", "f1", "f2", "lambda", "x", "y", "xd", "yd", "V"})
+    EXPECT_NE(std::find(cols.begin(), cols.end(), c), cols.end()) << "trace.csv has no column " << c;
+  EXPECT_EQ(trace.size(), 1u + 8334u) << "one row per control sample, t = 0 .. 8.333 s";
+  for (std::size_t i = 1; i < trace.size(); ++i)
+    ASSERT_EQ(split(trace[i], ',').size(), cols.size()) << "row " << i;
+  EXPECT_EQ(std::stod(split(trace.back(), ',')[0]), 8.333);
+
+  // events.csv
+  const auto events = lines_of(read_text(out / "events.csv"));
+  ASSERT_GE(events.size(), 1u);
+  EXPECT_EQ(events[0].rfind("t,kind,from,to,dq1_minus,", 0), 0u) << events[0];
+  const auto ecols = split(events[0], ',');
+  for (const char* c : {"dq1_minus", "dq2_minus", "dq1_plus", "dq2_plus", "dqd1_minus", "dqd2_minus", "dqd1_plus", "dqd2_plus"})
+    EXPECT_NE(std::find(ecols.begin(), ecols.end(), c), ecols.end()) << "events.csv has no column " << c;
+
+  // summary.json
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(read_text(out / "summary.json")));
+  ASSERT_TRUE(j.contains("scenario"));
+  EXPECT_EQ(j["scenario"]["controller"]["gamma"].get<double>(), 10.0);
+  EXPECT_EQ(j["scenario"]["controller"]["epsilon"].get<double>(), 0.01);
+  EXPECT_EQ(j["scenario"]["controller"]["type"], "robust_adaptive");
+  EXPECT_EQ(j["scenario"]["simulation"]["duration_s"].get<double>(), 8.3333);
+  ASSERT_TRUE(j.contains("metrics"));
+  const auto& m = j["metrics"];
+  for (const char* k : {"e_rms", "e_max", "e_rms_settled", "ee_rms", "tv_tau", "hf_power_share", "switch_rate", "tau_rms",
+                        "tau_max", "f_max"}) {
+    ASSERT_TRUE(m.contains(k)) << "metrics." << k;
+    EXPECT_TRUE(m[k].is_array()) << k;
+    EXPECT_EQ(m[k].size(), 2u) << k;
+  }
+  ASSERT_TRUE(m.contains("constraint_residual_max"));
+  EXPECT_LE(m["constraint_residual_max"].get<double>(), 1e-8);
+  for (double s : m["hf_power_share"].get<std::vector<double>>()) {
+    EXPECT_GE(s, 0.0);
+    EXPECT_LE(s, 1.0);
+  }
+  ASSERT_TRUE(j.contains("events"));
+  ASSERT_TRUE(j["events"].is_array());
+  EXPECT_EQ(j["events"].size(), events.size() - 1) << "summary.json and events.csv list the same events";
+  int n_switch = 0;
+  for (const auto& e : j["events"]) n_switch += e["kind"] == "switch";
+  EXPECT_EQ(n_switch, 4);
+  ASSERT_TRUE(j.contains("integrator"));
+  for (const char* k : {"steps", "rhs_evals", "wall_time_s"}) ASSERT_TRUE(j["integrator"].contains(k)) << k;
+  EXPECT_GT(j["integrator"]["steps"].get<long>(), 0);
+  EXPECT_GE(j["integrator"]["rhs_evals"].get<long>(), j["integrator"]["steps"].get<long>());
+  EXPECT_GE(j["integrator"]["wall_time_s"].get<double>(), 0.0);
+  EXPECT_EQ(j["status"], "ok");
+}
+
+TEST(CliTest, SetOverrideChangesResolvedScenario) {
+  TempDir tmp;
+  const fs::path out = tmp / "out";
+  const CliResult r = run_simulate(
+      tmp, {"--set", "controller.gamma=20", "--set", "simulation.duration_s=0.3", "--out", out.string(), "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(read_text(out / "summary.json"));
+  EXPECT_EQ(j["scenario"]["controller"]["gamma"].get<double>(), 20.0);
+  EXPECT_EQ(j["scenario"]["simulation"]["duration_s"].get<double>(), 0.3);
+  EXPECT_EQ(lines_of(read_text(out / "trace.csv")).size(), 1u + 301u);
+
+  // Not quiet: a short report on stdout naming the folder.
+  const CliResult loud = run_simulate(tmp, {"--set", "simulation.duration_s=0.1", "--out", (tmp / "loud").string()});
+  ASSERT_EQ(loud.rc, 0) << loud.err;
+  EXPECT_NE(loud.out.find((tmp / "loud").string()), std::string::npos) << loud.out;
+}
+
+TEST(CliTest, TwoRunsGiveByteIdenticalResults) {
+  TempDir tmp;
+  const fs::path a = tmp / "a", b = tmp / "b";
+  ASSERT_EQ(run_simulate(tmp, {"--out", a.string(), "--quiet"}).rc, 0);
+  ASSERT_EQ(run_simulate(tmp, {"--out", b.string(), "--quiet"}).rc, 0);
+  for (const char* f : {"trace.csv", "events.csv"}) {
+    const std::string ta = read_text(a / f), tb = read_text(b / f);
+    EXPECT_FALSE(ta.empty()) << f;
+    EXPECT_TRUE(ta == tb) << f << " differs between two runs";
+  }
+  auto ja = nlohmann::json::parse(read_text(a / "summary.json"));
+  auto jb = nlohmann::json::parse(read_text(b / "summary.json"));
+  ASSERT_TRUE(ja["integrator"].contains("wall_time_s"));
+  ja["integrator"].erase("wall_time_s");
+  jb["integrator"].erase("wall_time_s");
+  EXPECT_EQ(ja.dump(), jb.dump());
+}
+
+TEST(CliTest, ScenarioFileArgumentIsUsedAndNamedInResults) {
+  TempDir tmp;
+  const std::string path = kSourceDir + "/data/scenarios/paper-smoothed.yaml";
+  const fs::path out = tmp / "out";
+  const CliResult r = run_simulate(tmp, {path, "--set", "simulation.duration_s=0.5", "--out", out.string(), "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(read_text(out / "summary.json"));
+  EXPECT_EQ(j["scenario"]["name"], "paper-smoothed");
+  EXPECT_EQ(j["scenario"]["reference"]["kind"], "smoothed");
+  EXPECT_EQ(j["scenario_source"], path);
+}
+
+TEST(CliTest, UnwritableOutputGivesExitCode4) {
+  TempDir tmp;
+  write_text(tmp / "a_file", "x");
+  const CliResult r = run_simulate(
+      tmp, {"--set", "simulation.duration_s=0.05", "--out", (tmp / "a_file" / "sub").string(), "--quiet"});
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_TRUE(matches(r.err, "^error: .*a_file/sub"));
+}
+
+// Simulation failures: exit code 3 and a message saying what and when.
+struct FailCase {
+  const char* name;
+  std::vector<std::string> sets;
+  const char* regex;
+};
+
+void PrintTo(const FailCase& c, std::ostream* os) { *os << c.name; }
+
+class CliSimulationFailureTest : public testing::TestWithParam<FailCase> {};
+
+TEST_P(CliSimulationFailureTest, ExitCode3WithTimeAndNoFiles) {
+  const FailCase& c = GetParam();
+  TempDir tmp;
+  const fs::path out = tmp / "out";
+  std::vector<std::string> args;
+  for (const auto& s : c.sets) args.insert(args.end(), {"--set", s});
+  args.insert(args.end(), {"--set", "simulation.duration_s=0.5", "--out", out.string(), "--quiet"});
+  const CliResult r = run_simulate(tmp, args);
+  EXPECT_EQ(r.rc, 3) << "stderr (first 400 chars): " << r.err.substr(0, 400);
+  // SUNDIALS may print its own diagnostics; our message is one line of them.
+  bool found = false;
+  for (const auto& l : lines_of(r.err)) found = found || matches(l, c.regex);
+  EXPECT_TRUE(found) << "no line of stderr matches /" << c.regex << "/; stderr (first 400 chars): " << r.err.substr(0, 400);
+  EXPECT_TRUE(dir_is_empty_or_missing(out)) << "a failed simulation must not write results";
+}
+
+const FailCase kFailCases[] = {
+    // kd s overflows to inf at the first sample: the torque is not finite.
+    {"infinite_torque", {"controller.kd=1e308", "initial.dq_rad_per_s=[100, 100]"},
+     "^error: .*simulation failed \\(nan_state\\): .*at t = 0(\\.0*)? s"},
+    // C(q, dq) dq overflows in the first right-hand side evaluation.
+    {"overflowing_velocity", {"initial.dq_rad_per_s=[1e200, 0]"},
+     "^error: .*simulation failed \\(integrator_failure\\): .*at t = 0 s"},
+    // tau ~ 1e300 N m: the accelerations overflow within the first step.
+    {"absurd_gain_fast", {"controller.kd=1e300", "simulation.integrator=fast"},
+     "^error: .*simulation failed \\(integrator_failure\\): .*at t = [0-9.e-]+ s"},
+    // A tiny absolute tolerance is valid input; with atol = 1e-300 and rtol at its
+    // lower limit CVODE still integrates, so tolerances below round-off are
+    // rejected as bad input instead (simulation.rtol in [1e-14, 1), see CliBadInput).
+    // Same with CVODE: its step size underflows to h = 0 and the state cannot advance.
+    {"absurd_gain_accurate", {"controller.kd=1e300"}, "^error: .*simulation failed \\((integrator_failure|nan_state)\\): .*at t = "},
+};
+
+INSTANTIATE_TEST_SUITE_P(CliTest, CliSimulationFailureTest, testing::ValuesIn(kFailCases),
+                         [](const testing::TestParamInfo<FailCase>& i) { return std::string(i.param.name); });
+
+}  // namespace
