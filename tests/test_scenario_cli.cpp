@@ -20,10 +20,12 @@
 
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
+#include "cli_support.hpp"
 
 namespace {
 
 using namespace switchtune;
+using namespace switchtune_test;
 namespace fs = std::filesystem;
 
 // ---------------------------------------------------------------------------
@@ -32,18 +34,6 @@ namespace fs = std::filesystem;
 
 const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
 const std::string kSimulate = SWITCHTUNE_SIMULATE_EXE;
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-}
 
 std::string paper_yaml() { return read_text(fs::path(kSourceDir) / "data/scenarios/paper.yaml"); }
 
@@ -67,11 +57,6 @@ int line_of(const std::string& text, const std::string& line) {
   return 0;
 }
 
-testing::AssertionResult matches(const std::string& text, const std::string& re) {
-  if (std::regex_search(text, std::regex(re))) return testing::AssertionSuccess();
-  return testing::AssertionFailure() << "\"" << text << "\" does not match /" << re << "/";
-}
-
 /// Message of the InputError thrown by `f`; a marker if nothing or something else is thrown.
 template <class F>
 std::string input_error_of(F&& f) {
@@ -85,61 +70,8 @@ std::string input_error_of(F&& f) {
   return "<no error>";
 }
 
-/// A fresh temporary folder per test, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "-" + info->name();
-    for (char& c : name)
-      if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-    static int counter = 0;
-    path_ = fs::temp_directory_path() /
-            ("switchtune-" + name + "-" + std::to_string(::getpid()) + "-" + std::to_string(++counter));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& s) const { return path_ / s; }
-
- private:
-  fs::path path_;
-};
-
-struct CliResult {
-  int rc = -1;
-  std::string out, err;
-};
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 /// Run `simulate` with the arguments; stdout/stderr go to files in `tmp`.
-CliResult run_simulate(const TempDir& tmp, const std::vector<std::string>& args) {
-  static int counter = 0;
-  const std::string tag = std::to_string(++counter);
-  // Built with append(): `"literal" + std::string&&` trips a GCC 12 -Wrestrict false positive.
-  std::string out_name = "stdout", err_name = "stderr";
-  out_name.append(tag).append(".txt");
-  err_name.append(tag).append(".txt");
-  const fs::path out = tmp / out_name, err = tmp / err_name;
-  std::string cmd = quoted(kSimulate);
-  for (const auto& a : args) cmd.append(" ").append(quoted(a));
-  cmd.append(" > ").append(quoted(out.string())).append(" 2> ").append(quoted(err.string()));
-  const int status = std::system(cmd.c_str());
-  CliResult r;
-  r.rc = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-  r.out = read_text(out);
-  r.err = read_text(err);
-  return r;
-}
+CliResult run_simulate(const TempDir& tmp, const std::vector<std::string>& args) { return run_command(kSimulate, tmp, args); }
 
 std::vector<std::string> split(const std::string& line, char sep) {
   std::vector<std::string> out;

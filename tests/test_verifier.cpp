@@ -1,0 +1,368 @@
+// The verifier (issue 3): V recomputed independently, the must-pass and the
+// must-fail cases, falsification of a planted violation, thread independence,
+// and the command line's bad-input handling.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "cli_support.hpp"
+#include "switchtune/scenario.hpp"
+#include "switchtune/simulator.hpp"
+#include "switchtune/verification/falsify.hpp"
+#include "switchtune/verification/gains.hpp"
+#include "switchtune/verification/verifier.hpp"
+
+namespace {
+
+using namespace switchtune;
+using namespace switchtune_test;
+
+const std::string kVerifier = SWITCHTUNE_VERIFIER_EXE;
+const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
+
+bool has(const std::vector<std::string>& v, const std::string& x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
+}
+
+// V of SPEC section 6 for the paper's 2-link arm written out by hand (T3):
+// M from SPEC section 1, s_eps elementwise, bound term with eta.
+double hand_v(const Scenario& sc, const Vec& q, const Vec& dq, const Vec& qd, const Vec& dqd, const Vec& bhat, const Vec& b) {
+  const double m1 = sc.robot.mass_kg[0], m2 = sc.robot.mass_kg[1];
+  const double l1 = sc.robot.link_length_m[0], l2 = sc.robot.link_length_m[1];
+  const double a = m2 * l1 * l2 * std::cos(q[0] - q[1]);
+  const double M[2][2] = {{(m1 + m2) * l1 * l1, a}, {a, m2 * l2 * l2}};
+  double se[2];
+  for (int i = 0; i < 2; ++i) {
+    const double s = (dq[i] - dqd[i]) + sc.controller.gamma * (q[i] - qd[i]);
+    const double eps = sc.controller.epsilon;
+    se[i] = std::abs(s) <= eps ? 0.0 : s - eps * (s > 0 ? 1.0 : -1.0);
+  }
+  double v = 0.0;
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) v += 0.5 * se[i] * M[i][j] * se[j];
+  for (int i = 0; i < 2; ++i) v += (bhat[i] - b[i]) * (bhat[i] - b[i]) / (2.0 * sc.controller.eta);
+  return v;
+}
+
+Scenario paper(std::vector<std::string> ov = {}) { return load_default_scenario(ov); }
+
+Scenario smoothed_pass_case(std::vector<std::string> extra = {}) {
+  // Smoothed reference, plastic impacts, ideal sensors; epsilon wide enough that
+  // the small impact at the corner stays inside the boundary layer, MB above
+  // the run's bound (B is about (4.0, 2.4) N m on the nominal trajectory).
+  std::vector<std::string> ov = {"controller.epsilon=0.05", "controller.mb=[20,20]", "environment.restitution=0"};
+  ov.insert(ov.end(), extra.begin(), extra.end());
+  return load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml", ov);
+}
+
+VerifierOptions nominal_only() {
+  VerifierOptions o;
+  o.trajectories = 0;
+  return o;
+}
+
+// ---------------------------------------------------------------------------
+
+TEST(VerifierTest, LyapunovAtSwitchesEqualsIndependentRecomputation) {
+  const Scenario sc = paper({"simulation.duration_s=3.5"});
+  const SystemModel sys = build_system(sc);
+  SimulationResult res = simulate(sys, sc.simulation, initial_state(sc));
+  ASSERT_TRUE(res.ok()) << res.message;
+  const Vec b = run_bound(res.trace);
+  const VerifierOptions opt = nominal_only();
+  const std::vector<InitialCondition> ics = draw_initial_conditions(sc, opt);
+  const TrajectoryReport tr = check_trajectory(sc, ics[0], 0, opt);
+  ASSERT_EQ(tr.status, SimulationStatus::ok);
+  // Same deterministic run: the verifier's bound and switches are the trace's.
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(tr.bound[i], b[i]);
+  std::vector<const Event*> sw;
+  for (const Event& e : res.trace.events)
+    if (e.kind == EventKind::constraint_switch) sw.push_back(&e);
+  ASSERT_EQ(sw.size(), tr.switches.size());
+  ASSERT_GE(sw.size(), 2u);
+  const double ts = 1.0 / sc.simulation.control_rate_hz;
+  for (std::size_t k = 0; k < sw.size(); ++k) {
+    const Event& e = *sw[k];
+    const SwitchCheck& c = tr.switches[k];
+    EXPECT_EQ(c.t, e.t);
+    // Reference before the earliest / after the latest of the grouped events.
+    const double t_first = c.t_reference >= 0 ? std::min(c.t, c.t_reference) : c.t;
+    const double t_last = c.t_reference >= 0 ? std::max(c.t, c.t_reference) : c.t;
+    EXPECT_LE(std::abs(t_last - t_first), ts);
+    const JointReference rm = sys.reference.joint_left(t_first), rp = sys.reference.joint(t_last);
+    const double vm = hand_v(sc, e.q, e.dq_minus, rm.q, rm.dq, e.bhat, b);
+    const double vi = hand_v(sc, e.q, e.dq_plus, rm.q, rm.dq, e.bhat, b);
+    const double vp = hand_v(sc, e.q, e.dq_plus, rp.q, rp.dq, e.bhat, b);
+    // Same formula, different code: agreement to round-off of V ~ 70 J.
+    EXPECT_NEAR(c.v_minus, vm, 1e-12 * std::max(1.0, vm));
+    EXPECT_NEAR(c.v_impact, vi, 1e-12 * std::max(1.0, vi));
+    EXPECT_NEAR(c.v_plus, vp, 1e-12 * std::max(1.0, vp));
+    EXPECT_NEAR(c.dv, c.dv_impact + c.dv_reference, 1e-12 * std::max(1.0, vm));
+  }
+}
+
+TEST(VerifierTest, TraceVColumnEqualsIndependentRecomputation) {
+  // V written by `simulate` into trace.csv, recomputed from the trace's own
+  // columns and summary.json's bound with the hand formula.
+  TempDir tmp;
+  const CliResult r = run_command(SWITCHTUNE_SIMULATE_EXE, tmp,
+                                  {"--quiet", "--set", "simulation.duration_s=1.5", "--out", (tmp / "out").string()});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json sum = nlohmann::json::parse(read_text(tmp / "out/summary.json"));
+  const std::vector<double> bv = sum["lyapunov_bound"].get<std::vector<double>>();
+  Vec b(2);
+  b << bv[0], bv[1];
+  std::istringstream in(read_text(tmp / "out/trace.csv"));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> head;
+  for (std::stringstream hs(line); std::getline(hs, line, ',');) head.push_back(line);
+  auto col = [&](const std::string& n) { return static_cast<std::size_t>(std::find(head.begin(), head.end(), n) - head.begin()); };
+  const Scenario sc = paper();
+  int rows = 0;
+  double worst = 0.0;
+  for (std::string row; std::getline(in, row);) {
+    std::vector<double> v;
+    for (std::stringstream rs(row); std::getline(rs, line, ',');) v.push_back(std::stod(line));
+    Vec q(2), dq(2), qd(2), dqd(2), bh(2);
+    q << v[col("q1")], v[col("q2")];
+    dq << v[col("dq1")], v[col("dq2")];
+    qd << v[col("qd1")], v[col("qd2")];
+    dqd << v[col("dqd1")], v[col("dqd2")];
+    bh << v[col("Bhat1")], v[col("Bhat2")];
+    const double vv = hand_v(sc, q, dq, qd, dqd, bh, b);
+    // The CSV keeps 10 significant digits; the tracking error is ~1e-3 of q,
+    // so s is known to ~1e-7 relative and V (dominated by the bound term) to 1e-8.
+    worst = std::max(worst, std::abs(vv - v[col("V")]) / std::max(1.0, std::abs(vv)));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 1501);
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(VerifierTest, SmoothedReferenceWithMbAboveBoundVerifies) {
+  const Scenario sc = smoothed_pass_case();
+  const VerificationReport rep = verify(sc, nominal_only());
+  EXPECT_EQ(rep.verdict, Verdict::verified) << (rep.violated_checks.empty() ? "" : rep.violated_checks.front());
+  ASSERT_EQ(rep.trajectories.size(), 1u);
+  const TrajectoryReport& t = rep.trajectories[0];
+  ASSERT_GE(t.switches.size(), 2u);
+  for (const SwitchCheck& s : t.switches) EXPECT_LE(s.dv, rep.tol_abs + rep.tol_rel * std::abs(s.v_minus)) << "t = " << s.t;
+  EXPECT_TRUE(rep.assumptions.reference_continuous);
+  EXPECT_EQ(rep.assumptions.reference_velocity_jumps, 0);
+  EXPECT_TRUE(rep.assumptions.mb_ok);
+  for (double m : rep.assumptions.mb_margin) EXPECT_GT(m, 0.0);
+}
+
+TEST(VerifierTest, PaperReferenceRaisesVAtTwoToOneSwitch) {
+  const VerificationReport rep = verify(paper(), nominal_only());
+  EXPECT_EQ(rep.verdict, Verdict::violated);
+  EXPECT_TRUE(has(rep.violated_checks, "switch_delta_v"));
+  EXPECT_TRUE(has(rep.violated_checks, "reference_continuity"));
+  bool found = false;
+  for (const SwitchCheck& s : rep.trajectories[0].switches)
+    if (s.sigma_from == 2.0 && s.sigma_to == 1.0 && s.violated) {
+      found = true;
+      EXPECT_GT(s.dv, 0.0);
+      // Attributed to the jumps: the impact's and the reference's shares add up
+      // to the rise, and at least one of them is itself a rise.
+      EXPECT_GT(std::max(s.dv_impact, s.dv_reference), 0.0);
+      EXPECT_GE(s.t_reference, 0.0) << "the corner's reference vertex is grouped with the switch";
+    }
+  EXPECT_TRUE(found) << "no violated 2->1 switch";
+}
+
+TEST(VerifierTest, FlippedKdRaisesVBetweenSwitches) {
+  // kd -> -kd: V rises along the flow (short run: the loop is unstable).
+  const VerificationReport rep = verify(paper({"controller.kd=-30", "simulation.duration_s=0.3"}), nominal_only());
+  EXPECT_EQ(rep.verdict, Verdict::violated);
+  EXPECT_TRUE(has(rep.violated_checks, "kd_nonnegative"));
+  EXPECT_TRUE(has(rep.violated_checks, "flow_rise") || has(rep.violated_checks, "vdot_bound"));
+  EXPECT_GT(rep.trajectories[0].flow_max_rise, rep.tol_abs);
+  // The same run with the paper's kd has no rise at all between events.
+  const VerificationReport ok = verify(paper({"simulation.duration_s=0.3"}), nominal_only());
+  EXPECT_FALSE(has(ok.violated_checks, "flow_rise"));
+  EXPECT_FALSE(has(ok.violated_checks, "vdot_bound"));
+}
+
+TEST(VerifierTest, MbBelowRunBoundFailsAssumption) {
+  const VerificationReport rep = verify(paper({"simulation.duration_s=1.0"}), nominal_only());
+  EXPECT_TRUE(has(rep.violated_checks, "mb_ge_bound"));
+  EXPECT_FALSE(rep.assumptions.mb_ok);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_LT(rep.assumptions.mb_margin[i], 0.0);
+    EXPECT_NEAR(rep.assumptions.mb_margin[i], 0.2 - rep.assumptions.bound_max[i], 1e-12);
+  }
+}
+
+TEST(VerifierTest, PaperPrintedCoriolisInControllerFailsP2) {
+  const VerificationReport rep = verify(paper({"controller.model_coriolis=paper_eq61", "simulation.duration_s=0.5"}), nominal_only());
+  EXPECT_TRUE(has(rep.violated_checks, "controller_model_p1_p2"));
+  EXPECT_FALSE(rep.assumptions.controller_model.p2_holds);
+  EXPECT_TRUE(rep.assumptions.plant.p2_holds);
+  EXPECT_FALSE(has(rep.violated_checks, "plant_model_p1_p2"));
+}
+
+TEST(VerifierTest, ResultsDoNotDependOnThreads) {
+  const Scenario sc = paper({"simulation.duration_s=1.0"});
+  VerifierOptions o;
+  o.trajectories = 5;
+  o.threads = 1;
+  const VerificationReport a = verify(sc, o);
+  o.threads = 2;
+  const VerificationReport b = verify(sc, o);
+  nlohmann::json ja = report_json(sc, a), jb = report_json(sc, b);
+  ja.erase("wall_time_s");
+  jb.erase("wall_time_s");
+  EXPECT_EQ(ja.dump(), jb.dump());
+  EXPECT_EQ(switches_csv(a), switches_csv(b));
+}
+
+// A planted violation: the reference starts 0.10 m before the corner, so only
+// a narrow band of the initial-state box (start close to the corner and fast
+// towards it) reaches the corner at speed; the impact there raises V. The
+// nominal trajectory is clean.
+Scenario planted() {
+  return load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
+                            {"controller.epsilon=0.05", "controller.mb=[0,0]",
+                             "reference.waypoints_m=[[0.40,1.2],[0.5,1.2],[0.5,1.5],[0.5,1.2],[0.40,1.2]]",
+                             "simulation.duration_s=0.6"});
+}
+VerifierOptions planted_box() {
+  VerifierOptions o;
+  o.box_position_m = 0.04;
+  o.box_velocity_m_per_s = 1.0;
+  return o;
+}
+
+TEST(VerifierTest, FalsificationFindsPlantedViolationAndReplaysIt) {
+  const Scenario sc = planted();
+  VerifierOptions o = planted_box();
+  // Random sampling mostly misses the band.
+  o.trajectories = 32;
+  const VerificationReport rep = verify(sc, o);
+  const double tol = o.tol_abs;
+  EXPECT_LE(rep.trajectories[0].switch_max_dv, tol) << "the nominal trajectory must be clean";
+  int hits = 0;
+  for (const TrajectoryReport& t : rep.trajectories) hits += t.switch_max_dv > tol;
+  EXPECT_LE(hits, 4) << "the planted band is meant to be narrow";
+  FalsifyOptions fo;
+  fo.evaluations = 50;
+  fo.seed = 3;
+  const FalsifyResult fr = falsify(sc, o, fo);
+  EXPECT_LE(fr.simulations, 50);
+  EXPECT_GT(fr.worst_score, 100 * tol) << "falsification missed the planted violation";
+  // Replay from the written scenario text, exactly.
+  YAML::Emitter e;
+  e << to_yaml(fr.worst_scenario);
+  const Scenario back = parse_scenario(e.c_str(), "falsified.yaml");
+  const InitialCondition ic{*back.initial_q_rad, back.initial_dq_rad_per_s, back.controller.bhat0};
+  const TrajectoryReport again = check_trajectory(back, ic, 0, o);
+  EXPECT_EQ(again.violation_score(), fr.worst_score);
+  // Same seed, same search.
+  const FalsifyResult fr2 = falsify(sc, o, fo);
+  EXPECT_EQ(fr2.worst_score, fr.worst_score);
+  EXPECT_EQ(fr2.worst.q_rad, fr.worst.q_rad);
+}
+
+TEST(VerifierTest, GainsFileRoundTripAndOverridesScenario) {
+  TempDir tmp;
+  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", 12.5, 0.02, 25, 2, {0.3, 0.4}, "unit test"));
+  const GainsFile g = load_gains_file((tmp / "g.yaml").string());
+  EXPECT_EQ(g.source, "unit test");
+  const Scenario sc = load_scenario("", {{g.overrides, g.path}});
+  EXPECT_EQ(sc.controller.gamma, 12.5);
+  EXPECT_EQ(sc.controller.epsilon, 0.02);
+  EXPECT_EQ(sc.controller.kd, 25);
+  EXPECT_EQ(sc.controller.eta, 2);
+  EXPECT_EQ(sc.controller.mb, (std::vector<double>{0.3, 0.4}));
+}
+
+// ---------------------------------------------------------------------------
+// The command line
+// ---------------------------------------------------------------------------
+
+TEST(VerifierCliTest, PaperGainsViolatedWithReportFilesAndReplayableCounterexamples) {
+  TempDir tmp;
+  const std::string out = (tmp / "v").string();
+  const CliResult r = run_command(kVerifier, tmp, {"--trajectories", "2", "--set", "simulation.duration_s=4.1667", "--out", out});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_TRUE(matches(r.out, "^VIOLATED: .*switch_delta_v")) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(read_text(tmp / "v/report.json"));
+  EXPECT_EQ(j["verdict"], "VIOLATED");
+  EXPECT_EQ(j["trajectories"].size(), 3u);
+  EXPECT_TRUE(j["tolerances"].contains("absolute_J"));
+  EXPECT_EQ(j["scenario"]["controller"]["gamma"], 10);
+  const std::string csv = read_text(tmp / "v/switches.csv");
+  EXPECT_TRUE(matches(csv, "^trajectory,t,sigma_from,sigma_to,V_minus,V_impact,V_plus,dV,dV_impact,dV_reference"));
+  // Each counterexample replays with simulate (exit 0) and verifier (same verdict).
+  for (const auto& [check, info] : j["counterexamples"].items()) {
+    const std::string file = (tmp / "v" / info["file"].get<std::string>()).string();
+    ASSERT_TRUE(fs::exists(file)) << file;
+    const CliResult s = run_command(SWITCHTUNE_SIMULATE_EXE, tmp, {file, "--quiet", "--out", (tmp / ("s-" + check)).string()});
+    EXPECT_EQ(s.rc, 0) << check << ": " << s.err;
+    const CliResult v = run_command(kVerifier, tmp, {"--scenario", file, "--trajectories", "0", "--quiet", "--out", (tmp / ("r-" + check)).string()});
+    EXPECT_EQ(v.rc, 1) << check << ": " << v.out << v.err;
+    const nlohmann::json jr = nlohmann::json::parse(read_text(tmp / ("r-" + check) / "report.json"));
+    EXPECT_TRUE(std::find(jr["violated_checks"].begin(), jr["violated_checks"].end(), check) != jr["violated_checks"].end())
+        << check << " does not replay";
+  }
+}
+
+TEST(VerifierCliTest, VerifiedCaseExitsZero) {
+  TempDir tmp;
+  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", 10, 0.05, 30, 1, {20, 20}, "must-pass case"));
+  const CliResult r = run_command(kVerifier, tmp,
+                                  {"--scenario", kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--gains", (tmp / "g.yaml").string(),
+                                   "--trajectories", "0", "--quiet", "--out", (tmp / "v").string()});
+  EXPECT_EQ(r.rc, 0) << r.out << r.err;
+  EXPECT_TRUE(matches(r.out, "^VERIFIED")) << r.out;
+}
+
+struct VerifierBadCase {
+  const char* name;
+  std::vector<std::string> args;  // "{tmp}" is replaced by the temp folder
+  const char* file_content;       // written to {tmp}/g.yaml if not null
+  const char* error_regex;
+};
+
+class VerifierBadInputTest : public testing::TestWithParam<VerifierBadCase> {};
+
+TEST_P(VerifierBadInputTest, ExitCode2ClearMessageNoOutput) {
+  const VerifierBadCase& c = GetParam();
+  TempDir tmp;
+  if (c.file_content) write_text(tmp / "g.yaml", c.file_content);
+  std::vector<std::string> args;
+  for (std::string a : c.args) {
+    const auto p = a.find("{tmp}");
+    if (p != std::string::npos) a.replace(p, 5, tmp.path().string());
+    args.push_back(a);
+  }
+  args.push_back("--out");
+  args.push_back((tmp / "out").string());
+  const CliResult r = run_command(kVerifier, tmp, args);
+  EXPECT_EQ(r.rc, 2) << r.out << r.err;
+  EXPECT_TRUE(matches(r.err, c.error_regex)) << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "out")) << "bad input must not write results";
+}
+
+const VerifierBadCase kVerifierBad[] = {
+    {"missing_gains_file", {"--gains", "{tmp}/nope.yaml"}, nullptr, "^error: .*nope\\.yaml: cannot open the gains file"},
+    {"garbled_gains_file", {"--gains", "{tmp}/g.yaml"}, "controller: [gamma: 1\n", "^error: .*g\\.yaml: line [0-9]+, column [0-9]+: malformed YAML"},
+    {"gains_unknown_field", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gama: 3\n", "^error: .*g\\.yaml: controller\\.gama: unknown field"},
+    {"gains_bad_value", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gamma: -1\n", "^error: .*g\\.yaml: controller\\.gamma: -1: must be > 0"},
+    {"unknown_controller_type", {"--gains", "{tmp}/g.yaml"}, "controller:\n  type: pid\n",
+     "^error: .*g\\.yaml: controller\\.type: pid: unknown value; choose one of"},
+    {"negative_tolerance", {"--tol", "-1"}, nullptr, "^error: --tol: -1: must be >= 0"},
+    {"negative_trajectories", {"--trajectories", "-3"}, nullptr, "^error: --trajectories: -3: must be >= 0"},
+    {"bound_wrong_size", {"--bound", "1,2,3"}, nullptr, "^error: --bound: needs 2 entries"},
+};
+
+INSTANTIATE_TEST_SUITE_P(VerifierCliTest, VerifierBadInputTest, testing::ValuesIn(kVerifierBad),
+                         [](const testing::TestParamInfo<VerifierBadCase>& i) { return std::string(i.param.name); });
+
+}  // namespace
