@@ -49,7 +49,41 @@ void check(int flag, const char* what) {
   if (flag < 0) throw std::runtime_error(std::string("SUNDIALS setup failed in ") + what + " (flag " + std::to_string(flag) + ")");
 }
 
+// The common part of both SUNDIALS integrators; the subclasses supply the
+// package-specific calls.
 class SundialsBase : public FlowIntegrator {
+ public:
+  void reset(double t, const Vec& y) final {
+    load(y);
+    count_steps(num_steps());
+    check(reinit(t), "re-initialisation");
+    last_nst_ = num_steps();
+  }
+  AdvanceResult advance(double t_stop, Vec& y) final {
+    AdvanceResult r;
+    sunrealtype t = 0;
+    const int flag = evolve(t_stop, &t);
+    count_steps(num_steps());
+    r.t = t;
+    store(y);
+    if (flag >= 0 && flag != root_return() && t < t_stop - 1e-12 * std::max(1.0, std::abs(t_stop))) {
+      // "Success" short of the stop time: the step size underflowed (t + h == t).
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = "no progress (step size underflow)" + (last_message_.empty() ? std::string() : "; " + last_message_);
+    } else if (flag == root_return()) {
+      r.status = AdvanceStatus::root;
+      root_info(r.roots);
+    } else if (flag < 0) {
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = flag_name(flag);
+      if (!last_message_.empty()) r.flag_name += "; " + last_message_;
+    }
+    return r;
+  }
+  long steps() final { return steps_; }
+
  protected:
   SundialsBase(int n, FlowContext* ctx) : n_(n), ctx_(ctx) {
     check(SUNContext_Create(nullptr, &sunctx_), "SUNContext_Create");
@@ -61,6 +95,13 @@ class SundialsBase : public FlowIntegrator {
     if (y_) N_VDestroy(y_);
     if (sunctx_) SUNContext_Free(&sunctx_);
   }
+  virtual long num_steps() = 0;
+  virtual int reinit(double t) = 0;                  ///< restart at (t, y_)
+  virtual int evolve(double t_stop, sunrealtype* t) = 0;  ///< integrate into y_ up to t_stop or a root
+  virtual void root_info(int* roots) = 0;
+  virtual std::string flag_name(int flag) = 0;
+  virtual int root_return() const = 0;
+
   void load(const Vec& y) {
     double* p = N_VGetArrayPointer(y_);
     for (int i = 0; i < 2 * n_; ++i) p[i] = y[i];
@@ -104,44 +145,21 @@ class CvodeIntegrator final : public SundialsBase {
     if (mem_) CVodeFree(&mem_);
     if (nls_) SUNNonlinSolFree(nls_);
   }
-  void reset(double t, const Vec& y) override {
-    load(y);
-    long nst = 0;
-    CVodeGetNumSteps(mem_, &nst);
-    count_steps(nst);
-    check(CVodeReInit(mem_, t, y_), "CVodeReInit");
-    CVodeGetNumSteps(mem_, &nst);
-    last_nst_ = nst;
-  }
-  AdvanceResult advance(double t_stop, Vec& y) override {
-    AdvanceResult r;
-    CVodeSetStopTime(mem_, t_stop);
-    sunrealtype t = 0;
-    const int flag = CVode(mem_, t_stop, y_, &t, CV_NORMAL);
-    long nst = 0;
-    CVodeGetNumSteps(mem_, &nst);
-    count_steps(nst);
-    r.t = t;
-    store(y);
-    if (flag >= 0 && flag != CV_ROOT_RETURN && t < t_stop - 1e-12 * std::max(1.0, std::abs(t_stop))) {
-      // CVODE returned "success" short of the stop time: the step size underflowed (t + h == t).
-      r.status = AdvanceStatus::failure;
-      r.flag = flag;
-      r.flag_name = "no progress (step size underflow)" + (last_message_.empty() ? std::string() : "; " + last_message_);
-    } else if (flag == CV_ROOT_RETURN) {
-      r.status = AdvanceStatus::root;
-      CVodeGetRootInfo(mem_, r.roots);
-    } else if (flag < 0) {
-      r.status = AdvanceStatus::failure;
-      r.flag = flag;
-      r.flag_name = CVodeGetReturnFlagName(flag);
-      if (!last_message_.empty()) r.flag_name += "; " + last_message_;
-    }
-    return r;
-  }
-  long steps() override { return steps_; }
 
  private:
+  long num_steps() override {
+    long nst = 0;
+    CVodeGetNumSteps(mem_, &nst);
+    return nst;
+  }
+  int reinit(double t) override { return CVodeReInit(mem_, t, y_); }
+  int evolve(double t_stop, sunrealtype* t) override {
+    CVodeSetStopTime(mem_, t_stop);  // SUNDIALS 6 disables the stop time once reached
+    return CVode(mem_, t_stop, y_, t, CV_NORMAL);
+  }
+  void root_info(int* roots) override { CVodeGetRootInfo(mem_, roots); }
+  std::string flag_name(int flag) override { return CVodeGetReturnFlagName(flag); }
+  int root_return() const override { return CV_ROOT_RETURN; }
   void* mem_ = nullptr;
   SUNNonlinearSolver nls_ = nullptr;
 };
@@ -163,43 +181,23 @@ class ErkIntegrator final : public SundialsBase {
   ~ErkIntegrator() override {
     if (mem_) ERKStepFree(&mem_);
   }
-  void reset(double t, const Vec& y) override {
-    load(y);
-    long nst = 0;
-    ERKStepGetNumSteps(mem_, &nst);
-    count_steps(nst);
-    check(ERKStepReset(mem_, t, y_), "ERKStepReset");
-    ERKStepGetNumSteps(mem_, &nst);
-    last_nst_ = nst;
-  }
-  AdvanceResult advance(double t_stop, Vec& y) override {
-    AdvanceResult r;
-    ERKStepSetStopTime(mem_, t_stop);
-    sunrealtype t = 0;
-    const int flag = ERKStepEvolve(mem_, t_stop, y_, &t, ARK_NORMAL);
-    long nst = 0;
-    ERKStepGetNumSteps(mem_, &nst);
-    count_steps(nst);
-    r.t = t;
-    store(y);
-    if (flag >= 0 && flag != ARK_ROOT_RETURN && t < t_stop - 1e-12 * std::max(1.0, std::abs(t_stop))) {
-      r.status = AdvanceStatus::failure;
-      r.flag = flag;
-      r.flag_name = "no progress (step size underflow)" + (last_message_.empty() ? std::string() : "; " + last_message_);
-    } else if (flag == ARK_ROOT_RETURN) {
-      r.status = AdvanceStatus::root;
-      ERKStepGetRootInfo(mem_, r.roots);
-    } else if (flag < 0) {
-      r.status = AdvanceStatus::failure;
-      r.flag = flag;
-      r.flag_name = ERKStepGetReturnFlagName(flag);
-      if (!last_message_.empty()) r.flag_name += "; " + last_message_;
-    }
-    return r;
-  }
-  long steps() override { return steps_; }
 
  private:
+  long num_steps() override {
+    long nst = 0;
+    ERKStepGetNumSteps(mem_, &nst);
+    return nst;
+  }
+  // ERKStepReset keeps the options and forces a fresh RHS evaluation (the
+  // method is FSAL: without it the first stage would reuse the old torque).
+  int reinit(double t) override { return ERKStepReset(mem_, t, y_); }
+  int evolve(double t_stop, sunrealtype* t) override {
+    ERKStepSetStopTime(mem_, t_stop);
+    return ERKStepEvolve(mem_, t_stop, y_, t, ARK_NORMAL);
+  }
+  void root_info(int* roots) override { ERKStepGetRootInfo(mem_, roots); }
+  std::string flag_name(int flag) override { return ERKStepGetReturnFlagName(flag); }
+  int root_return() const override { return ARK_ROOT_RETURN; }
   void* mem_ = nullptr;
 };
 

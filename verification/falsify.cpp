@@ -32,6 +32,7 @@ struct Problem {
   int n;
   bool vary_noise;
   long evals = 0;
+  long budget = 0;
   int failures = 0;
   double best = -1.0;
   std::vector<double> best_x;
@@ -100,6 +101,9 @@ struct Problem {
 
 double objective(unsigned, const double* x, double*, void* data) {
   auto* p = static_cast<Problem*>(data);
+  // The budget is the number of simulations, whatever the algorithm's own
+  // bookkeeping (CRS2 may evaluate past maxeval while seeding its population).
+  if (p->evals >= p->budget) throw nlopt::forced_stop();
   return p->eval(std::vector<double>(x, x + p->dim()));
 }
 
@@ -111,7 +115,7 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
   if (!fopt.IsValid(&why) || !vopt.IsValid(&why)) throw InputError(why);
   Scenario sc = sc_in;
   sc.simulation.integrator.kind = IntegratorKind::accurate;
-  Problem pb{&sc, &vopt, &fopt, build_system(sc), 0, sc.sensors.noise_std_rad > 0.0, 0, 0, -1.0, {}, {}};
+  Problem pb{&sc, &vopt, &fopt, build_system(sc), 0, sc.sensors.noise_std_rad > 0.0, 0, fopt.evaluations, 0, -1.0, {}, {}};
   pb.n = pb.sys.plant.dof();
   const unsigned dim = static_cast<unsigned>(pb.dim());
   FalsifyResult res;
@@ -139,21 +143,26 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
     double f = 0.0;
     const nlopt::result rg = g.optimize(x, f);
     res.termination = "global: " + std::to_string(static_cast<int>(rg));
+  } catch (const nlopt::forced_stop&) {
+    res.termination = "global: budget used";
   } catch (const std::exception& e) {
     res.termination = std::string("global stopped: ") + e.what();
   }
-  if (local_budget >= static_cast<int>(dim) + 2 && !pb.best_x.empty() && pb.best < kFailureScore) {
+  const long remaining = pb.budget - pb.evals;
+  if (remaining >= static_cast<long>(dim) + 2 && local_budget > 0 && !pb.best_x.empty() && pb.best < kFailureScore) {
     try {
       nlopt::opt l(nlopt::LN_BOBYQA, dim);
       l.set_lower_bounds(std::vector<double>(dim, 0.0));
       l.set_upper_bounds(std::vector<double>(dim, 1.0));
       l.set_max_objective(objective, &pb);
-      l.set_maxeval(local_budget);
+      l.set_maxeval(static_cast<int>(remaining));
       l.set_initial_step(0.05);
       std::vector<double> x = pb.best_x;
       double f = 0.0;
       const nlopt::result rl = l.optimize(x, f);
       res.termination += ", local: " + std::to_string(static_cast<int>(rl));
+    } catch (const nlopt::forced_stop&) {
+      res.termination += ", local: budget used";
     } catch (const std::exception& e) {
       res.termination += std::string(", local stopped: ") + e.what();
     }
