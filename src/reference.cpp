@@ -193,6 +193,7 @@ TaskReference Reference::task_left(double t) const {
 JointReference Reference::to_joint(const TaskReference& tr) const {
   JointReference jr;
   jr.leg = tr.leg;
+  jr.p = tr.p;
   if (!inverse_kinematics(arm_, tr.p, p_.elbow, jr.q))
     throw InputError("reference: point " + fmt_point(tr.p) + " out of reach");  // excluded by the constructor
   // J and Jdot dq of the 2-link arm from one sin/cos per joint.

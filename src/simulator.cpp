@@ -204,7 +204,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
     smp.f = ca.f;
     for (int r = 0; r < ca.lambda.size(); ++r) smp.lambda[r] = ca.lambda[r];
     smp.p = arm.end_effector(q);
-    smp.pd = sys.reference.task(tk).p;
+    smp.pd = ref.p;
     smp.phi = max_abs_phi(guide, mode, smp.p);
     tr.samples.push_back(smp);
     if (k == K) break;

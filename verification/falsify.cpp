@@ -95,6 +95,7 @@ struct Problem {
       best_x = x;
       best_report = r;
     }
+    if (fopt->progress) fopt->progress(evals, budget, best);
     return score;
   }
 };

@@ -86,6 +86,11 @@ int main(int argc, char** argv) {
   if (!bound.empty()) vo.bound = bound;
   fo.evaluations = falsify_evals;
   fo.seed = vo.seed;
+  if (!quiet)
+    fo.progress = [](long done, long budget, double worst) {
+      if (done == budget || done % std::max(1L, budget / 10) == 0)
+        std::fprintf(stderr, "falsify: %ld/%ld simulations, worst violation so far %.4g J\n", done, budget, worst);
+    };
   Scenario sc;
   std::string gains_source = "scenario";
   try {
@@ -108,6 +113,9 @@ int main(int argc, char** argv) {
   }
   if (out_dir.empty()) out_dir = "results/" + sc.name + "/verification";
   VerificationReport rep;
+  if (!quiet)
+    std::fprintf(stderr, "verifier: %d trajectories of %s (accurate integrator, %s threads)...\n", vo.trajectories + 1,
+                 sc.name.c_str(), vo.threads ? std::to_string(vo.threads).c_str() : "all");
   try {
     rep = verify(sc, vo);
   } catch (const InputError& e) {

@@ -8,6 +8,7 @@
 /// largest Vdot excess, largest rise along the switching sequence).
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "switchtune/verification/verifier.hpp"
@@ -19,6 +20,8 @@ struct FalsifyOptions {
   std::uint64_t seed = 1;      ///< NLopt's random seed (CRS2 is randomised): same seed, same search
   double mismatch = 0.0;       ///< plant masses scaled by (1 + d), |d| <= mismatch; the controller keeps the nominal model
   double local_share = 0.3;    ///< share of the budget for the local refinement
+  /// Called after every simulation with (done, budget, worst score so far); may be empty.
+  std::function<void(long, long, double)> progress;
   bool IsValid(std::string* why) const;
 };
 
