@@ -16,9 +16,10 @@ double peak_rss_mib() {
   return ru.ru_maxrss / 1024.0;  // Linux: KiB
 }
 
-void run_cycle(benchmark::State& state, const char* integrator) {
+void run_cycle(benchmark::State& state, const char* integrator, int fast_order = 3) {
   const Scenario sc = load_default_scenario({std::string("simulation.integrator=") + integrator,
-                                              "simulation.duration_s=4.1667", "simulation.rtol=1e-10"});
+                                              "simulation.duration_s=4.1667", "simulation.rtol=1e-10",
+                                              "simulation.fast_order=" + std::to_string(fast_order)});
   const SystemModel sys = build_system(sc);
   const InitialState init = initial_state(sc);
   SimulationStats stats;
@@ -36,7 +37,9 @@ void run_cycle(benchmark::State& state, const char* integrator) {
 
 static void BM_PaperCycleFast(benchmark::State& s) { run_cycle(s, "fast"); }
 static void BM_PaperCycleAccurate(benchmark::State& s) { run_cycle(s, "accurate"); }
+static void BM_PaperCycleFastOrder2(benchmark::State& s) { run_cycle(s, "fast", 2); }
 BENCHMARK(BM_PaperCycleFast)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_PaperCycleFastOrder2)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_PaperCycleAccurate)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
 BENCHMARK_MAIN();
