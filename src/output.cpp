@@ -15,8 +15,7 @@ void put(std::ostringstream& os, double v) {
   os << buf;
 }
 
-template <class F>
-void cols(std::ostringstream& os, const char* name, int n, F&&) {
+void cols(std::ostringstream& os, const char* name, int n) {
   for (int i = 1; i <= n; ++i) os << ',' << name << i;
 }
 
@@ -27,7 +26,7 @@ std::string trace_csv(const Trace& tr) {
   std::ostringstream os;
   os << "t,sigma";
   const char* names[] = {"q", "dq", "qd", "dqd", "ddqd", "e", "s", "se", "Bhat", "tau", "f", "qm", "dqm", "sem"};
-  for (const char* nm : names) cols(os, nm, n, 0);
+  for (const char* nm : names) cols(os, nm, n);
   os << ",lambda,lambda2,x,y,xd,yd,phi,V\n";
   for (const Sample& s : tr.samples) {
     put(os, s.t);

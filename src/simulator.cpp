@@ -315,7 +315,6 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
       break;
     }
     if (failed) break;
-    (void)t;
   }
   res.stats.steps = integ->steps();
   res.stats.rhs_evals = ctx.rhs_evals;

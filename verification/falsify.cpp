@@ -42,20 +42,9 @@ struct Problem {
 
   // x in [0,1]^dim -> scenario + initial condition.
   bool decode(const std::vector<double>& x, Scenario& out, InitialCondition& ic, double& mass_scale, std::uint64_t& seed) const {
-    const int seg = sc->initial_sigma - 1;
-    const Vec2 p0 = sys.reference.task(0.0).p;
-    const Vec2 t = sys.guide.tangent(seg);
-    const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
     const double du = vopt->box_position_m * (2.0 * x[0] - 1.0);
     const double v = vopt->box_velocity_m_per_s * (2.0 * x[1] - 1.0);
-    Vec q;
-    if (!Reference::inverse_kinematics(sys.plant, base + du * t, sc->reference.elbow, q)) return false;
-    const Eigen::Matrix2d j2 = sys.plant.jacobian(q);
-    const Vec dq = j2.inverse() * (v * t);
-    ic.q_rad.assign(q.data(), q.data() + n);
-    ic.dq_rad_per_s.assign(dq.data(), dq.data() + n);
-    ic.bhat0.resize(n);
-    for (int i = 0; i < n; ++i) ic.bhat0[i] = sc->controller.mb[i] * x[2 + i];
+    if (!initial_condition_in_box(*sc, sys, du, v, std::vector<double>(x.begin() + 2, x.begin() + 2 + n), ic)) return false;
     int k = 2 + n;
     out = with_initial(*sc, ic);
     mass_scale = 1.0;
@@ -124,12 +113,7 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
   res.local_algorithm = "LN_BOBYQA";
   // The nominal trajectory as the starting point and the reference score.
   std::vector<double> x0(dim, 0.5);
-  {
-    const Vec2 p0 = pb.sys.reference.task(0.0).p;
-    (void)p0;
-    for (int i = 0; i < pb.n; ++i)
-      x0[2 + i] = sc.controller.mb[i] > 0 ? sc.controller.bhat0[i] / sc.controller.mb[i] : 0.0;
-  }
+  for (int i = 0; i < pb.n; ++i) x0[2 + i] = sc.controller.mb[i] > 0 ? sc.controller.bhat0[i] / sc.controller.mb[i] : 0.0;
   res.score_nominal = pb.eval(x0);
   const int global_budget = std::max(1, static_cast<int>(std::lround((fopt.evaluations - 1) * (1.0 - fopt.local_share))));
   const int local_budget = fopt.evaluations - 1 - global_budget;

@@ -60,6 +60,25 @@ double damped_square(const Sample& s, ControllerType type) {
 
 }  // namespace
 
+bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double du, double v,
+                              const std::vector<double>& bhat_share, InitialCondition& out) {
+  const int n = sys.plant.dof();
+  const int seg = sc.initial_sigma - 1;
+  const Vec2 p0 = sys.reference.task(0.0).p;
+  const Vec2 t = sys.guide.tangent(seg);
+  // The reference start projected onto the segment, so that the draws are on the constraint.
+  const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
+  Vec q;
+  if (!Reference::inverse_kinematics(sys.plant, base + du * t, sc.reference.elbow, q)) return false;
+  const Eigen::Matrix2d j2 = sys.plant.jacobian(q);
+  const Vec dq = j2.inverse() * (v * t);  // tangent to the constraint
+  out.q_rad = to_std(q);
+  out.dq_rad_per_s = to_std(dq);
+  out.bhat0.resize(n);
+  for (int i = 0; i < n; ++i) out.bhat0[i] = sc.controller.mb[i] * bhat_share[i];
+  return true;
+}
+
 std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const VerifierOptions& opt) {
   const SystemModel sys = build_system(sc);
   const InitialState nominal = initial_state(sc);
@@ -71,30 +90,17 @@ std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const 
   ic0.dq_rad_per_s = to_std(nominal.dq.size() ? nominal.dq : Vec(Vec::Zero(n)));
   ic0.bhat0 = sc.controller.bhat0;
   out.push_back(ic0);
-  // Box around the reference start, consistent with the start segment.
-  const int seg = sc.initial_sigma - 1;
-  const Vec2 p0 = sys.reference.task(0.0).p;
-  const Vec2 t = sys.guide.tangent(seg);
-  // Project the start point onto the segment so that the draws are on the constraint.
-  const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
   std::mt19937_64 rng(opt.seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
   for (int k = 0; k < opt.trajectories; ++k) {
     const double du = opt.box_position_m * u(rng);
     const double v = opt.box_velocity_m_per_s * u(rng);
+    std::vector<double> share(n);
+    for (int i = 0; i < n; ++i) share[i] = u01(rng);
     InitialCondition ic;
-    const Vec2 p = base + du * t;
-    Vec q;
-    if (!Reference::inverse_kinematics(sys.plant, p, sc.reference.elbow, q))
-      throw InputError("verifier: initial-state box: point (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) +
-                       ") out of reach; reduce --box-position");
-    const Jac jac = sys.plant.jacobian(q);
-    const Eigen::Matrix2d j2 = jac;
-    const Vec dq = j2.inverse() * (v * t);
-    ic.q_rad = to_std(q);
-    ic.dq_rad_per_s = to_std(dq);
-    ic.bhat0.resize(n);
-    for (int i = 0; i < n; ++i) ic.bhat0[i] = sc.controller.mb[i] * u01(rng);
+    if (!initial_condition_in_box(sc, sys, du, v, share, ic))
+      throw InputError("verifier: initial-state box: an offset of " + std::to_string(du) +
+                       " m along the start segment is out of reach; reduce --box-position");
     out.push_back(ic);
   }
   return out;

@@ -104,6 +104,12 @@ struct VerificationReport {
   int failed_trajectory = -1;
 };
 
+/// The initial condition at a point of the verifier's box: end effector offset
+/// `du` [m] along the start segment from the reference start, speed `v` [m/s]
+/// along it, Bhat_i(0) = bhat_share_i * MB_i. @returns false if out of reach.
+bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double du, double v,
+                              const std::vector<double>& bhat_share, InitialCondition& out);
+
 /// Initial conditions: [0] nominal (the scenario's own), then `n` seeded draws
 /// from the box (positions on the start segment, velocities tangent to it,
 /// Bhat(0) uniform in [0, MB]). @throws InputError if a draw is out of reach.
