@@ -323,6 +323,17 @@ TEST(VerifierCliTest, VerifiedCaseExitsZero) {
   EXPECT_TRUE(matches(r.out, "^VERIFIED")) << r.out;
 }
 
+TEST(VerifierCliTest, SimulationFailureExitsThreeAndSaysWhere) {
+  TempDir tmp;
+  const CliResult r = run_command(kVerifier, tmp, {"--set", "controller.kd=1e300", "--set", "simulation.duration_s=0.01",
+                                                   "--trajectories", "1", "--quiet", "--out", (tmp / "v").string()});
+  EXPECT_EQ(r.rc, 3) << r.out << r.err;
+  EXPECT_TRUE(matches(r.err, "error: trajectory 0 failed: integrator failure at t = [0-9.e-]+ s: SUNDIALS flag")) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(read_text(tmp / "v/report.json"));
+  EXPECT_EQ(j["trajectories"][0]["status"], "integrator_failure");
+  EXPECT_TRUE(matches(j["trajectories"][0]["message"].get<std::string>(), "at t = .* SUNDIALS flag"));
+}
+
 struct VerifierBadCase {
   const char* name;
   std::vector<std::string> args;  // "{tmp}" is replaced by the temp folder

@@ -153,7 +153,7 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
     for (const TrajectoryReport& t : r.trajectories)
       if (t.index > 0 && t.violation_score() > 0) ++bad;
     os << "(" << r.trajectories.size() - 1 << " perturbed trajectories, " << bad
-       << " with some rise of V; --all prints each; report.json has all)\n";
+       << " with some rise of V; without --brief each is printed; report.json has all)\n";
   }
   const AssumptionReport& a = r.assumptions;
   os << "\nassumptions:\n";

@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
   FalsifyOptions fo;
   int falsify_evals = 0;
   std::vector<double> bound;
-  bool all = false, quiet = false;
+  bool quiet = false;
   app.add_option("--scenario", scenario_path, "Scenario YAML (default: the embedded paper scenario)");
   app.add_option("--gains", gains_path, "Gains YAML (controller: {type, gamma, epsilon, kd, eta, mb}, source: ...)");
   app.add_option("--set", sets, "Override a scenario field (after the gains file): --set controller.gamma=20");
@@ -75,7 +75,8 @@ int main(int argc, char** argv) {
   app.add_option("--box-velocity", vo.box_velocity_m_per_s, "Initial-state box: +/- speed along the start segment [m/s]")->default_val(0.05);
   app.add_option("--threads", vo.threads, "Worker threads (0 = all cores); results do not depend on it")->default_val(0);
   app.add_option("--out", out_dir, "Output folder (default results/<scenario name>/verification)");
-  app.add_flag("--all", all, "Print every trajectory's table, not just the nominal one");
+  bool brief = false;
+  app.add_flag("--brief", brief, "Print only the nominal trajectory's table (report.json has all)");
   app.add_flag("--quiet", quiet, "Print only the verdict line");
   try {
     app.parse(argc, argv);
@@ -179,7 +180,7 @@ int main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
   }
-  const std::string text = report_text(sc, rep, all);
+  const std::string text = report_text(sc, rep, !brief);
   if (quiet) std::cout << text.substr(0, text.find('\n')) << "\n";
   else std::cout << text << falsify_text << "wrote " << out_dir << "/{report.json,switches.csv"
                  << (files.size() > 2 ? ",counterexample-*.yaml" : "") << "}\n";
