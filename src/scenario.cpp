@@ -363,11 +363,18 @@ SystemModel build_system(const Scenario& sc) {
     SensorModel sensors(sc.sensors);
     return SystemModel{arm, guide, ref, law, sensors};
   } catch (const InputError& e) {
-    const std::string msg = e.what();
-    std::string field = msg.substr(0, msg.find(':'));
-    field = field.substr(0, field.find('['));
-    throw InputError(Reader::label_of(field, sc.overridden_fields, sc.source) + ": " + msg);
+    throw InputError(with_source(sc, e.what()));
   }
+}
+
+std::string source_of(const Scenario& sc, const std::string& field) {
+  return Reader::label_of(field, sc.overridden_fields, sc.source);
+}
+
+std::string with_source(const Scenario& sc, const std::string& msg) {
+  std::string field = msg.substr(0, msg.find(':'));
+  field = field.substr(0, field.find('['));
+  return source_of(sc, field) + ": " + msg;
 }
 
 InitialState initial_state(const Scenario& sc) {

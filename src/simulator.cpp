@@ -95,6 +95,25 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
   if (init.mode.segment < 0 || init.mode.segment >= guide.segment_count() ||
       (init.mode.corner && init.mode.segment + 1 >= guide.segment_count()))
     throw InputError("initial.sigma: " + std::to_string(init.mode.sigma()) + ": no such contact mode");
+  // The initial state must be consistent with the active constraint(s).
+  {
+    const Vec2 p0 = arm.end_effector(q0);
+    const double phi0 = max_abs_phi(guide, init.mode, p0);
+    if (phi0 > 1e-6) {
+      std::ostringstream s;
+      s << "initial.q_rad: " << vec_str(q0) << ": puts the end effector at (" << p0.x() << ", " << p0.y() << "), "
+        << phi0 << " m off the constraint of sigma = " << init.mode.sigma() << " (at most 1e-6 m)";
+      throw InputError(s.str());
+    }
+    const double v0 = (constraint_rows(arm, guide, init.mode, q0) * dq0).cwiseAbs().maxCoeff();
+    const double speed = (arm.jacobian(q0) * dq0).norm();
+    if (v0 > 1e-6 + 1e-9 * speed) {
+      std::ostringstream s;
+      s << "initial.dq_rad_per_s: " << vec_str(dq0) << ": moves the end effector off the constraint of sigma = "
+        << init.mode.sigma() << " at " << v0 << " m/s (at most 1e-6 m/s + 1e-9 of the speed; give a velocity tangent to it)";
+      throw InputError(s.str());
+    }
+  }
   y << q0, dq0;
   Mode mode = init.mode;
   Vec bhat = sys.law.initial_bound();

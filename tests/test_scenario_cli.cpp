@@ -292,6 +292,8 @@ TEST(CliTest, BadOverridesAndArgumentsGiveExitCode2) {
       {{"--set", "simulation.control_rate_hz=0"}, "^error: --set: simulation\\.control_rate_hz: 0: must be > 0$"},
       {{"--set", "environment.restitution=1.5"}, "^error: --set: environment\\.restitution: 1\\.5: must be in \\[0, 1\\]$"},
       {{"--set", "simulation.rtol=1e-30"}, "^error: --set: simulation\\.rtol: 1e-30: must be in \\[1e-14, 1\\)$"},
+      {{"--set", "initial.q_rad=[0.5,0.5]"}, "^error: --set: initial\\.q_rad: \\(0\\.5, 0\\.5\\): puts the end effector at .* m off the constraint of sigma = 1"},
+      {{"--set", "initial.dq_rad_per_s=[1,0]"}, "^error: --set: initial\\.dq_rad_per_s: \\(1, 0\\): moves the end effector off the constraint"},
       {{"--set", "controller.type=pid"}, "^error: --set: controller\\.type: pid: unknown value"},
       {{(tmp / "missing.yaml").string()}, "missing\\.yaml: cannot open the scenario file"},
       {{"--bogus-option"}, "bogus-option"},
@@ -467,10 +469,11 @@ TEST_P(CliSimulationFailureTest, ExitCode3WithTimeAndNoFiles) {
 
 const FailCase kFailCases[] = {
     // kd s overflows to inf at the first sample: the torque is not finite.
-    {"infinite_torque", {"controller.kd=1e308", "initial.dq_rad_per_s=[100, 100]"},
+    // (Initial velocities tangent to the guide at the paper's start: J^-1 (v, 0).)
+    {"infinite_torque", {"controller.kd=1e308", "initial.dq_rad_per_s=[93.86354481796214, 62.99920028007711]"},
      "^error: .*simulation failed \\(nan_state\\): .*at t = 0(\\.0*)? s"},
     // C(q, dq) dq overflows in the first right-hand side evaluation.
-    {"overflowing_velocity", {"initial.dq_rad_per_s=[1e200, 0]"},
+    {"overflowing_velocity", {"initial.dq_rad_per_s=[9.386354481796214e199, 6.299920028007711e199]"},
      "^error: .*simulation failed \\(integrator_failure\\): .*at t = 0 s"},
     // tau ~ 1e300 N m: the accelerations overflow within the first step.
     {"absurd_gain_fast", {"controller.kd=1e300", "simulation.integrator=fast"},
@@ -478,6 +481,9 @@ const FailCase kFailCases[] = {
     // A tiny absolute tolerance is valid input; with atol = 1e-300 and rtol at its
     // lower limit CVODE still integrates, so tolerances below round-off are
     // rejected as bad input instead (simulation.rtol in [1e-14, 1), see CliBadInput).
+    // Stretched arm on the guide (x = 1.6 on y = 1.2): J is singular at the start.
+    {"singular_start", {"initial.q_rad=[0.927295218,0.927295218]"},
+     "^error: .*simulation failed \\(singular_configuration\\): singular configuration reached at t = 0"},
     // Same with CVODE: its step size underflows to h = 0 and the state cannot advance.
     {"absurd_gain_accurate", {"controller.kd=1e300"}, "^error: .*simulation failed \\((integrator_failure|nan_state)\\): .*at t = "},
 };

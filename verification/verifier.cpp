@@ -121,7 +121,12 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
   Scenario sc = with_initial(sc_in, ic);
   sc.simulation.integrator.kind = IntegratorKind::accurate;
   const SystemModel sys = build_system(sc);
-  SimulationResult res = simulate(sys, sc.simulation, initial_state(sc));
+  SimulationResult res;
+  try {
+    res = simulate(sys, sc.simulation, initial_state(sc));
+  } catch (const InputError& e) {
+    throw InputError(with_source(sc, e.what()));
+  }
   tr.status = res.status;
   tr.message = res.message;
   tr.t_fail = res.t_fail;

@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   try {
     res = simulate(sys, sc.simulation, initial_state(sc));
   } catch (const InputError& e) {
-    std::cerr << "error: " << sc.source << ": " << e.what() << "\n";
+    std::cerr << "error: " << with_source(sc, e.what()) << "\n";
     return 2;
   }
   if (!res.ok()) {

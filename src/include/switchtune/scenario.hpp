@@ -56,6 +56,12 @@ Scenario load_scenario_file(const std::string& path, const std::vector<std::stri
 /// The embedded paper scenario with overrides.
 Scenario load_default_scenario(const std::vector<std::string>& overrides = {});
 
+/// Where a field's value came from: the label of the override that set it
+/// ("--set", a gains file) or the scenario's source. For error messages.
+std::string source_of(const Scenario& sc, const std::string& field);
+/// An InputError message "field: value: rule" prefixed with the field's source.
+std::string with_source(const Scenario& sc, const std::string& message);
+
 /// Build the immutable system from a scenario. @throws InputError naming the
 /// scenario source and field (reach, singularity, ranges).
 SystemModel build_system(const Scenario& sc);
