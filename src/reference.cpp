@@ -149,7 +149,7 @@ TaskReference Reference::eval_leg(int leg_abs, double tau) const {
 std::pair<int, double> Reference::locate(double t, bool right) const {
   const double T = cycle_duration_s();
   const int n = leg_count();
-  constexpr double kSnap = 1e-9;
+  constexpr double kSnap = kSnap_s;
   if (t <= 0.0) return {0, 0.0};
   if (!closed_ && t >= T - kSnap) {
     if (right || t > T + kSnap) return {n - 1, leg_start_[n] - leg_start_[n - 1]};

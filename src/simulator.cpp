@@ -126,7 +126,13 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
   std::unique_ptr<FlowIntegrator> integ = make_integrator(opt.integrator, n, &ctx);
   SensorState sst = sys.sensors.initial_state();
 
-  const std::vector<ReferenceEvent> ref_events = sys.reference.events(K * ts);
+  // Reference vertices within Reference::kSnap_s of a sample instant are that
+  // instant (vertex times are sums of leg durations, samples are k / rate).
+  std::vector<ReferenceEvent> ref_events = sys.reference.events(K * ts);
+  for (ReferenceEvent& re : ref_events) {
+    const double tk = std::round(re.t * rate) / rate;
+    if (std::abs(re.t - tk) <= Reference::kSnap_s) re.t = tk;
+  }
   std::size_t ref_idx = 0;
   const double restitution = guide.parameters().restitution;
   const double gamma = sys.law.parameters().gamma, eps = sys.law.parameters().epsilon;
@@ -228,7 +234,8 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
     tr.samples.push_back(smp);
     if (k == K) break;
 
-    bhat = sys.law.update_bound(bhat, out, ts);  // SPEC section 4: after tau_k
+    // SPEC section 4: Bhat_k holds over [t_k, t_k+1); Bhat_k+1 takes effect at the next sample.
+    const Vec bhat_next = sys.law.update_bound(bhat, out, ts);
 
     // --- flow over [t_k, t_k+1) with tau_k held ---
     const double tnext = static_cast<double>(k + 1) / rate;
@@ -250,7 +257,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
       const Vec y_start = y;
       const double t_start = t;
       AdvanceResult r = at_stop ? AdvanceResult{AdvanceStatus::reached, stop, {0, 0}, 0, {}} : integ->advance(stop, y);
-      if (r.status == AdvanceStatus::reached && r.t > t_start && (y.array() == y_start.array()).all()) {
+      if (!at_stop && r.status == AdvanceStatus::reached && r.t > t_start && (y.array() == y_start.array()).all()) {
         // SUNDIALS can report success without moving (step-size underflow on absurd
         // accelerations). A state that should have changed and did not is a failure.
         const ConstrainedAcceleration c0 = constrained_dynamics(arm, guide, mode, y.head(n), y.tail(n), ctx.tau);
@@ -292,8 +299,10 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
           const double v_out = out_dir.dot(arm.jacobian(qe) * dqp);
           if (!(v_out > 0.0)) {
             // Pushed back into the segment it came from: held in the corner.
+            // Held in the corner by definition: plastic, whatever the restitution
+            // (on a 2-link arm both rows fix q, and e > 0 would mean dq+ = -e dq-).
             to = Mode{std::min(k0, target), true};
-            dqp = impact(arm, guide, to, qe, dqe, restitution);
+            dqp = impact(arm, guide, to, qe, dqe, 0.0);
           }
           mode = to;
         } else {
@@ -334,6 +343,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
       break;
     }
     if (failed) break;
+    bhat = bhat_next;
   }
   res.stats.steps = integ->steps();
   res.stats.rhs_evals = ctx.rhs_evals;

@@ -85,24 +85,41 @@ TEST(VerifierTest, LyapunovAtSwitchesEqualsIndependentRecomputation) {
   ASSERT_EQ(sw.size(), tr.switches.size());
   ASSERT_GE(sw.size(), 2u);
   const double ts = 1.0 / sc.simulation.control_rate_hz;
+  int grouped = 0;
   for (std::size_t k = 0; k < sw.size(); ++k) {
     const Event& e = *sw[k];
     const SwitchCheck& c = tr.switches[k];
     EXPECT_EQ(c.t, e.t);
-    // Reference before the earliest / after the latest of the grouped events.
-    const double t_first = c.t_reference >= 0 ? std::min(c.t, c.t_reference) : c.t;
-    const double t_last = c.t_reference >= 0 ? std::max(c.t, c.t_reference) : c.t;
-    EXPECT_LE(std::abs(t_last - t_first), ts);
-    const JointReference rm = sys.reference.joint_left(t_first), rp = sys.reference.joint(t_last);
-    const double vm = hand_v(sc, e.q, e.dq_minus, rm.q, rm.dq, e.bhat, b);
-    const double vi = hand_v(sc, e.q, e.dq_plus, rm.q, rm.dq, e.bhat, b);
-    const double vp = hand_v(sc, e.q, e.dq_plus, rp.q, rp.dq, e.bhat, b);
-    // Same formula, different code: agreement to round-off of V ~ 70 J.
-    EXPECT_NEAR(c.v_minus, vm, 1e-12 * std::max(1.0, vm));
-    EXPECT_NEAR(c.v_impact, vi, 1e-12 * std::max(1.0, vi));
-    EXPECT_NEAR(c.v_plus, vp, 1e-12 * std::max(1.0, vp));
-    EXPECT_NEAR(c.dv, c.dv_impact + c.dv_reference, 1e-12 * std::max(1.0, vm));
+    // Each jump at its own event's state, by hand.
+    const JointReference rs = sys.reference.joint(e.t);
+    const double vs_minus = hand_v(sc, e.q, e.dq_minus, rs.q, rs.dq, e.bhat, b);
+    const double vs_plus = hand_v(sc, e.q, e.dq_plus, rs.q, rs.dq, e.bhat, b);
+    double v_minus = vs_minus, v_plus = vs_plus, dv_ref = 0.0;
+    if (c.t_reference >= 0) {
+      ++grouped;
+      EXPECT_LE(std::abs(c.t_reference - c.t), ts);
+      const Event* r = nullptr;
+      for (const Event& x : res.trace.events)
+        if (x.kind == EventKind::reference && x.t == c.t_reference) r = &x;
+      ASSERT_NE(r, nullptr);
+      const JointReference rl = sys.reference.joint_left(r->t), rr = sys.reference.joint(r->t);
+      const double vr_minus = hand_v(sc, r->q, r->dq_minus, rl.q, rl.dq, r->bhat, b);
+      const double vr_plus = hand_v(sc, r->q, r->dq_plus, rr.q, rr.dq, r->bhat, b);
+      dv_ref = vr_plus - vr_minus;
+      v_minus = r->t < e.t ? vr_minus : vs_minus;
+      v_plus = r->t < e.t ? vs_plus : vr_plus;
+    }
+    // Same formula, different code: agreement to round-off of V ~ 150 J.
+    const double tol = 1e-12 * std::max(1.0, v_minus);
+    EXPECT_NEAR(c.v_minus, v_minus, tol);
+    EXPECT_NEAR(c.v_plus, v_plus, tol);
+    EXPECT_NEAR(c.dv_impact, vs_plus - vs_minus, tol);
+    EXPECT_NEAR(c.dv_reference, dv_ref, tol);
+    EXPECT_NEAR(c.dv, c.dv_impact + c.dv_reference + c.dv_flow, tol);
+    // The flow between the two events lasts microseconds: it changes V little.
+    EXPECT_LT(std::abs(c.dv_flow), 1e-2 * std::abs(c.dv));
   }
+  EXPECT_GE(grouped, 2) << "the paper's corner vertices belong to the switches";
 }
 
 TEST(VerifierTest, TraceVColumnEqualsIndependentRecomputation) {
@@ -222,15 +239,17 @@ TEST(VerifierTest, ResultsDoNotDependOnThreads) {
   EXPECT_EQ(switches_csv(a), switches_csv(b));
 }
 
-// A planted violation: the reference starts 0.10 m before the corner, so only
-// a narrow band of the initial-state box (start close to the corner and fast
-// towards it) reaches the corner at speed; the impact there raises V. The
-// nominal trajectory is clean.
+// A planted violation: MB = 0 (so the assumption MB >= B fails by design),
+// epsilon wide, the smoothed reference starting 0.14 m before the corner, and
+// a wide velocity box. Only a narrow band of starts (fast away from the
+// corner) makes the end effector arrive at the corner late, while the
+// reference already turns; V then rises in the last samples before the switch
+// (measured: 1 of 33 random starts). The nominal trajectory is clean.
 Scenario planted() {
   return load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
                             {"controller.epsilon=0.05", "controller.mb=[0,0]",
-                             "reference.waypoints_m=[[0.40,1.2],[0.5,1.2],[0.5,1.5],[0.5,1.2],[0.40,1.2]]",
-                             "simulation.duration_s=0.6"});
+                             "reference.waypoints_m=[[0.36,1.2],[0.5,1.2],[0.5,1.5],[0.5,1.2],[0.36,1.2]]",
+                             "simulation.duration_s=0.8"});
 }
 VerifierOptions planted_box() {
   VerifierOptions o;
@@ -245,17 +264,19 @@ TEST(VerifierTest, FalsificationFindsPlantedViolationAndReplaysIt) {
   // Random sampling mostly misses the band.
   o.trajectories = 32;
   const VerificationReport rep = verify(sc, o);
-  const double tol = o.tol_abs;
-  EXPECT_LE(rep.trajectories[0].switch_max_dv, tol) << "the nominal trajectory must be clean";
+  EXPECT_LE(rep.trajectories[0].violation_score(), 0.0) << "the nominal trajectory must be clean";
   int hits = 0;
-  for (const TrajectoryReport& t : rep.trajectories) hits += t.switch_max_dv > tol;
+  for (const TrajectoryReport& t : rep.trajectories) hits += t.violation_score() > 0.0;
+  std::cout << "[ measured ] planted band: " << hits << " of " << rep.trajectories.size() << " random starts violate\n";
   EXPECT_LE(hits, 4) << "the planted band is meant to be narrow";
   FalsifyOptions fo;
   fo.evaluations = 50;
   fo.seed = 3;
   const FalsifyResult fr = falsify(sc, o, fo);
   EXPECT_LE(fr.simulations, 50);
-  EXPECT_GT(fr.worst_score, 100 * tol) << "falsification missed the planted violation";
+  EXPECT_GT(fr.worst_score, 0.0) << "falsification missed the planted violation";
+  EXPECT_FALSE(fr.worst_report.switches.empty()) << "the violation found is at the corner passage";
+  EXPECT_LT(fr.score_nominal, 0.0);
   // Replay from the written scenario text, exactly.
   YAML::Emitter e;
   e << to_yaml(fr.worst_scenario);

@@ -4,6 +4,7 @@
 #include <nlopt.hpp>
 
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <sstream>
 
@@ -34,7 +35,7 @@ struct Problem {
   long evals = 0;
   long budget = 0;
   int failures = 0;
-  double best = -1.0;
+  double best = -std::numeric_limits<double>::infinity();
   std::vector<double> best_x;
   TrajectoryReport best_report;
 
@@ -54,8 +55,8 @@ struct Problem {
       out.controller.model_mass_scale = sc->controller.model_mass_scale / mass_scale;  // controller keeps its model
     }
     seed = sc->sensors.seed;
-    if (vary_noise) {
-      seed = static_cast<std::uint64_t>(std::floor(x[k++] * 1000.0));
+    if (vary_noise) {  // x = 0 is the scenario's own seed
+      seed = sc->sensors.seed + static_cast<std::uint64_t>(std::floor(std::min(x[k++], 0.999999) * 1000.0));
       out.sensors.seed = seed;
     }
     return true;
@@ -67,12 +68,12 @@ struct Problem {
     InitialCondition ic;
     double ms;
     std::uint64_t seed;
-    if (!decode(x, s, ic, ms, seed)) return 0.0;
+    if (!decode(x, s, ic, ms, seed)) return -kFailureScore;  // out of reach: not a candidate
     TrajectoryReport r;
     try {
       r = check_trajectory(s, ic, static_cast<int>(evals), *vopt);
     } catch (const InputError&) {
-      return 0.0;
+      return -kFailureScore;
     }
     double score = r.violation_score();
     if (r.status != SimulationStatus::ok) {
@@ -105,14 +106,15 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
   if (!fopt.IsValid(&why) || !vopt.IsValid(&why)) throw InputError(why);
   Scenario sc = sc_in;
   sc.simulation.integrator.kind = IntegratorKind::accurate;
-  Problem pb{&sc, &vopt, &fopt, build_system(sc), 0, sc.sensors.noise_std_rad > 0.0, 0, fopt.evaluations, 0, -1.0, {}, {}};
+  Problem pb{&sc, &vopt, &fopt, build_system(sc), 0, sc.sensors.noise_std_rad > 0.0, 0, fopt.evaluations, 0, -std::numeric_limits<double>::infinity(), {}, {}};
   pb.n = pb.sys.plant.dof();
   const unsigned dim = static_cast<unsigned>(pb.dim());
   FalsifyResult res;
   res.global_algorithm = "GN_CRS2_LM";
   res.local_algorithm = "LN_BOBYQA";
   // The nominal trajectory as the starting point and the reference score.
-  std::vector<double> x0(dim, 0.5);
+  std::vector<double> x0(dim, 0.5);  // the nominal start: the box centre, no mismatch, the scenario's seed
+  if (pb.vary_noise) x0[dim - 1] = 0.0;
   for (int i = 0; i < pb.n; ++i) x0[2 + i] = sc.controller.mb[i] > 0 ? sc.controller.bhat0[i] / sc.controller.mb[i] : 0.0;
   res.score_nominal = pb.eval(x0);
   const int global_budget = std::max(1, static_cast<int>(std::lround((fopt.evaluations - 1) * (1.0 - fopt.local_share))));
@@ -154,15 +156,13 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
   }
   res.simulations = pb.evals;
   res.simulation_failures = pb.failures;
-  res.worst_score = std::max(0.0, pb.best);
+  res.worst_score = pb.best;
   res.worst_report = pb.best_report;
   if (!pb.best_x.empty()) {
     pb.decode(pb.best_x, res.worst_scenario, res.worst, res.mass_scale, res.noise_seed);
     res.worst_scenario.name = sc.name + "-falsified";
     res.worst_report.initial = res.worst;
   }
-  // Excess over the tolerance at the worst point (V scale: the worst check's own V).
-  res.worst_excess = res.worst_score - vopt.tol_abs;
   res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return res;
 }

@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -63,7 +64,8 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
     for (const SwitchCheck& s : t.switches)
       sw.push_back({{"t", s.t}, {"sigma_from", s.sigma_from}, {"sigma_to", s.sigma_to}, {"v_minus", s.v_minus},
                     {"v_impact", s.v_impact}, {"v_plus", s.v_plus}, {"dv", s.dv}, {"dv_impact", s.dv_impact},
-                    {"dv_reference", s.dv_reference}, {"t_reference", s.t_reference}, {"violated", s.violated}});
+                    {"dv_reference", s.dv_reference}, {"dv_flow", s.dv_flow}, {"t_reference", s.t_reference},
+                    {"violated", s.violated}});
     tj["switches"] = sw;
     nlohmann::json rj = nlohmann::json::array();
     for (const ReferenceJumpCheck& x : t.reference_jumps)
@@ -75,6 +77,7 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
                     {"vdot_bound", {{"ok", t.vdot_ok}, {"max_excess", t.vdot_max_excess}, {"t", t.vdot_max_excess_t}}},
                     {"switch_sequence", {{"ok", t.sequence_ok}, {"max_rise", t.sequence_max_rise}, {"t", t.sequence_max_rise_t}}},
                     {"ultimate_bound", {{"ok", t.ub_ok}, {"t_enter", t.ub_t_enter}, {"held_share_settled", t.ub_held_share}}}};
+    if (std::isfinite(t.worst_excess)) tj["worst_excess_over_tolerance"] = t.worst_excess;
     if (t.status == SimulationStatus::ok) tj["metrics"] = metrics_json(t.metrics);
     trs.push_back(tj);
   }
@@ -86,12 +89,12 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
 
 std::string switches_csv(const VerificationReport& r) {
   std::ostringstream os;
-  os << "trajectory,t,sigma_from,sigma_to,V_minus,V_impact,V_plus,dV,dV_impact,dV_reference,t_reference,violated\n";
+  os << "trajectory,t,sigma_from,sigma_to,V_minus,V_impact,V_plus,dV,dV_impact,dV_reference,dV_flow,t_reference,violated\n";
   char b[512];
   for (const TrajectoryReport& t : r.trajectories)
     for (const SwitchCheck& s : t.switches) {
-      std::snprintf(b, sizeof b, "%d,%.10g,%g,%g,%.10g,%.10g,%.10g,%.6g,%.6g,%.6g,%.10g,%d\n", t.index, s.t, s.sigma_from,
-                    s.sigma_to, s.v_minus, s.v_impact, s.v_plus, s.dv, s.dv_impact, s.dv_reference, s.t_reference,
+      std::snprintf(b, sizeof b, "%d,%.10g,%g,%g,%.10g,%.10g,%.10g,%.6g,%.6g,%.6g,%.6g,%.10g,%d\n", t.index, s.t, s.sigma_from,
+                    s.sigma_to, s.v_minus, s.v_impact, s.v_plus, s.dv, s.dv_impact, s.dv_reference, s.dv_flow, s.t_reference,
                     s.violated ? 1 : 0);
       os << b;
     }
@@ -151,9 +154,9 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
   if (!all) {
     int bad = 0;
     for (const TrajectoryReport& t : r.trajectories)
-      if (t.index > 0 && t.violation_score() > 0) ++bad;
+      if (t.index > 0 && t.violation_score() > 0) ++bad;  // beyond tolerance
     os << "(" << r.trajectories.size() - 1 << " perturbed trajectories, " << bad
-       << " with some rise of V; without --brief each is printed; report.json has all)\n";
+       << " with a rise of V beyond tolerance; without --brief each is printed; report.json has all)\n";
   }
   const AssumptionReport& a = r.assumptions;
   os << "\nassumptions:\n";

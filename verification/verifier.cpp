@@ -44,10 +44,6 @@ bool VerifierOptions::IsValid(std::string* why) const {
   return false;
 }
 
-double TrajectoryReport::violation_score() const {
-  return std::max({0.0, switch_max_dv, flow_max_rise, vdot_max_excess, sequence_max_rise});
-}
-
 namespace {
 
 std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
@@ -162,21 +158,31 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
     sw.t = e.t;
     sw.sigma_from = e.from;
     sw.sigma_to = e.to;
-    double t_first = e.t, t_last = e.t;
     if (best < events.size()) {
       grouped[best] = 1;
       sw.t_reference = events[best].t;
-      t_first = std::min(e.t, events[best].t);
-      t_last = std::max(e.t, events[best].t);
     }
-    const JointReference rm = sys.reference.joint_left(t_first), rp = sys.reference.joint(t_last);
-    sw.v_minus = V(e.q, e.dq_minus, rm, e.bhat);
-    sw.v_impact = V(e.q, e.dq_plus, rm, e.bhat);
-    sw.v_plus = V(e.q, e.dq_plus, rp, e.bhat);
+    // Each jump at its own event's state; the reference is continuous at the
+    // switch instant unless a vertex falls exactly there (then left/right limits).
+    const double vs_minus = V(e.q, e.dq_minus, sys.reference.joint_left(e.t), e.bhat);
+    const double vs_plus = V(e.q, e.dq_plus, sys.reference.joint(e.t), e.bhat);
+    sw.dv_impact = vs_plus - vs_minus;
+    if (best < events.size()) {
+      const Event& r = events[best];
+      const double vr_minus = V(r.q, r.dq_minus, sys.reference.joint_left(r.t), r.bhat);
+      const double vr_plus = V(r.q, r.dq_plus, sys.reference.joint(r.t), r.bhat);
+      sw.dv_reference = vr_plus - vr_minus;
+      sw.v_minus = (r.t < e.t) ? vr_minus : vs_minus;
+      sw.v_plus = (r.t < e.t) ? vs_plus : vr_plus;
+    } else {
+      sw.v_minus = vs_minus;
+      sw.v_plus = vs_plus;
+    }
+    sw.v_impact = sw.v_minus + sw.dv_impact;
     sw.dv = sw.v_plus - sw.v_minus;
-    sw.dv_impact = sw.v_impact - sw.v_minus;
-    sw.dv_reference = sw.v_plus - sw.v_impact;
+    sw.dv_flow = sw.dv - sw.dv_impact - sw.dv_reference;
     sw.violated = sw.dv > tol(sw.v_minus);
+    tr.worst_excess = std::max(tr.worst_excess, sw.dv - tol(sw.v_minus));
     if (tr.switches.empty() || sw.dv > tr.switch_max_dv) {
       tr.switch_max_dv = sw.dv;
       tr.switch_max_dv_t = sw.t;
@@ -190,6 +196,7 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
         tr.sequence_max_rise_t = sw.t;
       }
       if (rise > tol(prev_vplus)) tr.sequence_ok = false;
+      tr.worst_excess = std::max(tr.worst_excess, rise - tol(prev_vplus));
     }
     prev_vplus = sw.v_plus;
     tr.switches.push_back(sw);
@@ -222,6 +229,7 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
       tr.flow_max_rise_t = t0;
     }
     if (dv > tol(smp[k].V)) tr.flow_ok = false;
+    tr.worst_excess = std::max(tr.worst_excess, dv - tol(smp[k].V));
     // Vdot <= -kd se'se, integrated over the sample by the trapezoidal rule.
     const double excess = dv + kd * ts * 0.5 * (damped_square(smp[k], type) + damped_square(smp[k + 1], type));
     if (excess > tr.vdot_max_excess) {
@@ -229,6 +237,7 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
       tr.vdot_max_excess_t = t0;
     }
     if (excess > tol(smp[k].V)) tr.vdot_ok = false;
+    tr.worst_excess = std::max(tr.worst_excess, excess - tol(smp[k].V));
   }
   // Ultimate bound of Theorem 3.
   tr.ub_t_enter = tr.metrics.ub_t_enter;
@@ -262,8 +271,13 @@ VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
     for (std::size_t i; (i = next.fetch_add(1)) < ics.size();) {
       try {
         rep.trajectories[i] = check_trajectory(sc, ics[i], static_cast<int>(i), opt);
-      } catch (const std::exception& e) {
+      } catch (const InputError& e) {
         errors[i] = e.what();
+      } catch (const std::exception& e) {  // e.g. a SUNDIALS set-up failure: the simulation failed
+        rep.trajectories[i].index = static_cast<int>(i);
+        rep.trajectories[i].initial = ics[i];
+        rep.trajectories[i].status = SimulationStatus::integrator_failure;
+        rep.trajectories[i].message = e.what();
       }
     }
   };

@@ -90,7 +90,7 @@ int main(int argc, char** argv) {
   if (!quiet)
     fo.progress = [](long done, long budget, double worst) {
       if (done == budget || done % std::max(1L, budget / 10) == 0)
-        std::fprintf(stderr, "falsify: %ld/%ld simulations, worst violation so far %.4g J\n", done, budget, worst);
+        std::fprintf(stderr, "falsify: %ld/%ld simulations, worst excess over tolerance so far %.4g J\n", done, budget, worst);
     };
   Scenario sc;
   std::string gains_source = "scenario";
@@ -141,8 +141,7 @@ int main(int argc, char** argv) {
   if (falsify_evals > 0) {
     try {
       const FalsifyResult fr = falsify(sc, vo, fo);
-      const double tol_at = vo.tol_abs;  // violation_score is an absolute rise of V [J]
-      const bool found = fr.worst_score > tol_at;
+      const bool found = fr.worst_score > 0.0;  // excess over the verifier's own tolerance
       j["falsification"] = {{"simulations", fr.simulations},
                             {"simulation_failures", fr.simulation_failures},
                             {"worst_score", fr.worst_score},
@@ -158,10 +157,10 @@ int main(int argc, char** argv) {
                             {"file", "falsified.yaml"}};
       files.emplace_back("falsified.yaml", replay_yaml(fr.worst_scenario, "worst case found by verifier --falsify " +
                                                                               std::to_string(falsify_evals) + " (score " +
-                                                                              std::to_string(fr.worst_score) + " J)", vo));
+                                                                              std::to_string(fr.worst_score) + " J over tolerance)", vo));
       char b[512];
       std::snprintf(b, sizeof b,
-                    "falsification: %ld simulations (%d failed), worst violation %.4g J (nominal %.4g J) -> %s; written to "
+                    "falsification: %ld simulations (%d failed), worst excess over tolerance %.4g J (nominal %.4g J) -> %s; written to "
                     "falsified.yaml\n",
                     fr.simulations, fr.simulation_failures, fr.worst_score, fr.score_nominal,
                     found ? "VIOLATION FOUND" : "no violation above tolerance");

@@ -45,6 +45,9 @@ struct ReferenceEvent {
 /// Immutable reference: time -> (p, v, a) -> (qd, dqd, ddqd).
 class Reference {
  public:
+  /// Times within this of a vertex are at the vertex [s].
+  static constexpr double kSnap_s = 1e-9;
+
   /// @throws InputError if invalid, if the arm is not 2-link (closed-form IK),
   /// or if any point of the path is out of reach or at a singular configuration
   /// (the message names the waypoint or leg).

@@ -3,9 +3,9 @@
 /// Falsification: an NLopt global search (CRS2 with local mutation), then a
 /// local derivative-free one (BOBYQA), over the initial state in the
 /// verifier's box, Bhat(0) in [0, MB], optionally a plant mass mismatch and
-/// the sensor-noise seed, maximising the worst violation of the Lyapunov
-/// checks (largest Delta V at a switch, largest rise between switches,
-/// largest Vdot excess, largest rise along the switching sequence).
+/// the sensor-noise seed, maximising the worst excess over tolerance of the
+/// Lyapunov checks (Delta V at a switch, rise between switches, Vdot excess,
+/// rise along the switching sequence).
 
 #include <cstdint>
 #include <functional>
@@ -26,8 +26,9 @@ struct FalsifyOptions {
 };
 
 struct FalsifyResult {
-  double worst_score = 0.0;    ///< the largest violation found [J] (0: none above zero)
-  double worst_excess = 0.0;   ///< worst_score minus the verifier's tolerance at that point (> 0: a violation)
+  /// The largest excess over the verifier's tolerance found (TrajectoryReport::violation_score) [J];
+  /// > 0: a violation. A candidate that fails to simulate scores 1e6.
+  double worst_score = 0.0;
   InitialCondition worst;      ///< its initial condition
   double mass_scale = 1.0;     ///< plant mass factor of the worst case
   std::uint64_t noise_seed = 0;
@@ -35,7 +36,7 @@ struct FalsifyResult {
   Scenario worst_scenario;     ///< replayable: simulate/verifier accept it as it is
   long simulations = 0;
   int simulation_failures = 0;
-  double score_nominal = 0.0;  ///< the nominal trajectory's score, for comparison
+  double score_nominal = 0.0;  ///< the nominal trajectory's score (usually < 0: its margin), for comparison
   std::string global_algorithm, local_algorithm, termination;
   double wall_time_s = 0.0;
 };

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,13 +39,23 @@ struct InitialCondition {
 };
 
 /// A constraint switch with the attribution of its Delta V.
+/// The reference vertex the end effector's corner passage belongs to is
+/// grouped with the switch when they are at most `group_window_s` apart (the
+/// paper treats them as one instant; in the simulation the end effector
+/// reaches the corner a few microseconds before or after its reference).
+/// Every V is evaluated at a state the system was in: V- just before the
+/// earlier of the two events, V+ just after the later one, each jump at its
+/// own event's state; what the flow between them changed is dv_flow.
 struct SwitchCheck {
   double t = 0.0;
   double sigma_from = 0.0, sigma_to = 0.0;
-  double v_minus = 0.0;    ///< before the impact and any simultaneous reference event
-  double v_impact = 0.0;   ///< impact velocity jump applied, reference still before
-  double v_plus = 0.0;     ///< after both
-  double dv = 0.0, dv_impact = 0.0, dv_reference = 0.0;
+  double v_minus = 0.0;    ///< before the impact and the grouped reference event [J]
+  double v_impact = 0.0;   ///< v_minus + dv_impact: only the impact's velocity jump applied [J]
+  double v_plus = 0.0;     ///< after both [J]
+  double dv = 0.0;            ///< v_plus - v_minus
+  double dv_impact = 0.0;     ///< jump of V across the impact, at the switch's state
+  double dv_reference = 0.0;  ///< jump of V across the reference vertex, at its state (0 if none grouped)
+  double dv_flow = 0.0;       ///< dv - dv_impact - dv_reference: the flow between the two events
   double t_reference = -1.0;  ///< time of the grouped reference event, -1 if none
   bool violated = false;
 };
@@ -77,7 +88,11 @@ struct TrajectoryReport {
   std::vector<double> ub_t_enter, ub_held_share;
   bool ub_ok = true;
   Metrics metrics;
-  double violation_score() const;  ///< largest normalised excess of any Lyapunov check (0 if none)
+  /// Largest excess over its tolerance (value - tol_abs - tol_rel |V|) of any
+  /// Lyapunov check: switch Delta V, flow rise, Vdot excess, sequence rise [J].
+  /// > 0 means a violation; -inf if the run had nothing to check.
+  double worst_excess = -std::numeric_limits<double>::infinity();
+  double violation_score() const { return worst_excess; }
 };
 
 struct AssumptionReport {
