@@ -2,6 +2,7 @@
 
 #include <unsupported/Eigen/FFT>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <sstream>
@@ -24,14 +25,27 @@ bool MetricsOptions::IsValid(std::string* why) const {
 }
 
 namespace {
+// Smallest 2^a 3^b 5^c >= n: KissFFT is fast for these; a length with a
+// large prime factor (8334 = 2 * 3^2 * 463) costs ten times more.
+std::size_t smooth_length(std::size_t n) {
+  for (std::size_t m = n;; ++m) {
+    std::size_t r = m;
+    for (std::size_t p : {2u, 3u, 5u})
+      while (r % p == 0) r /= p;
+    if (r == 1) return m;
+  }
+}
+
 double hf_share(const std::vector<double>& x, double fs, double fc) {
-  const std::size_t N = x.size();
-  if (N < 4) return 0.0;
+  if (x.size() < 4) return 0.0;
   double mean = 0.0;
   for (double v : x) mean += v;
-  mean /= static_cast<double>(N);
-  std::vector<double> xc(N);
-  for (std::size_t i = 0; i < N; ++i) xc[i] = x[i] - mean;
+  mean /= static_cast<double>(x.size());
+  // Mean removed, zero-padded to a smooth length (the frequency grid is
+  // k fs / N of the padded length).
+  const std::size_t N = smooth_length(x.size());
+  std::vector<double> xc(N, 0.0);
+  for (std::size_t i = 0; i < x.size(); ++i) xc[i] = x[i] - mean;
   Eigen::FFT<double> fft;
   std::vector<std::complex<double>> X;
   fft.fwd(X, xc);
@@ -56,11 +70,12 @@ Metrics compute_metrics(const Trace& tr, double gamma, double eps, const Metrics
   m.duration_s = T;
   // Settled mask: leave out [t_event, t_event + window) for every event.
   std::vector<char> settled(K, 1);
-  for (const Event& ev : tr.events) {
+  for (const Event& ev : tr.events) {  // events are in time order, samples too
     if (ev.kind == EventKind::constraint_switch) ++m.switch_count;
     else ++m.reference_event_count;
-    for (std::size_t k = 0; k < K; ++k)
-      if (tr.samples[k].t >= ev.t && tr.samples[k].t < ev.t + opt.settle_window_s) settled[k] = 0;
+    auto it = std::lower_bound(tr.samples.begin(), tr.samples.end(), ev.t,
+                               [](const Sample& s, double t) { return s.t < t; });
+    for (; it != tr.samples.end() && it->t < ev.t + opt.settle_window_s; ++it) settled[it - tr.samples.begin()] = 0;
   }
   std::size_t nset = 0;
   for (char c : settled) nset += c;
