@@ -8,6 +8,12 @@ namespace switchtune {
 double sgn(double x) { return (x > 0.0) ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 double sat(double x) { return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x); }
 
+Vec boundary_layer_error(const Vec& s, double eps) {
+  Vec se(s.size());
+  for (int i = 0; i < s.size(); ++i) se[i] = s[i] - eps * sat(s[i] / eps);
+  return se;
+}
+
 bool ControllerParameters::IsValid(int n, std::string* why) const {
   auto bad = [&](const char* field, double v, const char* rule) {
     if (why) {
@@ -96,12 +102,9 @@ ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointRefere
   const Vec& g = mt.G;
   Vec robust(n);
   if (p_.type == ControllerType::robust_adaptive) {
-    Vec esat(n);
-    for (int i = 0; i < n; ++i) {
-      esat[i] = p_.epsilon * sat(o.s[i] / p_.epsilon);
-      o.se[i] = o.s[i] - esat[i];  // eq. (45)
-      robust[i] = bhat[i] * sgn(o.se[i]);
-    }
+    o.se = boundary_layer_error(o.s, p_.epsilon);  // eq. (45)
+    const Vec esat = o.s - o.se;                   // eps sat(s / eps)
+    for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.se[i]);
     o.tau = c * (esat + dqr) + m * ddqr + g - robust - p_.kd * o.s;  // Theorem 3, eq. (46)
   } else {
     for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.s[i]);

@@ -35,6 +35,7 @@ SensorModel::SensorModel(SensorParameters p) : p_(p) {
 SensorState SensorModel::initial_state() const {
   SensorState st;
   st.rng.seed(p_.seed);
+  st.noise = std::normal_distribution<double>(0.0, p_.noise_std_rad > 0.0 ? p_.noise_std_rad : 1.0);
   return st;
 }
 
@@ -44,8 +45,7 @@ void SensorModel::measure(const Vec& q, const Vec& dq, double ts, SensorState& s
   const int n = static_cast<int>(q.size());
   qm.resize(n);
   if (p_.noise_std_rad > 0.0) {
-    std::normal_distribution<double> nd(0.0, p_.noise_std_rad);
-    for (int i = 0; i < n; ++i) qm[i] = quantise(q[i] + nd(st.rng));
+    for (int i = 0; i < n; ++i) qm[i] = quantise(q[i] + st.noise(st.rng));
   } else {
     for (int i = 0; i < n; ++i) qm[i] = quantise(q[i]);
   }

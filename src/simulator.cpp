@@ -59,12 +59,9 @@ double max_abs_phi(const Guide& guide, const Mode& mode, const Vec2& p) {
 }
 
 // sigma_min(J)^2 relative to the arm's size: small near a kinematic singularity.
-double singularity_measure(const PlanarArm& arm, const Vec& q) {
-  const Jac j = arm.jacobian(q);
+double singularity_measure(const Jac& j, double reach4) {
   const Eigen::Matrix2d jjt = j * j.transpose();
-  double reach = 0.0;
-  for (double l : arm.parameters().link_length_m) reach += l;
-  return jjt.determinant() / std::pow(reach, 4);
+  return jjt.determinant() / reach4;
 }
 constexpr double kSingularThreshold = 1e-10;
 
@@ -137,6 +134,9 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
   const double restitution = guide.parameters().restitution;
   const double gamma = sys.law.parameters().gamma, eps = sys.law.parameters().epsilon;
   const bool t3 = sys.law.parameters().type == ControllerType::robust_adaptive;
+  double reach = 0.0;
+  for (double l : arm.parameters().link_length_m) reach += l;
+  const double reach4 = std::pow(reach, 4);
 
   auto fail = [&](SimulationStatus st, double t, const std::string& msg) {
     res.status = st;
@@ -197,7 +197,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
       fail(SimulationStatus::nan_state, tk, "torque is NaN/Inf at t = " + std::to_string(tk) + " s, q = " + vec_str(q));
       break;
     }
-    if (singularity_measure(arm, q) < kSingularThreshold) {
+    if (singularity_measure(arm.jacobian(q), reach4) < kSingularThreshold) {
       fail(SimulationStatus::singular_configuration, tk,
            "singular configuration reached at t = " + std::to_string(tk) + " s, q = " + vec_str(q) + " rad");
       break;
@@ -220,9 +220,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
     smp.e = q - ref.q;
     smp.de = dq - ref.dq;
     smp.s = smp.de + gamma * smp.e;
-    smp.se = smp.s;
-    if (t3)
-      for (int i = 0; i < n; ++i) smp.se[i] = smp.s[i] - eps * sat(smp.s[i] / eps);
+    smp.se = t3 ? boundary_layer_error(smp.s, eps) : smp.s;
     smp.se_meas = out.se;
     smp.bhat = bhat;
     smp.tau = out.tau;
@@ -363,9 +361,8 @@ Vec run_bound(const Trace& trace) {
 double lyapunov_value(const SystemModel& sys, const Vec& q, const Vec& dq, const Vec& qd, const Vec& dqd, const Vec& bhat,
                       const Vec& bound) {
   const ControllerParameters& cp = sys.law.parameters();
-  Vec z = (dq - dqd) + cp.gamma * (q - qd);
-  if (cp.type == ControllerType::robust_adaptive)
-    for (int i = 0; i < z.size(); ++i) z[i] -= cp.epsilon * sat(z[i] / cp.epsilon);
+  const Vec s = (dq - dqd) + cp.gamma * (q - qd);
+  const Vec z = (cp.type == ControllerType::robust_adaptive) ? boundary_layer_error(s, cp.epsilon) : s;
   double v = 0.5 * z.dot(sys.plant.mass_matrix(q) * z);
   if (cp.type == ControllerType::adaptive || cp.type == ControllerType::robust_adaptive)
     v += (bhat - bound).squaredNorm() / (2.0 * cp.eta);

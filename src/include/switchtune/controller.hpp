@@ -41,6 +41,8 @@ struct ControlOutput {
 /// Elementwise helpers of SPEC section 4 (sgn(0) = 0).
 double sgn(double x);
 double sat(double x);
+/// s_eps = s - eps sat(s / eps) elementwise (eq. 45): zero inside the boundary layer.
+Vec boundary_layer_error(const Vec& s, double eps);
 
 /// Immutable control law with its own robot model.
 class ControlLaw {

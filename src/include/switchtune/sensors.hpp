@@ -29,6 +29,7 @@ struct SensorState {
   Vec q_prev, v_filt;
   bool primed = false;
   std::mt19937_64 rng;
+  std::normal_distribution<double> noise;  ///< N(0, noise_std_rad), kept so that its cached deviate is used
 };
 
 class SensorModel {
