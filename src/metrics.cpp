@@ -60,6 +60,14 @@ double hf_share(const std::vector<double>& x, double fs, double fc) {
 }
 }  // namespace
 
+Vec run_bound(const Trace& trace) {
+  Vec b = Vec::Zero(trace.n);
+  for (const Sample& s : trace.samples) b = b.cwiseMax(s.f.cwiseAbs());
+  for (const Event& e : trace.events)
+    if (e.f_plus.size() == b.size()) b = b.cwiseMax(e.f_plus.cwiseAbs());
+  return b;
+}
+
 Metrics compute_metrics(const Trace& tr, double gamma, double eps, const MetricsOptions& opt) {
   Metrics m;
   const int n = tr.n;
@@ -109,7 +117,6 @@ Metrics compute_metrics(const Trace& tr, double gamma, double eps, const Metrics
       }
       m.tau_rms[i] += s.tau[i] * s.tau[i];
       m.tau_max[i] = std::max(m.tau_max[i], std::abs(s.tau[i]));
-      m.f_max[i] = std::max(m.f_max[i], std::abs(s.f[i]));
       if (k + 1 < K) {
         m.tv_tau[i] += std::abs(tr.samples[k + 1].tau[i] - s.tau[i]);
         if (sgn(tr.samples[k + 1].se_meas[i]) != sgn(s.se_meas[i])) m.switch_rate[i] += 1.0;
@@ -121,9 +128,8 @@ Metrics compute_metrics(const Trace& tr, double gamma, double eps, const Metrics
       }
     }
   }
-  for (const Event& ev : tr.events)
-    if (ev.f_plus.size() == n)
-      for (int i = 0; i < n; ++i) m.f_max[i] = std::max(m.f_max[i], std::abs(ev.f_plus[i]));
+  const Vec bound = run_bound(tr);
+  m.f_max.assign(bound.data(), bound.data() + n);
   const double dK = static_cast<double>(K), dS = std::max<double>(1.0, static_cast<double>(nset));
   for (int a = 0; a < 2; ++a) {
     m.ee_rms[a] = std::sqrt(m.ee_rms[a] / dK);

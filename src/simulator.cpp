@@ -350,13 +350,6 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
   return res;
 }
 
-Vec run_bound(const Trace& trace) {
-  Vec b = Vec::Zero(trace.n);
-  for (const Sample& s : trace.samples) b = b.cwiseMax(s.f.cwiseAbs());
-  for (const Event& e : trace.events)
-    if (e.f_plus.size() == b.size()) b = b.cwiseMax(e.f_plus.cwiseAbs());
-  return b;
-}
 
 double lyapunov_value(const SystemModel& sys, const Vec& q, const Vec& dq, const Vec& qd, const Vec& dqd, const Vec& bhat,
                       const Vec& bound) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli_support.hpp"
+#include "switchtune/metrics.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 #include "switchtune/verification/falsify.hpp"

@@ -37,6 +37,10 @@ struct Metrics {
   double duration_s = 0.0;
 };
 
+/// The run's constraint-torque bound B_i = max |f_i| over the samples and just
+/// after every event (the torque peaks right after an impact, between samples).
+Vec run_bound(const Trace& trace);
+
 /// @param gamma, epsilon controller gains for the ultimate-bound check.
 Metrics compute_metrics(const Trace& trace, double gamma, double epsilon, const MetricsOptions& opt);
 

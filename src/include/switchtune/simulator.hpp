@@ -75,7 +75,5 @@ double lyapunov_value(const SystemModel& sys, const Vec& q, const Vec& dq, const
 /// no bound term for T1), with B the given per-joint bound.
 void fill_lyapunov(const SystemModel& sys, const Vec& bound, Trace& trace);
 
-/// The run's constraint-torque bound B_i = max |f_i| over the samples and just after every event.
-Vec run_bound(const Trace& trace);
 
 }  // namespace switchtune
