@@ -173,19 +173,15 @@ double PlanarArm::potential_energy(const Vec& q) const {
 
 ArmTerms PlanarArm::terms(const Vec& q, const Vec& dq) const {
   ArmTerms t;
-  Vec sn(n_), cs(n_);
-  for (int j = 0; j < n_; ++j) {
-    sn[j] = std::sin(q[j]);
-    cs[j] = std::cos(q[j]);
-  }
-  t.M.resize(n_, n_);
+  Vec sn, cs;
+  trig(q, sn, cs);
+  t.M = mass_matrix(sn, cs);
   t.J.resize(2, n_);
   t.h.resize(n_);
   t.p.setZero();
   t.jdq.setZero();
   for (int i = 0; i < n_; ++i) {
     const double l = p_.link_length_m[i];
-    t.M(i, i) = a_(i, i);
     t.J(0, i) = l * cs[i];
     t.J(1, i) = -l * sn[i];
     t.p.x() += l * sn[i];
@@ -196,9 +192,7 @@ ArmTerms PlanarArm::terms(const Vec& q, const Vec& dq) const {
   }
   for (int i = 0; i < n_; ++i)
     for (int j = i + 1; j < n_; ++j) {
-      const double cij = cs[i] * cs[j] + sn[i] * sn[j];  // cos(q_i - q_j)
       const double sij = sn[i] * cs[j] - cs[i] * sn[j];  // sin(q_i - q_j)
-      t.M(i, j) = t.M(j, i) = a_(i, j) * cij;
       if (p_.coriolis == CoriolisModel::christoffel) {
         // (C dq)_i = sum_j a_ij sin(q_i - q_j) dq_j^2
         t.h[i] += a_(i, j) * sij * dq[j] * dq[j];
