@@ -519,3 +519,44 @@ TEST(SimulationTest, RepeatedRunIsBitIdentical) {
 }
 
 }  // namespace
+
+namespace {
+
+// Review regressions: events that fall on (or a few ULP off) a sample instant,
+// and the B-hat an event records.
+TEST(SimulationTest, VertexOnASampleInstantIsNotAFailure) {
+  // At 0.3 m/s the vertex after one cycle lands at 5.000000000000001 s, a few
+  // ULP after the sample at 5 s: it is that sample's instant.
+  auto run = run_scenario({"reference.speed_m_per_s=0.3"});
+  ASSERT_TRUE(run->res.ok()) << run->res.message;
+  bool at_five = false;
+  for (const Event& e : run->res.trace.events)
+    if (e.kind == EventKind::reference && std::abs(e.t - 5.0) < 1e-6) at_five = (e.t == 5.0);
+  EXPECT_TRUE(at_five) << "the vertex near t = 5 s is snapped onto the sample instant";
+}
+
+TEST(SimulationTest, EventsRecordTheBhatHeldOverTheirInterval) {
+  // MB large, a thin boundary layer and coarse encoders (a noisy measured
+  // s_eps) so that Bhat is still adapting over the event intervals (with the
+  // paper's setup s_eps = 0 there and the check could not fail).
+  auto runp = run_scenario({"controller.mb=[50,50]", "controller.epsilon=0.0001", "sensors.encoder_bits=16",
+                            "sensors.velocity=difference", "simulation.duration_s=4"});
+  const SimRun& run = *runp;
+  ASSERT_TRUE(run.res.ok()) << run.res.message;
+  const auto& smp = run.res.trace.samples;
+  int checked = 0, adapting = 0;
+  for (const Event& e : run.res.trace.events) {
+    // The sample row k with t_k <= t_event < t_k+1 holds Bhat_k over the interval.
+    auto it = std::upper_bound(smp.begin(), smp.end(), e.t, [](double t, const Sample& s) { return t < s.t; });
+    ASSERT_NE(it, smp.begin());
+    const Sample& row = *std::prev(it);
+    if (row.t == e.t) continue;  // an event at a sample instant belongs to the interval before it
+    EXPECT_EQ(e.bhat, row.bhat) << "event at t = " << e.t;
+    adapting += (it != smp.end() && it->bhat != row.bhat);
+    ++checked;
+  }
+  EXPECT_GE(checked, 4);
+  EXPECT_GE(adapting, 1) << "no event where Bhat changes over its interval: the check would be vacuous";
+}
+
+}  // namespace
