@@ -1,6 +1,6 @@
 add_executable(bench_simulate bench_simulate.cpp)
 target_compile_options(bench_simulate PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(bench_simulate PRIVATE switchtune::core benchmark::benchmark)
+target_link_libraries(bench_simulate PRIVATE switchtune_io benchmark::benchmark Threads::Threads)
 
 add_executable(bench_verifier bench_verifier.cpp)
 target_compile_options(bench_verifier PRIVATE -Wall -Wextra -Wpedantic)

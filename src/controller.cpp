@@ -8,9 +8,18 @@ namespace switchtune {
 double sgn(double x) { return (x > 0.0) ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 double sat(double x) { return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x); }
 
+double boundary_layer_error(double s, double eps) {
+  // Branch-wise (SPEC section 4): the algebraic form s - eps sat(s/eps) leaves
+  // +-1e-19 of round-off inside the layer, and sgn of that residue would fire
+  // the full Bhat term exactly where the boundary layer is meant to silence it.
+  if (s > eps) return s - eps;
+  if (s < -eps) return s + eps;
+  return 0.0;
+}
+
 Vec boundary_layer_error(const Vec& s, double eps) {
   Vec se(s.size());
-  for (int i = 0; i < s.size(); ++i) se[i] = s[i] - eps * sat(s[i] / eps);
+  for (int i = 0; i < s.size(); ++i) se[i] = boundary_layer_error(s[i], eps);
   return se;
 }
 
@@ -103,7 +112,8 @@ ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointRefere
   Vec robust(n);
   if (p_.type == ControllerType::robust_adaptive) {
     o.se = boundary_layer_error(o.s, p_.epsilon);  // eq. (45)
-    const Vec esat = o.s - o.se;                   // eps sat(s / eps)
+    Vec esat(n);  // eps sat(s / eps), branch-wise: s inside the layer, eps sgn(s) outside
+    for (int i = 0; i < n; ++i) esat[i] = (std::abs(o.s[i]) <= p_.epsilon) ? o.s[i] : p_.epsilon * sgn(o.s[i]);
     for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.se[i]);
     o.tau = c * (esat + dqr) + m * ddqr + g - robust - p_.kd * o.s;  // Theorem 3, eq. (46)
   } else {

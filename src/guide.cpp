@@ -16,9 +16,13 @@ bool GuideParameters::IsValid(std::string* why) const {
     if (j > 0 && (vertices_m[j] - vertices_m[j - 1]).norm() < 1e-9)
       return fail("environment.vertices_m[" + std::to_string(j) + "]: repeats the previous vertex");
   }
-  if (!(restitution >= 0.0 && restitution <= 1.0)) {
+  // SPEC section 2: on a bilateral guide only the plastic impact is physical;
+  // with e > 0 the end effector would leave a guide that cannot be left and
+  // the Baumgarte term, not physics, would pull it back.
+  if (!(restitution == 0.0)) {
     std::ostringstream s;
-    s << "environment.restitution: " << restitution << ": must be in [0, 1]";
+    s << "environment.restitution: " << restitution
+      << ": must be 0 on the bilateral guide (e > 0 needs a unilateral contact model, SPEC section 2)";
     return fail(s.str());
   }
   if (!(baumgarte_rate_per_s > 0.0) || !std::isfinite(baumgarte_rate_per_s)) {

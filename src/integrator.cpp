@@ -7,7 +7,6 @@
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
 #include <cmath>
-#include <stdexcept>
 
 namespace switchtune {
 namespace {
@@ -45,21 +44,28 @@ void record_message(int /*code*/, const char* module, const char* function, char
   *last = std::string(module) + " " + function + ": " + msg;
 }
 
-void check(int flag, const char* what) {
-  if (flag < 0) throw std::runtime_error(std::string("SUNDIALS setup failed in ") + what + " (flag " + std::to_string(flag) + ")");
-}
-
 // The common part of both SUNDIALS integrators; the subclasses supply the
 // package-specific calls.
 class SundialsBase : public FlowIntegrator {
  public:
-  void reset(double t, const Vec& y) final {
+  AdvanceResult setup_status() const final { return setup_; }
+  AdvanceResult reset(double t, const Vec& y) final {
+    if (setup_.status == AdvanceStatus::failure) return setup_;
     load(y);
     count_steps(num_steps());
-    check(reinit(t), "re-initialisation");
+    AdvanceResult r;
+    r.t = t;
+    const int flag = reinit(t);
+    if (flag < 0) {
+      r.status = AdvanceStatus::failure;
+      r.flag = flag;
+      r.flag_name = "re-initialisation failed: " + flag_name(flag) + (last_message_.empty() ? "" : "; " + last_message_);
+    }
     last_nst_ = num_steps();
+    return r;
   }
   AdvanceResult advance(double t_stop, Vec& y) final {
+    if (setup_.status == AdvanceStatus::failure) return setup_;
     AdvanceResult r;
     sunrealtype t = 0;
     const int flag = evolve(t_stop, &t);
@@ -86,8 +92,12 @@ class SundialsBase : public FlowIntegrator {
 
  protected:
   SundialsBase(int n, FlowContext* ctx) : n_(n), ctx_(ctx) {
-    check(SUNContext_Create(nullptr, &sunctx_), "SUNContext_Create");
+    if (!check(SUNContext_Create(nullptr, &sunctx_), "SUNContext_Create")) return;
     y_ = N_VNew_Serial(2 * n, sunctx_);
+    if (!y_) {
+      check(-1, "N_VNew_Serial");
+      return;
+    }
     N_VEnableFusedOps_Serial(y_, SUNTRUE);  // fused vector kernels: fewer calls per RK stage
     N_VConst(0.0, y_);
   }
@@ -95,6 +105,17 @@ class SundialsBase : public FlowIntegrator {
     if (y_) N_VDestroy(y_);
     if (sunctx_) SUNContext_Free(&sunctx_);
   }
+  /// Records the first set-up failure (flag < 0); returns whether all is well so far.
+  bool check(int flag, const char* what) {
+    if (flag < 0 && setup_.status != AdvanceStatus::failure) {
+      setup_.status = AdvanceStatus::failure;
+      setup_.flag = flag;
+      setup_.flag_name = std::string("SUNDIALS set-up failed in ") + what + " (flag " + std::to_string(flag) + ")" +
+                         (last_message_.empty() ? "" : "; " + last_message_);
+    }
+    return setup_.status != AdvanceStatus::failure;
+  }
+  bool ok() const { return setup_.status != AdvanceStatus::failure; }
   virtual long num_steps() = 0;
   virtual int reinit(double t) = 0;                  ///< restart at (t, y_)
   virtual int evolve(double t_stop, sunrealtype* t) = 0;  ///< integrate into y_ up to t_stop or a root
@@ -123,13 +144,19 @@ class SundialsBase : public FlowIntegrator {
   long steps_ = 0, last_nst_ = 0;
   int dir_[kGuardCount] = {-1, -1};
   std::string last_message_;
+  AdvanceResult setup_;
 };
 
 class CvodeIntegrator final : public SundialsBase {
  public:
   CvodeIntegrator(const IntegratorOptions& opt, int n, FlowContext* ctx) : SundialsBase(n, ctx) {
+    if (!ok()) return;
     mem_ = CVodeCreate(CV_ADAMS, sunctx_);
-    if (!mem_) throw std::runtime_error("CVodeCreate failed");
+    if (!mem_) {
+      check(-1, "CVodeCreate");
+      return;
+    }
+    check(CVodeSetErrHandlerFn(mem_, record_message, &last_message_), "CVodeSetErrHandlerFn");
     check(CVodeInit(mem_, rhs, 0.0, y_), "CVodeInit");
     check(CVodeSStolerances(mem_, opt.rtol, opt.atol), "CVodeSStolerances");
     check(CVodeSetUserData(mem_, ctx_), "CVodeSetUserData");
@@ -139,7 +166,6 @@ class CvodeIntegrator final : public SundialsBase {
     check(CVodeRootInit(mem_, kGuardCount, root_fn), "CVodeRootInit");
     check(CVodeSetRootDirection(mem_, dir_), "CVodeSetRootDirection");
     check(CVodeSetNoInactiveRootWarn(mem_), "CVodeSetNoInactiveRootWarn");
-    check(CVodeSetErrHandlerFn(mem_, record_message, &last_message_), "CVodeSetErrHandlerFn");
   }
   ~CvodeIntegrator() override {
     if (mem_) CVodeFree(&mem_);
@@ -149,7 +175,7 @@ class CvodeIntegrator final : public SundialsBase {
  private:
   long num_steps() override {
     long nst = 0;
-    CVodeGetNumSteps(mem_, &nst);
+    if (mem_) CVodeGetNumSteps(mem_, &nst);
     return nst;
   }
   int reinit(double t) override { return CVodeReInit(mem_, t, y_); }
@@ -167,8 +193,13 @@ class CvodeIntegrator final : public SundialsBase {
 class ErkIntegrator final : public SundialsBase {
  public:
   ErkIntegrator(const IntegratorOptions& opt, int n, FlowContext* ctx) : SundialsBase(n, ctx) {
+    if (!ok()) return;
     mem_ = ERKStepCreate(rhs, 0.0, y_, sunctx_);
-    if (!mem_) throw std::runtime_error("ERKStepCreate failed");
+    if (!mem_) {
+      check(-1, "ERKStepCreate");
+      return;
+    }
+    check(ERKStepSetErrHandlerFn(mem_, record_message, &last_message_), "ERKStepSetErrHandlerFn");
     check(ERKStepSetUserData(mem_, ctx_), "ERKStepSetUserData");
     check(ERKStepSetOrder(mem_, opt.fast_order), "ERKStepSetOrder");
     check(ERKStepSetFixedStep(mem_, opt.fast_step_s), "ERKStepSetFixedStep");
@@ -176,7 +207,6 @@ class ErkIntegrator final : public SundialsBase {
     check(ERKStepRootInit(mem_, kGuardCount, root_fn), "ERKStepRootInit");
     check(ERKStepSetRootDirection(mem_, dir_), "ERKStepSetRootDirection");
     check(ERKStepSetNoInactiveRootWarn(mem_), "ERKStepSetNoInactiveRootWarn");
-    check(ERKStepSetErrHandlerFn(mem_, record_message, &last_message_), "ERKStepSetErrHandlerFn");
   }
   ~ErkIntegrator() override {
     if (mem_) ERKStepFree(&mem_);
@@ -185,7 +215,7 @@ class ErkIntegrator final : public SundialsBase {
  private:
   long num_steps() override {
     long nst = 0;
-    ERKStepGetNumSteps(mem_, &nst);
+    if (mem_) ERKStepGetNumSteps(mem_, &nst);
     return nst;
   }
   // ERKStepReset keeps the options and forces a fresh RHS evaluation (the

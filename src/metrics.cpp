@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <limits>
 #include <sstream>
 
 #include "switchtune/controller.hpp"
@@ -36,27 +37,27 @@ std::size_t smooth_length(std::size_t n) {
   }
 }
 
-double hf_share(const std::vector<double>& x, double fs, double fc) {
-  if (x.size() < 4) return 0.0;
+// Power of one mean-removed stretch, zero-padded to a smooth length (the
+// frequency grid is k fs / N of the padded length): total and above fc.
+void stretch_power(const double* x, std::size_t len, double fs, double fc, Eigen::FFT<double>& fft, double& total,
+                   double& high) {
+  if (len < 4) return;
   double mean = 0.0;
-  for (double v : x) mean += v;
-  mean /= static_cast<double>(x.size());
-  // Mean removed, zero-padded to a smooth length (the frequency grid is
-  // k fs / N of the padded length).
-  const std::size_t N = smooth_length(x.size());
+  for (std::size_t i = 0; i < len; ++i) mean += x[i];
+  mean /= static_cast<double>(len);
+  const std::size_t N = smooth_length(len);
   std::vector<double> xc(N, 0.0);
-  for (std::size_t i = 0; i < x.size(); ++i) xc[i] = x[i] - mean;
-  Eigen::FFT<double> fft;
+  for (std::size_t i = 0; i < len; ++i) xc[i] = x[i] - mean;
   std::vector<std::complex<double>> X;
   fft.fwd(X, xc);
-  double total = 0.0, high = 0.0;
+  // Parseval: sum of |X_k|^2 / N is the stretch's energy, so stretches of
+  // different lengths add up with their own weight.
   for (std::size_t k = 1; k <= N / 2; ++k) {
     const double f = static_cast<double>(k) * fs / static_cast<double>(N);
-    const double p = std::norm(X[k]);
+    const double p = std::norm(X[k]) / static_cast<double>(N);
     total += p;
     if (f > fc) high += p;
   }
-  return total > 0.0 ? high / total : 0.0;
 }
 }  // namespace
 
@@ -68,84 +69,201 @@ Vec run_bound(const Trace& trace) {
   return b;
 }
 
-Metrics compute_metrics(const Trace& tr, double gamma, double eps, const MetricsOptions& opt) {
-  Metrics m;
-  const int n = tr.n;
-  const std::size_t K = tr.samples.size();
-  if (K == 0) return m;
-  const double T = tr.samples.back().t - tr.samples.front().t;
-  const double fs = K > 1 ? (K - 1) / T : 1.0;
-  m.duration_s = T;
-  // Settled mask: leave out [t_event, t_event + window) for every event.
-  std::vector<char> settled(K, 1);
-  for (const Event& ev : tr.events) {  // events are in time order, samples too
-    if (ev.kind == EventKind::constraint_switch) ++m.switch_count;
-    else ++m.reference_event_count;
-    auto it = std::lower_bound(tr.samples.begin(), tr.samples.end(), ev.t,
-                               [](const Sample& s, double t) { return s.t < t; });
-    for (; it != tr.samples.end() && it->t < ev.t + opt.settle_window_s; ++it) settled[it - tr.samples.begin()] = 0;
-  }
-  std::size_t nset = 0;
-  for (char c : settled) nset += c;
-  m.settled_share = static_cast<double>(nset) / K;
+MetricsAccumulator::MetricsAccumulator(int n, double gamma, double epsilon, double control_rate_hz,
+                                       const MetricsOptions& opt, std::vector<double> window_starts)
+    : n_(n), gamma_(gamma), eps_(epsilon), rate_(control_rate_hz), opt_(opt), starts_(std::move(window_starts)),
+      min_dist_(std::numeric_limits<double>::quiet_NaN()) {
+  starts_.push_back(0.0);
+  std::sort(starts_.begin(), starts_.end());
+  for (auto* v : {&e2_, &e2s_, &emax_, &emaxs_, &tv_set_, &tv_ev_, &sw_set_, &sw_ev_, &tau2_, &taumax_, &fmax_})
+    v->assign(n, 0.0);
+  ub_enter_.assign(n, -1.0);
+  ub_count_.assign(n, 0);
+  ub_ok_.assign(n, 0);
+  tau_settled_.assign(n, {});
+}
 
+bool MetricsAccumulator::settled(double t) const {
+  // Samples come in time order: the cursor points at the last window start <= t.
+  if (cursor_ > 0 && starts_[cursor_ - 1] > t) cursor_ = 0;
+  while (cursor_ < starts_.size() && starts_[cursor_] <= t) ++cursor_;
+  if (cursor_ == 0) return true;
+  return !(t < starts_[cursor_ - 1] + opt_.settle_window_s);
+}
+
+void MetricsAccumulator::add_sample(const Sample& s) {
+  const bool set = settled(s.t);
+  if (K_ == 0) t_first_ = s.t;
+  t_last_ = s.t;
+  ++K_;
+  const Vec2 ee = s.p - s.pd;
+  for (int a = 0; a < 2; ++a) {
+    ee2_[a] += ee[a] * ee[a];
+    eemax_[a] = std::max(eemax_[a], std::abs(ee[a]));
+    if (set) ee2s_[a] += ee[a] * ee[a];
+  }
+  phi_max_ = std::max(phi_max_, s.phi);
+  const bool pair_settled = have_prev_ && set && prev_settled_;
+  for (int i = 0; i < n_; ++i) {
+    const double e = std::abs(s.e[i]);
+    e2_[i] += e * e;
+    emax_[i] = std::max(emax_[i], e);
+    if (set) {
+      e2s_[i] += e * e;
+      emaxs_[i] = std::max(emaxs_[i], e);
+    }
+    tau2_[i] += s.tau[i] * s.tau[i];
+    taumax_[i] = std::max(taumax_[i], std::abs(s.tau[i]));
+    fmax_[i] = std::max(fmax_[i], std::abs(s.f[i]));
+    if (have_prev_) {
+      const double dtau = std::abs(s.tau[i] - prev_tau_[i]);
+      const double flip = (sgn(s.se_meas[i]) != sgn(prev_se_[i])) ? 1.0 : 0.0;
+      (pair_settled ? tv_set_ : tv_ev_)[i] += dtau;
+      (pair_settled ? sw_set_ : sw_ev_)[i] += flip;
+    }
+    if (ub_enter_[i] < 0.0 && std::abs(s.s[i]) <= eps_) ub_enter_[i] = s.t;
+    if (ub_enter_[i] >= 0.0 && set) {
+      ++ub_count_[i];
+      if (e <= eps_ / gamma_ && std::abs(s.de[i]) <= 2.0 * eps_) ++ub_ok_[i];
+    }
+    if (set) tau_settled_[i].push_back(s.tau[i]);
+  }
+  if (have_prev_) ++(pair_settled ? pairs_set_ : pairs_ev_);
+  if (set) {
+    if (!(have_prev_ && prev_settled_)) stretch_start_.push_back(nset_);
+    ++nset_;
+  }
+  prev_tau_ = s.tau;
+  prev_se_ = s.se_meas;
+  prev_settled_ = set;
+  have_prev_ = true;
+}
+
+void MetricsAccumulator::add_event(const Event& e) {
+  if (e.kind == EventKind::reference) {
+    ++ref_events_;
+    return;
+  }
+  ++switches_;
+  for (int i = 0; i < n_ && i < e.f_plus.size(); ++i) fmax_[i] = std::max(fmax_[i], std::abs(e.f_plus[i]));
+  if (rate_ > 0.0) {
+    const double tk = std::round(e.t * rate_) / rate_;
+    const double d = std::abs(e.t - tk);
+    if (std::isnan(min_dist_) || d < min_dist_) min_dist_ = d;
+  }
+}
+
+Metrics MetricsAccumulator::finish() const {
+  Metrics m;
+  const int n = n_;
   auto resize = [n](std::vector<double>& v) { v.assign(n, 0.0); };
   for (auto* v : {&m.e_rms, &m.e_max, &m.e_rms_settled, &m.e_max_settled, &m.tv_tau, &m.hf_power_share, &m.switch_rate,
-                  &m.tau_rms, &m.tau_max, &m.f_max, &m.ub_held_share})
+                  &m.tv_tau_events, &m.tv_tau_event_share, &m.switch_rate_events, &m.tv_tau_total, &m.tau_rms,
+                  &m.tau_max, &m.f_max, &m.ub_held_share})
     resize(*v);
   m.ub_t_enter.assign(n, -1.0);
   m.ee_rms.assign(2, 0.0);
   m.ee_max.assign(2, 0.0);
   m.ee_rms_settled.assign(2, 0.0);
-  std::vector<std::size_t> ub_count(n, 0), ub_ok(n, 0);
-  for (std::size_t k = 0; k < K; ++k) {
-    const Sample& s = tr.samples[k];
-    const Vec2 ee = s.p - s.pd;
-    for (int a = 0; a < 2; ++a) {
-      m.ee_rms[a] += ee[a] * ee[a];
-      m.ee_max[a] = std::max(m.ee_max[a], std::abs(ee[a]));
-      if (settled[k]) m.ee_rms_settled[a] += ee[a] * ee[a];
-    }
-    m.constraint_residual_max = std::max(m.constraint_residual_max, s.phi);
-    for (int i = 0; i < n; ++i) {
-      const double e = std::abs(s.e[i]);
-      m.e_rms[i] += e * e;
-      m.e_max[i] = std::max(m.e_max[i], e);
-      if (settled[k]) {
-        m.e_rms_settled[i] += e * e;
-        m.e_max_settled[i] = std::max(m.e_max_settled[i], e);
-      }
-      m.tau_rms[i] += s.tau[i] * s.tau[i];
-      m.tau_max[i] = std::max(m.tau_max[i], std::abs(s.tau[i]));
-      if (k + 1 < K) {
-        m.tv_tau[i] += std::abs(tr.samples[k + 1].tau[i] - s.tau[i]);
-        if (sgn(tr.samples[k + 1].se_meas[i]) != sgn(s.se_meas[i])) m.switch_rate[i] += 1.0;
-      }
-      if (m.ub_t_enter[i] < 0.0 && std::abs(s.s[i]) <= eps) m.ub_t_enter[i] = s.t;
-      if (m.ub_t_enter[i] >= 0.0 && settled[k]) {
-        ++ub_count[i];
-        if (e <= eps / gamma && std::abs(s.de[i]) <= 2.0 * eps) ++ub_ok[i];
-      }
-    }
-  }
-  const Vec bound = run_bound(tr);
-  m.f_max.assign(bound.data(), bound.data() + n);
-  const double dK = static_cast<double>(K), dS = std::max<double>(1.0, static_cast<double>(nset));
+  m.switch_count = switches_;
+  m.reference_event_count = ref_events_;
+  m.min_switch_sample_distance_s = min_dist_;
+  if (K_ == 0) return m;
+  const double T = t_last_ - t_first_;
+  const double ts = K_ > 1 ? T / static_cast<double>(K_ - 1) : 0.0;
+  const double fs = ts > 0.0 ? 1.0 / ts : 1.0;
+  m.duration_s = T;
+  m.settled_share = static_cast<double>(nset_) / static_cast<double>(K_);
+  m.constraint_residual_max = phi_max_;
+  const double dK = static_cast<double>(K_), dS = std::max<double>(1.0, static_cast<double>(nset_));
+  const double t_set = static_cast<double>(pairs_set_) * ts, t_ev = static_cast<double>(pairs_ev_) * ts;
+  auto per_s = [](double sum, double t) { return t > 0.0 ? sum / t : 0.0; };
   for (int a = 0; a < 2; ++a) {
-    m.ee_rms[a] = std::sqrt(m.ee_rms[a] / dK);
-    m.ee_rms_settled[a] = std::sqrt(m.ee_rms_settled[a] / dS);
+    m.ee_rms[a] = std::sqrt(ee2_[a] / dK);
+    m.ee_max[a] = eemax_[a];
+    m.ee_rms_settled[a] = std::sqrt(ee2s_[a] / dS);
   }
+  Eigen::FFT<double> fft;
   for (int i = 0; i < n; ++i) {
-    m.e_rms[i] = std::sqrt(m.e_rms[i] / dK);
-    m.e_rms_settled[i] = std::sqrt(m.e_rms_settled[i] / dS);
-    m.tau_rms[i] = std::sqrt(m.tau_rms[i] / dK);
-    m.tv_tau[i] /= T;
-    m.switch_rate[i] /= T;
-    m.ub_held_share[i] = ub_count[i] ? static_cast<double>(ub_ok[i]) / ub_count[i] : 0.0;
-    std::vector<double> x(K);
-    for (std::size_t k = 0; k < K; ++k) x[k] = tr.samples[k].tau[i];
-    m.hf_power_share[i] = hf_share(x, fs, opt.hf_cutoff_hz);
+    m.e_rms[i] = std::sqrt(e2_[i] / dK);
+    m.e_max[i] = emax_[i];
+    m.e_rms_settled[i] = std::sqrt(e2s_[i] / dS);
+    m.e_max_settled[i] = emaxs_[i];
+    m.tau_rms[i] = std::sqrt(tau2_[i] / dK);
+    m.tau_max[i] = taumax_[i];
+    m.f_max[i] = fmax_[i];
+    m.tv_tau[i] = per_s(tv_set_[i], t_set);
+    m.tv_tau_events[i] = per_s(tv_ev_[i], t_ev);
+    m.tv_tau_total[i] = per_s(tv_set_[i] + tv_ev_[i], T);
+    const double tv_all = tv_set_[i] + tv_ev_[i];
+    m.tv_tau_event_share[i] = tv_all > 0.0 ? tv_ev_[i] / tv_all : 0.0;
+    m.switch_rate[i] = per_s(sw_set_[i], t_set);
+    m.switch_rate_events[i] = per_s(sw_ev_[i], t_ev);
+    m.ub_t_enter[i] = ub_enter_[i];
+    m.ub_held_share[i] = ub_count_[i] ? static_cast<double>(ub_ok_[i]) / static_cast<double>(ub_count_[i]) : 0.0;
+    double total = 0.0, high = 0.0;
+    const std::vector<double>& x = tau_settled_[i];
+    for (std::size_t j = 0; j < stretch_start_.size(); ++j) {
+      const std::size_t b = stretch_start_[j], e = (j + 1 < stretch_start_.size()) ? stretch_start_[j + 1] : x.size();
+      stretch_power(x.data() + b, e - b, fs, opt_.hf_cutoff_hz, fft, total, high);
+    }
+    m.hf_power_share[i] = total > 0.0 ? high / total : 0.0;
   }
+  return m;
+}
+
+Metrics compute_metrics(const Trace& tr, double gamma, double eps, const MetricsOptions& opt, double control_rate_hz) {
+  std::vector<double> starts;
+  for (const Event& ev : tr.events)
+    if (ev.kind == EventKind::reference) starts.push_back(ev.t);
+  double rate = control_rate_hz;
+  if (!(rate > 0.0) && tr.samples.size() > 1)
+    rate = static_cast<double>(tr.samples.size() - 1) / (tr.samples.back().t - tr.samples.front().t);
+  MetricsAccumulator acc(tr.n, gamma, eps, rate, opt, std::move(starts));
+  // Samples and events interleaved in time order does not matter to the sums.
+  for (const Sample& s : tr.samples) acc.add_sample(s);
+  for (const Event& e : tr.events) acc.add_event(e);
+  return acc.finish();
+}
+
+Metrics combine_phases(const std::vector<Metrics>& runs) {
+  Metrics m = runs.front();
+  const double P = static_cast<double>(runs.size());
+  m.phases = static_cast<int>(runs.size());
+  auto mean = [&](std::vector<double> Metrics::*f) {
+    std::vector<double>& out = m.*f;
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      double s = 0.0;
+      for (const Metrics& r : runs) s += (r.*f)[i];
+      out[i] = s / P;
+    }
+  };
+  auto max = [&](std::vector<double> Metrics::*f) {
+    std::vector<double>& out = m.*f;
+    for (const Metrics& r : runs)
+      for (std::size_t i = 0; i < out.size(); ++i) out[i] = std::max(out[i], (r.*f)[i]);
+  };
+  for (auto f : {&Metrics::e_rms, &Metrics::e_rms_settled, &Metrics::ee_rms, &Metrics::ee_rms_settled, &Metrics::tv_tau,
+                 &Metrics::hf_power_share, &Metrics::switch_rate, &Metrics::tv_tau_events, &Metrics::tv_tau_event_share,
+                 &Metrics::switch_rate_events, &Metrics::tv_tau_total, &Metrics::tau_rms, &Metrics::ub_held_share})
+    mean(f);
+  for (auto f : {&Metrics::e_max, &Metrics::e_max_settled, &Metrics::ee_max, &Metrics::tau_max, &Metrics::f_max,
+                 &Metrics::ub_t_enter})
+    max(f);
+  for (const Metrics& r : runs) {
+    m.constraint_residual_max = std::max(m.constraint_residual_max, r.constraint_residual_max);
+    m.switch_count = std::max(m.switch_count, r.switch_count);
+    if (!std::isnan(r.min_switch_sample_distance_s) &&
+        (std::isnan(m.min_switch_sample_distance_s) || r.min_switch_sample_distance_s < m.min_switch_sample_distance_s))
+      m.min_switch_sample_distance_s = r.min_switch_sample_distance_s;
+  }
+  double share = 0.0;
+  for (const Metrics& r : runs) share += r.settled_share;
+  m.settled_share = share / P;
+  // ub_t_enter: -1 (never) in any run means never.
+  for (std::size_t i = 0; i < m.ub_t_enter.size(); ++i)
+    for (const Metrics& r : runs)
+      if (r.ub_t_enter[i] < 0.0) m.ub_t_enter[i] = -1.0;
   return m;
 }
 

@@ -1,5 +1,6 @@
 #include "switchtune/output.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -86,6 +87,10 @@ nlohmann::json metrics_json(const Metrics& m) {
   j["tv_tau"] = m.tv_tau;
   j["hf_power_share"] = m.hf_power_share;
   j["switch_rate"] = m.switch_rate;
+  j["tv_tau_events"] = m.tv_tau_events;
+  j["tv_tau_event_share"] = m.tv_tau_event_share;
+  j["switch_rate_events"] = m.switch_rate_events;
+  j["tv_tau_total"] = m.tv_tau_total;
   j["tau_rms"] = m.tau_rms;
   j["tau_max"] = m.tau_max;
   j["f_max"] = m.f_max;
@@ -95,6 +100,10 @@ nlohmann::json metrics_json(const Metrics& m) {
   j["reference_event_count"] = m.reference_event_count;
   j["settled_share"] = m.settled_share;
   j["duration_s"] = m.duration_s;
+  // NaN (no switch) is written as null.
+  if (std::isnan(m.min_switch_sample_distance_s)) j["min_switch_sample_distance_s"] = nullptr;
+  else j["min_switch_sample_distance_s"] = m.min_switch_sample_distance_s;
+  j["phases"] = m.phases;
   return j;
 }
 

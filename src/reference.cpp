@@ -36,6 +36,11 @@ bool ReferenceParameters::IsValid(std::string* why) const {
     s << "reference.max_accel_m_per_s2: " << max_accel_m_per_s2 << ": must be > 0";
     return fail(s.str());
   }
+  if (!(time_offset_s >= 0.0) || !std::isfinite(time_offset_s)) {
+    std::ostringstream s;
+    s << "reference.time_offset_s: " << time_offset_s << ": must be >= 0";
+    return fail(s.str());
+  }
   return true;
 }
 
@@ -178,15 +183,16 @@ std::pair<int, double> Reference::locate(double t, bool right) const {
   return {cycle * n + k, tau};
 }
 
-TaskReference Reference::task(double t) const {
+TaskReference Reference::task(double t_sim) const {
+  const double t = t_sim + p_.time_offset_s;
   const auto [leg, tau] = locate(t, true);
   TaskReference tr = eval_leg(leg, tau);
   if (!closed_ && t >= cycle_duration_s()) tr.v.setZero(), tr.a.setZero();
   return tr;
 }
 
-TaskReference Reference::task_left(double t) const {
-  const auto [leg, tau] = locate(t, false);
+TaskReference Reference::task_left(double t_sim) const {
+  const auto [leg, tau] = locate(t_sim + p_.time_offset_s, false);
   return eval_leg(leg, tau);
 }
 
@@ -216,12 +222,17 @@ std::vector<ReferenceEvent> Reference::events(double t_end) const {
   std::vector<ReferenceEvent> out;
   const int n = leg_count();
   const double T = cycle_duration_s();
+  const double off = p_.time_offset_s;
   for (int leg = 0;; ++leg) {
     const int cycle = leg / n, k = leg % n;
-    const double t = cycle * T + leg_start_[k + 1];  // end of this leg
-    if (t > t_end + 1e-9) break;
+    const double t = cycle * T + leg_start_[k + 1];  // end of this leg, on the path's own clock
+    if (t - off > t_end + 1e-9) break;
+    if (t - off <= kSnap_s) {  // passed before the simulation clock starts
+      if (!closed_ && k == n - 1) break;
+      continue;
+    }
     ReferenceEvent ev;
-    ev.t = t;
+    ev.t = t - off;
     ev.from_leg = leg;
     const double dur = leg_start_[k + 1] - leg_start_[k];
     ev.dqd_minus = to_joint(eval_leg(leg, dur)).dq;

@@ -15,7 +15,7 @@ const std::map<std::string, std::vector<std::string>>& schema() {
       {"name", {}},
       {"robot", {"link_lengths_m", "masses_kg", "gravity_m_per_s2", "coriolis"}},
       {"environment", {"vertices_m", "restitution", "baumgarte_rate_per_s"}},
-      {"reference", {"kind", "waypoints_m", "speed_m_per_s", "max_accel_m_per_s2", "elbow"}},
+      {"reference", {"kind", "waypoints_m", "speed_m_per_s", "max_accel_m_per_s2", "elbow", "time_offset_s"}},
       {"controller",
        {"type", "gamma", "epsilon", "kd", "eta", "mb", "bhat0", "torque_limit_nm", "model_mass_scale",
         "model_length_scale", "model_coriolis"}},
@@ -260,6 +260,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   ST_NUM("reference", "speed_m_per_s", sc.reference.speed_m_per_s);
   ST_NUM("reference", "max_accel_m_per_s2", sc.reference.max_accel_m_per_s2);
   ST_CHOICE("reference", "elbow", sc.reference.elbow);
+  ST_NUM("reference", "time_offset_s", sc.reference.time_offset_s);
   // controller
   ST_CHOICE("controller", "type", sc.controller.type);
   ST_NUM("controller", "gamma", sc.controller.gamma);
@@ -417,6 +418,7 @@ YAML::Node to_yaml(const Scenario& sc) {
   r["reference"]["speed_m_per_s"] = sc.reference.speed_m_per_s;
   r["reference"]["max_accel_m_per_s2"] = sc.reference.max_accel_m_per_s2;
   r["reference"]["elbow"] = s(to_string(sc.reference.elbow));
+  r["reference"]["time_offset_s"] = sc.reference.time_offset_s;
   r["controller"]["type"] = s(to_string(sc.controller.type));
   r["controller"]["gamma"] = sc.controller.gamma;
   r["controller"]["epsilon"] = sc.controller.epsilon;

@@ -6,7 +6,7 @@ if(NOT SWITCHTUNE_TEST_SOURCES)
 endif()
 add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES})
 target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(switchtune_tests PRIVATE switchtune::core switchtune::verification GTest::gtest_main)
+target_link_libraries(switchtune_tests PRIVATE switchtune_core switchtune_io switchtune_verification GTest::gtest_main GTest::gmock)
 target_compile_definitions(switchtune_tests PRIVATE
   SWITCHTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SWITCHTUNE_SIMULATE_EXE="$<TARGET_FILE:simulate>"

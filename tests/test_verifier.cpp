@@ -269,7 +269,9 @@ TEST(VerifierTest, FalsificationFindsPlantedViolationAndReplaysIt) {
   int hits = 0;
   for (const TrajectoryReport& t : rep.trajectories) hits += t.violation_score() > 0.0;
   std::cout << "[ measured ] planted band: " << hits << " of " << rep.trajectories.size() << " random starts violate\n";
-  EXPECT_LE(hits, 4) << "the planted band is meant to be narrow";
+  // Narrow: a random start mostly misses it (5 of 33 since the relative
+  // tolerance applies to 1/2 z'Mz only, issue 6 item 8; 3 before).
+  EXPECT_LE(hits, 8) << "the planted band is meant to be narrow (under a quarter of random starts)";
   FalsifyOptions fo;
   fo.evaluations = 50;
   fo.seed = 3;

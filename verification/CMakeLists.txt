@@ -1,4 +1,4 @@
-add_library(switchtune_verification gains.cpp verifier.cpp report.cpp falsify.cpp)
+add_library(switchtune_verification gains.cpp lyapunov.cpp verifier.cpp report.cpp falsify.cpp)
 add_library(switchtune::verification ALIAS switchtune_verification)
 set_target_properties(switchtune_verification PROPERTIES EXPORT_NAME verification)
 target_compile_features(switchtune_verification PUBLIC cxx_std_20)
@@ -6,7 +6,7 @@ target_compile_options(switchtune_verification PRIVATE -Wall -Wextra -Wpedantic)
 target_include_directories(switchtune_verification PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(switchtune_verification PUBLIC switchtune::core PRIVATE NLopt::nlopt_cxx Threads::Threads)
+target_link_libraries(switchtune_verification PUBLIC switchtune_io PRIVATE NLopt::nlopt_cxx Threads::Threads)
 
 add_executable(verifier apps/verifier.cpp)
 target_compile_options(verifier PRIVATE -Wall -Wextra -Wpedantic)

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "switchtune/metrics.hpp"
+#include "switchtune/verification/lyapunov.hpp"
 
 namespace switchtune {
 
@@ -48,11 +49,6 @@ namespace {
 
 std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 Vec to_vec(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<long>(v.size())); }
-
-// Sum of squares of the error the proof damps: s_eps for T3, s for T1/T2.
-double damped_square(const Sample& s, ControllerType type) {
-  return (type == ControllerType::robust_adaptive) ? s.se.squaredNorm() : s.s.squaredNorm();
-}
 
 }  // namespace
 
@@ -110,42 +106,39 @@ Scenario with_initial(const Scenario& sc, const InitialCondition& ic) {
   return s;
 }
 
-TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition& ic, int index, const VerifierOptions& opt) {
+TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions& sim, const MetricsOptions& metrics,
+                                Trace& trace, const VerifierOptions& opt) {
   TrajectoryReport tr;
-  tr.index = index;
-  tr.initial = ic;
-  Scenario sc = with_initial(sc_in, ic);
-  sc.simulation.integrator.kind = IntegratorKind::accurate;
-  const SystemModel sys = build_system(sc);
-  SimulationResult res;
-  try {
-    res = simulate(sys, sc.simulation, initial_state(sc));
-  } catch (const InputError& e) {
-    throw InputError(with_source(sc, e.what()));
-  }
-  tr.status = res.status;
-  tr.message = res.message;
-  tr.t_fail = res.t_fail;
-  if (!res.ok()) return tr;
-  const Vec run_b = run_bound(res.trace);
+  const ControllerParameters& cp = sys.law.parameters();
+  const Vec run_b = run_bound(trace);
   const Vec bound = opt.bound ? to_vec(*opt.bound) : run_b;
   tr.run_bound = to_std(run_b);
   tr.bound = to_std(bound);
-  fill_lyapunov(sys, bound, res.trace);
-  tr.metrics = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics);
-  const ControllerType type = sc.controller.type;
-  const double kd = sc.controller.kd;
-  const double ts = 1.0 / sc.simulation.control_rate_hz;
+  fill_lyapunov(sys, bound, trace);
+  tr.metrics = compute_metrics(trace, cp.gamma, cp.epsilon, metrics, sim.control_rate_hz);
+  const ControllerType type = cp.type;
+  const double kd = cp.kd;
+  const double ts = 1.0 / sim.control_rate_hz;
   const double window = opt.group_window_s < 0.0 ? ts : opt.group_window_s;
-  auto tol = [&](double v) { return opt.tol_abs + opt.tol_rel * std::abs(v); };
+  // The relative tolerance applies to the kinetic part 1/2 z'Mz only: the
+  // bound term (Bhat - B)^2 / 2 eta carries no integration error and does not
+  // change across an event, so scaling with it would make the verdict depend
+  // on an arbitrary constant (the bound).
+  auto tol = [&](double v_kinetic) { return opt.tol_abs + opt.tol_rel * std::abs(v_kinetic); };
   auto V = [&](const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) {
     return lyapunov_value(sys, q, dq, r.q, r.dq, bhat, bound);
   };
+  auto Vkin = [&](const Vec& q, const Vec& dq, const JointReference& r) { return lyapunov_kinetic(sys, q, dq, r.q, r.dq); };
+  // Sum of squares of the error the proof damps: s_eps for T3, s for T1/T2.
+  auto z2 = [&](const Vec& q, const Vec& dq, const JointReference& r) {
+    const Vec s = (dq - r.dq) + cp.gamma * (q - r.q);
+    return (type == ControllerType::robust_adaptive) ? boundary_layer_error(s, cp.epsilon).squaredNorm() : s.squaredNorm();
+  };
 
-  const auto& events = res.trace.events;
+  const auto& events = trace.events;
   std::vector<char> grouped(events.size(), 0);
   // 1. Across every constraint switch (with any reference event within `window`).
-  double prev_vplus = std::numeric_limits<double>::quiet_NaN();
+  double prev_vplus = std::numeric_limits<double>::quiet_NaN(), prev_vplus_kin = 0.0;
   for (std::size_t i = 0; i < events.size(); ++i) {
     const Event& e = events[i];
     if (e.kind != EventKind::constraint_switch) continue;
@@ -164,16 +157,21 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
     }
     // Each jump at its own event's state; the reference is continuous at the
     // switch instant unless a vertex falls exactly there (then left/right limits).
-    const double vs_minus = V(e.q, e.dq_minus, sys.reference.joint_left(e.t), e.bhat);
-    const double vs_plus = V(e.q, e.dq_plus, sys.reference.joint(e.t), e.bhat);
+    const JointReference rs_minus = sys.reference.joint_left(e.t), rs_plus = sys.reference.joint(e.t);
+    const double vs_minus = V(e.q, e.dq_minus, rs_minus, e.bhat);
+    const double vs_plus = V(e.q, e.dq_plus, rs_plus, e.bhat);
+    double kin_minus = Vkin(e.q, e.dq_minus, rs_minus), kin_plus = Vkin(e.q, e.dq_plus, rs_plus);
     sw.dv_impact = vs_plus - vs_minus;
     if (best < events.size()) {
       const Event& r = events[best];
-      const double vr_minus = V(r.q, r.dq_minus, sys.reference.joint_left(r.t), r.bhat);
-      const double vr_plus = V(r.q, r.dq_plus, sys.reference.joint(r.t), r.bhat);
+      const JointReference rr_minus = sys.reference.joint_left(r.t), rr_plus = sys.reference.joint(r.t);
+      const double vr_minus = V(r.q, r.dq_minus, rr_minus, r.bhat);
+      const double vr_plus = V(r.q, r.dq_plus, rr_plus, r.bhat);
       sw.dv_reference = vr_plus - vr_minus;
       sw.v_minus = (r.t < e.t) ? vr_minus : vs_minus;
       sw.v_plus = (r.t < e.t) ? vs_plus : vr_plus;
+      if (r.t < e.t) kin_minus = Vkin(r.q, r.dq_minus, rr_minus);
+      else kin_plus = Vkin(r.q, r.dq_plus, rr_plus);
     } else {
       sw.v_minus = vs_minus;
       sw.v_plus = vs_plus;
@@ -181,8 +179,9 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
     sw.v_impact = sw.v_minus + sw.dv_impact;
     sw.dv = sw.v_plus - sw.v_minus;
     sw.dv_flow = sw.dv - sw.dv_impact - sw.dv_reference;
-    sw.violated = sw.dv > tol(sw.v_minus);
-    tr.worst_excess = std::max(tr.worst_excess, sw.dv - tol(sw.v_minus));
+    sw.tolerance = tol(kin_minus);
+    sw.violated = sw.dv > sw.tolerance;
+    tr.worst_excess = std::max(tr.worst_excess, sw.dv - sw.tolerance);
     if (tr.switches.empty() || sw.dv > tr.switch_max_dv) {
       tr.switch_max_dv = sw.dv;
       tr.switch_max_dv_t = sw.t;
@@ -195,10 +194,11 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
         tr.sequence_max_rise = rise;
         tr.sequence_max_rise_t = sw.t;
       }
-      if (rise > tol(prev_vplus)) tr.sequence_ok = false;
-      tr.worst_excess = std::max(tr.worst_excess, rise - tol(prev_vplus));
+      if (rise > tol(prev_vplus_kin)) tr.sequence_ok = false;
+      tr.worst_excess = std::max(tr.worst_excess, rise - tol(prev_vplus_kin));
     }
     prev_vplus = sw.v_plus;
+    prev_vplus_kin = kin_plus;
     tr.switches.push_back(sw);
   }
   // Reference events not grouped with a switch: their own Delta V.
@@ -216,34 +216,76 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
     rj.dqd_jump = (e.dqd_plus - e.dqd_minus).norm();
     tr.reference_jumps.push_back(rj);
   }
-  // 2. Between events, at control-sample resolution.
-  const auto& smp = res.trace.samples;
+  // 2. The flow between events, piece by piece: every sample interval, and
+  // inside an interval that holds events, t_k -> t_e- and t_e+ -> t_k+1 from
+  // the states the events store (the jumps themselves are checked above).
+  struct Point {
+    double t, v, z2, kin;
+  };
+  auto flow_piece = [&](const Point& a, const Point& b) {
+    const double dv = b.v - a.v;
+    const double tl = tol(a.kin);
+    if (dv > tr.flow_max_rise) {
+      tr.flow_max_rise = dv;
+      tr.flow_max_rise_t = a.t;
+    }
+    if (dv > tl) tr.flow_ok = false;
+    tr.worst_excess = std::max(tr.worst_excess, dv - tl);
+    // Vdot <= -kd z'z, integrated over the piece by the trapezoidal rule.
+    const double excess = dv + kd * (b.t - a.t) * 0.5 * (a.z2 + b.z2);
+    if (excess > tr.vdot_max_excess) {
+      tr.vdot_max_excess = excess;
+      tr.vdot_max_excess_t = a.t;
+    }
+    if (excess > tl) tr.vdot_ok = false;
+    tr.worst_excess = std::max(tr.worst_excess, excess - tl);
+  };
+  const auto& smp = trace.samples;
+  auto sample_point = [&](const Sample& s) {
+    const JointReference r{s.qd, s.dqd, s.ddqd, s.pd, 0};
+    return Point{s.t, s.V, z2(s.q, s.dq, r), Vkin(s.q, s.dq, r)};
+  };
   std::size_t ev = 0;
   for (std::size_t k = 0; k + 1 < smp.size(); ++k) {
     const double t0 = smp[k].t, t1 = smp[k + 1].t;
     while (ev < events.size() && events[ev].t <= t0) ++ev;
-    if (ev < events.size() && events[ev].t <= t1) continue;  // an event inside: accounted for above
-    const double dv = smp[k + 1].V - smp[k].V;
-    if (dv > tr.flow_max_rise) {
-      tr.flow_max_rise = dv;
-      tr.flow_max_rise_t = t0;
+    Point a = sample_point(smp[k]);
+    bool had_event = false;
+    for (; ev < events.size() && events[ev].t <= t1; ++ev) {
+      const Event& e = events[ev];
+      const JointReference rm = sys.reference.joint_left(e.t), rp = sys.reference.joint(e.t);
+      flow_piece(a, Point{e.t, V(e.q, e.dq_minus, rm, e.bhat), z2(e.q, e.dq_minus, rm), Vkin(e.q, e.dq_minus, rm)});
+      a = Point{e.t, V(e.q, e.dq_plus, rp, e.bhat), z2(e.q, e.dq_plus, rp), Vkin(e.q, e.dq_plus, rp)};
+      had_event = true;
     }
-    if (dv > tol(smp[k].V)) tr.flow_ok = false;
-    tr.worst_excess = std::max(tr.worst_excess, dv - tol(smp[k].V));
-    // Vdot <= -kd se'se, integrated over the sample by the trapezoidal rule.
-    const double excess = dv + kd * ts * 0.5 * (damped_square(smp[k], type) + damped_square(smp[k + 1], type));
-    if (excess > tr.vdot_max_excess) {
-      tr.vdot_max_excess = excess;
-      tr.vdot_max_excess_t = t0;
-    }
-    if (excess > tol(smp[k].V)) tr.vdot_ok = false;
-    tr.worst_excess = std::max(tr.worst_excess, excess - tol(smp[k].V));
+    flow_piece(a, sample_point(smp[k + 1]));
+    if (had_event) ++tr.flow_event_intervals;
   }
   // Ultimate bound of Theorem 3.
   tr.ub_t_enter = tr.metrics.ub_t_enter;
   tr.ub_held_share = tr.metrics.ub_held_share;
   for (std::size_t i = 0; i < tr.ub_t_enter.size(); ++i)
     if (tr.ub_t_enter[i] < 0.0 || tr.ub_held_share[i] < 1.0) tr.ub_ok = false;
+  return tr;
+}
+
+TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition& ic, int index, const VerifierOptions& opt) {
+  Scenario sc = with_initial(sc_in, ic);
+  sc.simulation.integrator.kind = IntegratorKind::accurate;
+  const SystemModel sys = build_system(sc);
+  SimulationResult res;
+  try {
+    res = simulate(sys, sc.simulation, initial_state(sc));
+  } catch (const InputError& e) {
+    throw InputError(with_source(sc, e.what()));
+  }
+  TrajectoryReport tr;
+  if (res.ok()) tr = check_lyapunov(sys, sc.simulation, sc.metrics, res.trace, opt);
+  tr.index = index;
+  tr.initial = ic;
+  tr.status = res.status;
+  tr.message = res.message;
+  tr.t_fail = res.t_fail;
   return tr;
 }
 

@@ -10,6 +10,7 @@
 #include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
+#include "switchtune/verification/lyapunov.hpp"
 
 using namespace switchtune;
 
@@ -57,7 +58,7 @@ int main(int argc, char** argv) {
   }
   const Vec bound = run_bound(res.trace);
   fill_lyapunov(sys, bound, res.trace);
-  const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics);
+  const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics, sc.simulation.control_rate_hz);
   nlohmann::json summary = summary_json(sc, res, m, bound);
   const ModelCheckResult plant_check = check_model(sys.plant), model_check = check_model(sys.law.model());
   auto check_json = [](const ModelCheckResult& c) {
@@ -85,6 +86,9 @@ int main(int argc, char** argv) {
                   "switch_rate %.1f 1/s, B = max|f| %.3f N m (MB %.3f)\n",
                   i + 1, m.e_rms[i], m.e_rms_settled[i], m.e_max[i], m.tau_rms[i], m.tv_tau[i], m.switch_rate[i], m.f_max[i],
                   sc.controller.mb[i]);
+    if (m.switch_count > 0)
+      std::printf("  smallest switch-to-sample distance %.3g s; chattering measured on the settled %.1f %% of the samples\n",
+                  m.min_switch_sample_distance_s, 100.0 * m.settled_share);
     std::printf("  end effector: rms error (%.3e, %.3e) m; constraint residual max %.2e m\n", m.ee_rms[0], m.ee_rms[1],
                 m.constraint_residual_max);
     std::printf("  plant model: %s\n", plant_check.message.c_str());

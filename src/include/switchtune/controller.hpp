@@ -41,7 +41,10 @@ struct ControlOutput {
 /// Elementwise helpers of SPEC section 4 (sgn(0) = 0).
 double sgn(double x);
 double sat(double x);
-/// s_eps = s - eps sat(s / eps) elementwise (eq. 45): zero inside the boundary layer.
+/// Dead zone of eq. (45), s_eps = s - eps sat(s / eps), computed branch-wise:
+/// exactly 0 for |s| <= eps, s - eps sgn(s) outside (SPEC section 4).
+double boundary_layer_error(double s, double eps);
+/// Elementwise boundary_layer_error.
 Vec boundary_layer_error(const Vec& s, double eps);
 
 /// Immutable control law with its own robot model.

@@ -26,7 +26,7 @@ struct Mode {
 
 struct GuideParameters {
   std::vector<Vec2> vertices_m{Vec2(0.0, 1.2), Vec2(0.5, 1.2), Vec2(0.5, 2.0)};  ///< >= 2 distinct points
-  double restitution = 0.0;             ///< e in [0, 1]: normal velocity after impact = -e * before
+  double restitution = 0.0;             ///< e: must be 0 (plastic) on this bilateral guide; kept for the unilateral contact model to come
   double baumgarte_rate_per_s = 50.0;   ///< omega_b > 0: constraint drift decays like exp(-omega_b t)
   bool IsValid(std::string* why) const;
 };

@@ -44,18 +44,24 @@ struct AdvanceResult {
   std::string flag_name;              ///< SUNDIALS' name for it
 };
 
-/// The flow integrator. The state is y = [q; dq].
+/// The flow integrator. The state is y = [q; dq]. Numerical outcomes,
+/// set-up failures included, are statuses: nothing here throws.
 class FlowIntegrator {
  public:
   virtual ~FlowIntegrator() = default;
+  /// Set-up outcome: status `failure` (with SUNDIALS' flag and message) if the
+  /// integrator could not be created; then every call fails the same way.
+  virtual AdvanceResult setup_status() const = 0;
   /// Restart the integration at (t, y) (after a torque update or an impact).
-  virtual void reset(double t, const Vec& y) = 0;
+  virtual AdvanceResult reset(double t, const Vec& y) = 0;
   /// Integrate until t_stop or the first guard crossing; y receives the state there.
   virtual AdvanceResult advance(double t_stop, Vec& y) = 0;
+  /// Steps taken since construction (all runs).
   virtual long steps() = 0;
 };
 
-/// Creates the integrator of `opt.kind` for a state of size 2n.
+/// Creates the integrator of `opt.kind` for a state of size 2n. Never throws
+/// for a SUNDIALS failure: see FlowIntegrator::setup_status().
 /// The context must outlive the integrator.
 std::unique_ptr<FlowIntegrator> make_integrator(const IntegratorOptions& opt, int n, FlowContext* ctx);
 

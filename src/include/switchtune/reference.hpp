@@ -19,6 +19,10 @@ struct ReferenceParameters {
   double speed_m_per_s = 0.24;        ///< cruise speed on every leg [m/s], > 0
   double max_accel_m_per_s2 = 2.4;    ///< smoothed only: acceleration bound [m/s^2], > 0
   ElbowBranch elbow = ElbowBranch::positive;  ///< sign of q2 - q1
+  /// The reference runs this far ahead of the simulation clock: qd(t) is the
+  /// path at t + time_offset_s [s], >= 0. A phase offset in [0, T_s) moves the
+  /// vertices off the control-sample grid (SPEC section 5, phase averaging).
+  double time_offset_s = 0.0;
   bool IsValid(std::string* why) const;
 };
 
@@ -54,6 +58,13 @@ class Reference {
   Reference(ReferenceParameters p, const PlanarArm& arm);
 
   const ReferenceParameters& parameters() const { return p_; }
+  /// The same path with another time offset (reachability does not depend on it).
+  /// @pre offset_s >= 0 and finite.
+  Reference with_time_offset(double offset_s) const {
+    Reference r = *this;
+    r.p_.time_offset_s = offset_s;
+    return r;
+  }
   /// Duration of one pass along the waypoints [s].
   double cycle_duration_s() const { return leg_start_.back(); }
   /// Right-continuous task reference at t (at a vertex: the new leg).

@@ -4,8 +4,11 @@
 /// model, constrained plant integrated by SUNDIALS between events, impacts at
 /// constraint switches (SPEC sections 2-4).
 
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "switchtune/arm.hpp"
 #include "switchtune/controller.hpp"
@@ -23,6 +26,8 @@ struct SimulationOptions {
   IntegratorOptions integrator;
   int max_events_per_instant = 16;  ///< more switches than this within 1e-9 s is an "event storm"
   bool IsValid(std::string* why) const;
+  /// Index of the last control sample: samples are k / control_rate_hz, k = 0..K.
+  long last_sample() const;
 };
 
 struct InitialState {
@@ -47,7 +52,7 @@ struct SimulationResult {
   std::string message;  ///< empty if ok; otherwise says what, when and where
   double t_fail = 0.0;
   int sundials_flag = 0;
-  Trace trace;
+  Trace trace;          ///< samples and events (empty if the run was not asked to record them)
   SimulationStats stats;
   bool ok() const { return status == SimulationStatus::ok; }
 };
@@ -61,19 +66,51 @@ struct SystemModel {
   SensorModel sensors;
 };
 
-/// Run the closed loop. Numerical failures are reported in the result, never thrown.
-/// @throws InputError if the initial state is inconsistent (wrong size).
+/// Receives a run as it happens: every control sample (row k: the state at
+/// t_k, tau_k, Bhat_k) and every event, in time order.
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  virtual void on_sample(const Sample& s) = 0;
+  virtual void on_event(const Event& e) = 0;
+};
+
+/// Reusable memory of runs on one thread: the SUNDIALS integrators (context,
+/// memory, vectors) and the flow context. Not thread-safe: one per thread.
+class SimulationWorkspace {
+ public:
+  using IntegratorFactory = std::function<std::unique_ptr<FlowIntegrator>(const IntegratorOptions&, int, FlowContext*)>;
+  SimulationWorkspace() = default;
+  SimulationWorkspace(const SimulationWorkspace&) = delete;
+  SimulationWorkspace& operator=(const SimulationWorkspace&) = delete;
+  /// The integrator for these options and size, created on first use and then reused.
+  FlowIntegrator& integrator(const IntegratorOptions& opt, int n);
+  FlowContext& context() { return ctx_; }
+  /// Replaces how integrators are made (tests inject failures through it).
+  void set_integrator_factory(IntegratorFactory f);
+
+ private:
+  FlowContext ctx_;
+  IntegratorFactory factory_;
+  std::unique_ptr<FlowIntegrator> integ_;
+  IntegratorOptions integ_opt_;
+  int integ_n_ = -1;
+};
+
+/// The reference vertices a run of `opt` stops at, with times within
+/// Reference::kSnap_s of a sample instant moved onto it. Depends on the
+/// reference and the sample grid only, never on the gains.
+std::vector<ReferenceEvent> sampled_reference_events(const Reference& ref, const SimulationOptions& opt);
+
+/// Run the closed loop, recording the whole trace. Numerical failures are
+/// reported in the result, never thrown.
+/// @throws InputError if the options or the initial state are invalid.
 SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, const InitialState& init = {});
 
-/// The Lyapunov function of SPEC section 6 at one state:
-/// V = 1/2 z' M(q) z + 1/(2 eta) sum (Bhat - B)^2 with z = s_eps (T3) or s (T1, T2; T1 has no bound term),
-/// s = (dq - dqd) + gamma (q - qd), M of the plant.
-double lyapunov_value(const SystemModel& sys, const Vec& q, const Vec& dq, const Vec& qd, const Vec& dqd, const Vec& bhat,
-                      const Vec& bound);
-
-/// Fill Sample::V: V = 1/2 se' M se + 1/(2 eta) sum (Bhat - B)^2 (T3; s for T2;
-/// no bound term for T1), with B the given per-joint bound.
-void fill_lyapunov(const SystemModel& sys, const Vec& bound, Trace& trace);
-
+/// Run the closed loop with a reused workspace, streaming every sample and
+/// event to `sink` (may be null); the trace is recorded only if `record_trace`.
+/// @throws InputError if the options or the initial state are invalid.
+SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, const InitialState& init,
+                          SimulationWorkspace& ws, SampleSink* sink, bool record_trace);
 
 }  // namespace switchtune

@@ -14,6 +14,7 @@
 #include "switchtune/model_check.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
+#include "switchtune/verification/lyapunov.hpp"
 
 namespace switchtune {
 
@@ -24,7 +25,7 @@ struct VerifierOptions {
   int trajectories = 32;              ///< perturbed trajectories besides the nominal one, >= 0
   std::uint64_t seed = 1;             ///< seed of the initial-state draws
   double tol_abs = 1e-6;              ///< absolute tolerance on V [J]
-  double tol_rel = 1e-6;              ///< relative tolerance on V (times |V|)
+  double tol_rel = 1e-6;              ///< relative tolerance, times the kinetic part 1/2 z'Mz of V (not the bound term)
   std::optional<std::vector<double>> bound;  ///< B per joint; default: each run's max |f_i|
   double box_position_m = 0.02;       ///< initial end-effector offset along the start segment, +/- [m]
   double box_velocity_m_per_s = 0.05; ///< initial end-effector speed along the start segment, +/- [m/s]
@@ -57,6 +58,7 @@ struct SwitchCheck {
   double dv_reference = 0.0;  ///< jump of V across the reference vertex, at its state (0 if none grouped)
   double dv_flow = 0.0;       ///< dv - dv_impact - dv_reference: the flow between the two events
   double t_reference = -1.0;  ///< time of the grouped reference event, -1 if none
+  double tolerance = 0.0;     ///< tol_abs + tol_rel * (1/2 z'Mz before the switch) [J]
   bool violated = false;
 };
 
@@ -83,6 +85,7 @@ struct TrajectoryReport {
   double vdot_max_excess = 0.0, vdot_max_excess_t = 0.0;   ///< largest (V_k+1 - V_k) + kd Ts mean(se'se)
   double sequence_max_rise = 0.0, sequence_max_rise_t = 0.0; ///< largest V+(switch j+1) - V+(switch j)
   double switch_max_dv = 0.0, switch_max_dv_t = 0.0;
+  int flow_event_intervals = 0;  ///< sample intervals holding events whose flow was checked piecewise
   bool switch_ok = true, flow_ok = true, vdot_ok = true, sequence_ok = true;
   // Assumptions along this run.
   std::vector<double> ub_t_enter, ub_held_share;
@@ -132,6 +135,12 @@ std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const 
 
 /// The scenario with a trajectory's initial condition written in (replayable).
 Scenario with_initial(const Scenario& sc, const InitialCondition& ic);
+
+/// The Lyapunov checks of SPEC section 6 on an existing trace (e.g. an
+/// Evaluation's): fills V in `trace` and the switch, reference-jump, flow,
+/// sequence and ultimate-bound results (index, initial and status are the caller's).
+TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions& sim, const MetricsOptions& metrics,
+                                Trace& trace, const VerifierOptions& opt);
 
 /// Check one trajectory (accurate integrator). Never throws for numerical failures.
 TrajectoryReport check_trajectory(const Scenario& sc, const InitialCondition& ic, int index, const VerifierOptions& opt);
