@@ -5,3 +5,7 @@ target_link_libraries(bench_simulate PRIVATE switchtune_io benchmark::benchmark 
 add_executable(bench_verifier bench_verifier.cpp)
 target_compile_options(bench_verifier PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(bench_verifier PRIVATE switchtune::verification benchmark::benchmark)
+
+add_executable(bench_evaluate bench_evaluate.cpp)
+target_compile_options(bench_evaluate PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(bench_evaluate PRIVATE switchtune_io benchmark::benchmark Threads::Threads)
