@@ -101,6 +101,8 @@ double singularity_measure(const Jac& j, double reach4) {
   return jjt.determinant() / reach4;
 }
 constexpr double kSingularThreshold = 1e-10;
+// Relative outward speed below which an impact at a corner holds the end effector there.
+constexpr double kCornerOutwardSpeedRel = 1e-9;
 
 /// Records the trace of a run.
 class TraceRecorder final : public SampleSink {
@@ -306,9 +308,13 @@ bool ClosedLoop::on_root(const AdvanceResult& r) {
   // Outward direction on the new segment, away from the vertex.
   const Vec2 out_dir = (which == 0) ? guide_.tangent(target) : Vec2(-guide_.tangent(target));
   const double v_out = out_dir.dot(arm_.jacobian(qe) * dqp);
-  if (!(v_out > 0.0)) {
-    // Pushed back into the segment it came from: held in the corner, with a
-    // plastic impact on both rows.
+  const double v_in = (arm_.jacobian(qe) * dqe).norm();
+  // A round-off-sized outward speed (a head-on approach leaves exactly 0 in
+  // exact arithmetic) must not decide the mode: below 1e-9 of the approach
+  // speed it counts as none.
+  if (!(v_out > kCornerOutwardSpeedRel * v_in)) {
+    // Pushed back into the segment it came from (or not moving out of the
+    // corner): held in the corner, with a plastic impact on both rows.
     to = Mode{std::min(k0, target), true};
     dqp = impact(arm_, guide_, to, qe, dqe, 0.0);
   }

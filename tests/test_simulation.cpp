@@ -354,11 +354,12 @@ TEST(SimulationTest, SwitchTimeMatchesAnalyticCrossingOfFreePointMass) {
     EXPECT_NEAR(v_minus.y(), 0.0, 1e-8);
     // ... and the plastic impact on x = 0.5 removes the x-velocity. A point
     // mass then has (up to drift) no velocity left, so it is held at the
-    // corner: the new mode is the corner mode (sigma 1.5, both rows act in
-    // the impact, the tip stops) or segment 2 (only the x row acts).
+    // corner: the corner mode (sigma 1.5, both rows act in the impact, the
+    // tip stops). Pinned: an outward speed of round-off size (< 1e-9 of the
+    // approach speed) does not count as leaving along segment 2.
     EXPECT_NEAR(v_plus.x(), 0.0, 1e-12);
-    EXPECT_TRUE(e.to == 2.0 || e.to == 1.5) << "to = " << e.to;
-    EXPECT_NEAR(v_plus.y(), e.to == 2.0 ? v_minus.y() : 0.0, 1e-12);
+    EXPECT_EQ(e.to, 1.5);
+    EXPECT_NEAR(v_plus.y(), 0.0, 1e-12);
     // The tip stays at rest at the corner until the end.
     for (const Sample& s : run->res.trace.samples) {
       if (s.t <= e.t) continue;
