@@ -33,7 +33,7 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
   j["violated_checks"] = r.violated_checks;
   j["notes"] = r.notes;
   j["tolerances"] = {{"absolute_J", r.tol_abs}, {"relative", r.tol_rel},
-                     {"rule", "a rise counts as a violation if it exceeds absolute + relative * |V|"}};
+                     {"rule", "a rise counts as a violation if it exceeds absolute + relative * (1/2 z'Mz), the kinetic part of V at the start of the rise (the bound term carries no integration error)"}};
   j["options"] = {{"trajectories", r.options.trajectories},
                   {"seed", r.options.seed},
                   {"box_position_m", r.options.box_position_m},
@@ -113,7 +113,7 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
   os << "scenario " << sc.name << " (" << sc.source << "), " << to_string(sc.controller.type) << " gamma=" << sc.controller.gamma
      << " epsilon=" << sc.controller.epsilon << " kd=" << sc.controller.kd << " eta=" << sc.controller.eta
      << " MB=" << vec_text(sc.controller.mb) << "\n";
-  os << "tolerance: a rise of V counts if > " << r.tol_abs << " J + " << r.tol_rel << " |V|; " << r.simulations
+  os << "tolerance: a rise of V counts if > " << r.tol_abs << " J + " << r.tol_rel << " (1/2 z'Mz); " << r.simulations
      << " trajectories (nominal + " << r.options.trajectories << ", seed " << r.options.seed << "), "
      << fmt("%.2f", r.wall_time_s) << " s\n\n";
   for (const TrajectoryReport& t : r.trajectories) {

@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   app.add_option("--falsify", falsify_evals, "Run an NLopt falsification with this many simulations");
   app.add_option("--mismatch", fo.mismatch, "Falsification: plant mass mismatch within +/- this fraction")->default_val(0.0);
   app.add_option("--tol", vo.tol_abs, "Absolute tolerance on V [J]")->default_val(1e-6);
-  app.add_option("--tol-rel", vo.tol_rel, "Relative tolerance on V")->default_val(1e-6);
+  app.add_option("--tol-rel", vo.tol_rel, "Relative tolerance, times the kinetic part 1/2 z'Mz of V")->default_val(1e-6);
   app.add_option("--bound", bound, "B per joint used in V (default: each run's max |f_i|)")->delimiter(',');
   app.add_option("--box-position", vo.box_position_m, "Initial-state box: +/- offset along the start segment [m]")->default_val(0.02);
   app.add_option("--box-velocity", vo.box_velocity_m_per_s, "Initial-state box: +/- speed along the start segment [m/s]")->default_val(0.05);
