@@ -53,6 +53,9 @@ enum class ElbowBranch { positive, negative };  ///< sign of q2 - q1 (relative e
 enum class IntegratorKind { accurate, fast };
 enum class VelocityEstimate { ideal, difference };
 
+/// Levenshtein distance, for did-you-mean suggestions on unknown names.
+std::size_t edit_distance(const std::string& a, const std::string& b);
+
 std::string_view to_string(CoriolisModel v);
 std::string_view to_string(ControllerType v);
 std::string_view to_string(ReferenceKind v);
