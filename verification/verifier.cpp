@@ -48,7 +48,6 @@ bool VerifierOptions::IsValid(std::string* why) const {
 namespace {
 
 std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
-Vec to_vec(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<long>(v.size())); }
 
 }  // namespace
 
@@ -111,7 +110,7 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
   TrajectoryReport tr;
   const ControllerParameters& cp = sys.law.parameters();
   const Vec run_b = run_bound(trace);
-  const Vec bound = opt.bound ? to_vec(*opt.bound) : run_b;
+  const Vec bound = lyapunov_bound(trace, opt.bound);  // the one bound policy (lyapunov.hpp)
   tr.run_bound = to_std(run_b);
   tr.bound = to_std(bound);
   fill_lyapunov(sys, bound, trace);
