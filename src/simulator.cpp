@@ -140,7 +140,7 @@ class ClosedLoop {
  private:
   // --- parts of a run ---
   bool sample_step(long k, ControlOutput& out);           ///< measure, control, record row k; false on failure
-  bool flow(long k, const ControlOutput& out, bool restart);  ///< integrate over [t_k, t_k+1) with tau_k held
+  bool flow(long k, bool restart);  ///< integrate over [t_k, t_k+1) with tau_k held (in the flow context)
   bool on_root(const AdvanceResult& r);                   ///< a guard crossed: impact, corner entry or exit
   void on_reference_vertex(const ReferenceEvent& re);
   bool leave_corner_if_pulled(double t, bool at_root, const int* roots);  ///< one release rule, the stronger pull
@@ -392,7 +392,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   return true;
 }
 
-bool ClosedLoop::flow(long k, const ControlOutput& out, bool restart) {
+bool ClosedLoop::flow(long k, bool restart) {
   const double tk = static_cast<double>(k) / rate_;
   const double tnext = static_cast<double>(k + 1) / rate_;
   if (restart && !reset_integrator(tk)) return false;
@@ -440,7 +440,6 @@ bool ClosedLoop::flow(long k, const ControlOutput& out, bool restart) {
     }
     return true;
   }
-  (void)out;
 }
 
 void ClosedLoop::run() {
@@ -455,7 +454,7 @@ void ClosedLoop::run() {
     // mode): each restart costs accuracy (CVODE begins again at order 1).
     const bool restart = k == 0 || mode_ != mode_before || !(out.tau.array() == prev_tau_.array()).all();
     prev_tau_ = out.tau;
-    if (!flow(k, out, restart)) break;
+    if (!flow(k, restart)) break;
     bhat_ = bhat_next;
   }
   res_.stats.steps = integ_->steps() - steps0_;
