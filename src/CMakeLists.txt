@@ -38,3 +38,7 @@ install(TARGETS switchtune_core switchtune_io simulate EXPORT switchtuneTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/switchtune DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+# Maintainer tool: docs/scenario.md's field tables from the field table (not installed).
+add_executable(scenario_docs apps/scenario_docs.cpp)
+target_link_libraries(scenario_docs PRIVATE switchtune_io CLI11::CLI11)

@@ -1,6 +1,8 @@
 #include "switchtune/scenario.hpp"
 
 #include <algorithm>
+#include <limits>
+#include <type_traits>
 #include <fstream>
 #include <map>
 #include <set>
@@ -8,27 +10,6 @@
 
 namespace switchtune {
 namespace {
-
-// ----- schema: every known field, by section -----
-const std::map<std::string, std::vector<std::string>>& schema() {
-  static const std::map<std::string, std::vector<std::string>> s{
-      {"name", {}},
-      {"robot", {"link_lengths_m", "masses_kg", "gravity_m_per_s2", "coriolis"}},
-      {"environment", {"vertices_m", "restitution", "baumgarte_rate_per_s"}},
-      {"reference", {"kind", "waypoints_m", "speed_m_per_s", "max_accel_m_per_s2", "elbow", "time_offset_s"}},
-      {"controller",
-       {"type", "gamma", "epsilon", "kd", "eta", "mb", "bhat0", "torque_limit_nm", "model_mass_scale",
-        "model_length_scale", "model_coriolis"}},
-      {"sensors", {"encoder_bits", "velocity", "velocity_filter_hz", "noise_std_rad", "seed"}},
-      {"initial", {"q_rad", "dq_rad_per_s", "sigma"}},
-      {"simulation",
-       {"integrator", "control_rate_hz", "duration_s", "rtol", "atol", "fast_step_s", "fast_order",
-        "max_events_per_instant"}},
-      {"metrics", {"settle_window_s", "hf_cutoff_hz"}},
-  };
-  return s;
-}
-
 
 std::string did_you_mean(const std::string& key, const std::vector<std::string>& choices, const std::string& prefix) {
   std::string best;
@@ -76,13 +57,22 @@ class Reader {
       fail(field, n, "expected a number");
     }
   }
-  long integer(const YAML::Node& n, const std::string& field) const {
+  /// An integer of type T, range-checked before narrowing (no silent wrap-around).
+  template <class T>
+  T integer(const YAML::Node& n, const std::string& field) const {
     if (!n.IsScalar()) fail(field, n, "expected an integer");
+    long long v = 0;
     try {
-      return n.as<long>();
+      v = n.as<long long>();
     } catch (const YAML::Exception&) {
       fail(field, n, "expected an integer");
     }
+    using L = std::numeric_limits<T>;
+    if (v < 0 && !L::is_signed) fail(field, n, "must be >= 0");
+    if ((L::is_signed && v < static_cast<long long>(L::min())) ||
+        (v > 0 && static_cast<unsigned long long>(v) > static_cast<unsigned long long>(L::max())))
+      fail(field, n, "out of the range of the integer type [" + std::to_string(L::min()) + ", " + std::to_string(L::max()) + "]");
+    return static_cast<T>(v);
   }
   std::string text(const YAML::Node& n, const std::string& field) const {
     if (!n.IsScalar()) fail(field, n, "expected a string");
@@ -119,6 +109,18 @@ class Reader {
     return e;
   }
 
+  /// Read a field into `dst` by its C++ type.
+  template <class T>
+  void read(const YAML::Node& n, const std::string& field, T& dst) const {
+    if constexpr (std::is_same_v<T, double>) dst = number(n, field);
+    else if constexpr (std::is_same_v<T, std::string>) dst = text(n, field);
+    else if constexpr (std::is_enum_v<T>) dst = choice<T>(n, field);
+    else if constexpr (std::is_integral_v<T>) dst = integer<T>(n, field);
+    else if constexpr (std::is_same_v<T, std::vector<double>>) dst = numbers(n, field);
+    else if constexpr (std::is_same_v<T, std::vector<Vec2>>) dst = points(n, field);
+    else static_assert(sizeof(T) == 0, "no reader for this field type");
+  }
+
  private:
   std::string source_;
   std::vector<std::pair<std::string, std::string>> overridden_;
@@ -149,24 +151,247 @@ void apply_override(YAML::Node& root, const std::string& ov) {
   root[parts[0]][parts[1]] = parsed;
 }
 
+// ----- the one table of scenario fields -----
+// Every field a scenario may hold, in file order: its documentation (docs/scenario.md's
+// tables are generated from it), how it is read, and how it is written back (to_yaml).
+// The schema used for unknown-field checks and the did-you-mean comes from it too.
+
+YAML::Node seq(const std::vector<double>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (double x : v) n.push_back(x);
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+YAML::Node emit(double v) { return YAML::Node(v); }
+YAML::Node emit(int v) { return YAML::Node(v); }
+YAML::Node emit(std::uint64_t v) { return YAML::Node(v); }
+YAML::Node emit(const std::string& v) { return YAML::Node(v); }
+template <class E>
+  requires std::is_enum_v<E>
+YAML::Node emit(E v) {
+  return YAML::Node(std::string(to_string(v)));
+}
+YAML::Node emit(const std::vector<double>& v) { return seq(v); }
+YAML::Node emit(const std::vector<Vec2>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (const auto& p : v) n.push_back(seq({p.x(), p.y()}));
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+YAML::Node emit(const std::optional<std::vector<double>>& v) {
+  return v ? seq(*v) : YAML::Node(YAML::NodeType::Null);
+}
+
+/// "`a`\|`b`" from an enum's accepted names.
+template <class E>
+std::string choices_md() {
+  E e{};
+  std::string c, out;
+  from_string("", e, &c);
+  std::stringstream ss(c);
+  for (std::string w; ss >> w;)
+    if (w != "|") out += (out.empty() ? "`" : "\\|`") + w + "`";
+  return out;
+}
+
+struct ParseState {
+  std::size_t joints = 0;
+  bool fast_step_given = false;
+};
+
+struct Field {
+  ScenarioFieldDoc doc;
+  /// Called when the field is present.
+  void (*read)(const Reader&, const YAML::Node&, const std::string& field, Scenario&, ParseState&);
+  /// Called when it is absent (defaults that depend on other fields); may be null.
+  void (*absent)(Scenario&, ParseState&);
+  YAML::Node (*write)(const Scenario&);
+};
+
+#define ST_FIELD(sec, key, member, type, unit, range, meaning)                                                   \
+  Field{{sec, key, type, unit, "", range, meaning},                                                                \
+        [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { rd.read(n, f, sc.member); }, \
+        nullptr, [](const Scenario& sc) { return emit(sc.member); }}
+#define ST_CHOICE(sec, key, member, range, meaning) \
+  ST_FIELD(sec, key, member, choices_md<std::remove_cvref_t<decltype(Scenario{}.member)>>(), "–", range, meaning)
+#define ST_PER_JOINT(sec, key, member, dflt, unit, default_text, range, meaning)                                 \
+  Field{{sec, key, "number\\|list", unit, default_text, range, meaning},                                            \
+        [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {            \
+          sc.member = rd.per_joint(n, f, st.joints);                                                               \
+        },                                                                                                         \
+        [](Scenario& sc, ParseState& st) { sc.member.assign(st.joints, dflt); },                                   \
+        [](const Scenario& sc) { return emit(sc.member); }}
+
+const std::vector<Field>& fields() {
+  static const std::vector<Field> t{
+      Field{{"name", "", "string", "–", "", "any scalar", "Run name. The default output folder is `results/<name>/`."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { sc.name = rd.text(n, f); },
+            nullptr, [](const Scenario& sc) { return emit(sc.name); }},
+      // robot
+      Field{{"robot", "link_lengths_m", "list", "m", "",
+             "1–8 entries, each > 0 and finite. The reference's closed-form IK needs **exactly 2**.",
+             "Link lengths l_i. Their count fixes n."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
+              sc.robot.link_length_m = rd.numbers(n, f);
+              st.joints = sc.robot.link_length_m.size();
+            },
+            [](Scenario& sc, ParseState& st) { st.joints = sc.robot.link_length_m.size(); },
+            [](const Scenario& sc) { return emit(sc.robot.link_length_m); }},
+      ST_PER_JOINT("robot", "masses_kg", robot.mass_kg, 1.0, "kg", "1.0 per link",
+                   "n entries, each ≥ 0; the tip mass (last entry) > 0, and M must be positive definite at a generic "
+                   "configuration (so not too many zero masses).",
+                   "Point mass at the tip of link i."),
+      ST_FIELD("robot", "gravity_m_per_s2", robot.gravity_m_per_s2, "number", "m/s²", "finite", "g, acting along −y."),
+      ST_CHOICE("robot", "coriolis", robot.coriolis, "–",
+                "The plant's C. `paper_eq61` is eq. (61) as printed, with the wrong sign on (2,1), so it fails P2."),
+      // environment
+      ST_FIELD("environment", "vertices_m", environment.vertices_m, "point list", "m",
+               "≥ 2 finite points. Consecutive points must differ (≥ 1e-9 m).",
+               "Guide polyline (see above). The default is the paper's L with its corner at (0.5, 1.2)."),
+      ST_FIELD("environment", "restitution", environment.restitution, "number", "–", "0",
+               "Impact at a switch: normal velocity after = −e × before. Only 0 (plastic) is accepted on the bilateral "
+               "guide: with e > 0 the end effector would leave a guide that cannot be left (SPEC §2); restitution belongs "
+               "to a unilateral contact model."),
+      ST_FIELD("environment", "baumgarte_rate_per_s", environment.baumgarte_rate_per_s, "number", "1/s", "> 0, finite",
+               "ω_b: constraint drift decays like exp(−ω_b t)."),
+      // reference
+      ST_CHOICE("reference", "kind", reference.kind, "–", "See below."),
+      ST_FIELD("reference", "waypoints_m", reference.waypoints_m, "point list", "m",
+               "≥ 2 points, consecutive ones distinct (≥ 1e-9 m). Every waypoint within reach [\\|l1−l2\\|, l1+l2], and "
+               "every leg (sampled at 201 points) reachable with \\|sin(q1−q2)\\| ≥ 1e-3.",
+               "Straight legs between waypoints. If the last equals the first, the path repeats. Otherwise the reference "
+               "stops at the last waypoint."),
+      ST_FIELD("reference", "speed_m_per_s", reference.speed_m_per_s, "number", "m/s", "> 0, finite",
+               "Cruise speed on every leg."),
+      ST_FIELD("reference", "max_accel_m_per_s2", reference.max_accel_m_per_s2, "number", "m/s²",
+               "> 0, finite (checked for both kinds)", "`smoothed` only: acceleration bound."),
+      ST_CHOICE("reference", "elbow", reference.elbow, "–",
+                "IK branch. `positive` means q2 − q1 > 0, which gives q(0) ≈ (−0.6590, 1.1490) rad at (0.3, 1.2)."),
+      ST_FIELD("reference", "time_offset_s", reference.time_offset_s, "number", "s", "≥ 0",
+               "The reference runs this far ahead of the simulation clock: qd(t) is the path at t + offset. An offset in "
+               "[0, 1/control_rate) moves the vertices off the sample grid; the evaluator's phase averaging uses it "
+               "(docs/evaluation.md)."),
+      // controller
+      ST_CHOICE("controller", "type", controller.type, "–",
+                "`none`: τ = 0 (passive plant). `sliding_mode`: T1, which uses `mb` as the known bound B. `adaptive`: T2, "
+                "B̂ adapts on \\|s\\|. `robust_adaptive`: T3, B̂ adapts on \\|s_ε\\| (the paper's choice)."),
+      ST_FIELD("controller", "gamma", controller.gamma, "number", "1/s", "> 0", "γ."),
+      ST_FIELD("controller", "epsilon", controller.epsilon, "number", "rad/s", "> 0",
+               "ε: boundary-layer width, s_ε = s − ε sat(s/ε). Used by T3 only."),
+      ST_FIELD("controller", "kd", controller.kd, "number", "N m s/rad", "finite",
+               "Damping gain on s. Theorems 1–3 need kd ≥ 0; a negative kd is accepted so that `verifier` can show what "
+               "breaks (its assumption check flags it)."),
+      ST_FIELD("controller", "eta", controller.eta, "number", "N m/rad", "> 0",
+               "η: adaptation gain, B̂_{k+1} = min(MB, B̂_k + T_s η \\|s_ε\\|). Used by T2 and T3."),
+      ST_PER_JOINT("controller", "mb", controller.mb, 0.2, "N m", "0.2 per joint", "n entries, each ≥ 0",
+                   "MB_i: projection bound of B̂_i. For T1 it is the fixed known bound B."),
+      ST_PER_JOINT("controller", "bhat0", controller.bhat0, 0.0, "N m", "0 per joint", "n entries, 0 ≤ bhat0_i ≤ mb_i",
+                   "B̂_i(0) for T2 and T3. T1 starts at `mb`, and `none` uses 0."),
+      ST_FIELD("controller", "torque_limit_nm", controller.torque_limit_nm, "number", "N m", "≥ 0",
+               "Clips \\|τ_i\\| to this value. 0 = no limit."),
+      ST_FIELD("controller", "model_mass_scale", controller.model_mass_scale, "number", "–", "> 0",
+               "Scales the masses of the controller's own model (mismatch studies)."),
+      ST_FIELD("controller", "model_length_scale", controller.model_length_scale, "number", "–", "> 0",
+               "Scales the link lengths of the controller's model."),
+      ST_CHOICE("controller", "model_coriolis", controller.model_coriolis, "–", "The controller model's C."),
+      // sensors
+      ST_FIELD("sensors", "encoder_bits", sensors.encoder_bits, "integer", "bit", "[0, 52]",
+               "Quantisation to 2^bits counts per revolution (resolution 2π/2^bits rad). 0 = ideal position."),
+      ST_CHOICE("sensors", "velocity", sensors.velocity, "–",
+                "`ideal`: the true dq. `difference`: backward difference of the measured positions, (q_k − q_{k−1})/T_s. "
+                "The first sample gives 0."),
+      ST_FIELD("sensors", "velocity_filter_hz", sensors.velocity_filter_hz, "number", "Hz", "≥ 0",
+               "`difference` only: a first-order low-pass on the differenced velocity, α = exp(−2π f T_s), started at the "
+               "first sample. 0 = no filter."),
+      ST_FIELD("sensors", "noise_std_rad", sensors.noise_std_rad, "number", "rad", "≥ 0",
+               "Standard deviation of Gaussian noise added to the position before quantisation."),
+      ST_FIELD("sensors", "seed", sensors.seed, "integer", "–", "[0, 2^64 − 1]", "Seed of the noise generator."),
+      // initial
+      Field{{"initial", "q_rad", "list or `null`", "rad", "`null` = qd(0)",
+             "n entries; the end effector within 1e-6 m of the constraint of `sigma`", "Initial absolute joint angles."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              if (n.IsNull()) sc.initial_q_rad.reset();
+              else sc.initial_q_rad = rd.numbers(n, f);
+            },
+            nullptr, [](const Scenario& sc) { return emit(sc.initial_q_rad); }},
+      ST_PER_JOINT("initial", "dq_rad_per_s", initial_dq_rad_per_s, 0.0, "rad/s", "0 per joint",
+                   "n entries; end-effector velocity tangent to the constraint (normal part ≤ 1e-6 m/s + 1e-9 of the speed)",
+                   "Initial joint velocities."),
+      ST_FIELD("initial", "sigma", initial_sigma, "integer", "–", "[1, number of segments]",
+               "Initial segment. The corner mode (σ = k.5) cannot be chosen as the initial mode."),
+      // simulation
+      ST_CHOICE("simulation", "integrator", simulation.integrator.kind, "–",
+                "`accurate`: CVODE Adams (fixed-point iteration) with `rtol`/`atol`. `fast`: ARKODE ERKStep with a fixed "
+                "step `fast_step_s`. Both find switches by root finding."),
+      ST_FIELD("simulation", "control_rate_hz", simulation.control_rate_hz, "number", "Hz", "> 0",
+               "Controller sample rate (zero-order hold). T_s = 1/rate."),
+      ST_FIELD("simulation", "duration_s", simulation.duration_s, "number", "s", "> 0, and duration × rate ≤ 1e8",
+               "Simulated time: K = round(duration × rate) samples, trace rows 0..K. The default is two cycles of the "
+               "`paper` reference."),
+      ST_FIELD("simulation", "rtol", simulation.integrator.rtol, "number", "–", "[1e-14, 1)",
+               "`accurate` only: relative tolerance."),
+      ST_FIELD("simulation", "atol", simulation.integrator.atol, "number", "–", "> 0",
+               "`accurate` only: absolute tolerance (a scalar)."),
+      Field{{"simulation", "fast_step_s", "number or `null`", "s", "`null` = 1/`control_rate_hz`", "> 0",
+             "`fast` only: fixed step, shortened to land on sample instants and events."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
+              if (n.IsNull()) return;
+              sc.simulation.integrator.fast_step_s = rd.number(n, f);
+              st.fast_step_given = true;
+            },
+            nullptr, [](const Scenario& sc) { return emit(sc.simulation.integrator.fast_step_s); }},
+      ST_FIELD("simulation", "fast_order", simulation.integrator.fast_order, "integer", "–", "[2, 8]",
+               "`fast` only: ERK order (SUNDIALS' default table, 3 = Bogacki–Shampine)."),
+      ST_FIELD("simulation", "max_events_per_instant", simulation.max_events_per_instant, "integer", "–", "≥ 2",
+               "More switches than this within 1e-9 s stops the run with status `event_storm`."),
+      // metrics
+      ST_FIELD("metrics", "settle_window_s", metrics.settle_window_s, "number", "s", "≥ 0",
+               "Samples within this time after the start and after every reference vertex are left out of the "
+               "\"settled\" metrics (the windows come from the reference, so they are the same for every gain set; "
+               "chattering is measured on the settled samples, the windows are reported apart as `*_events`)."),
+      ST_FIELD("metrics", "hf_cutoff_hz", metrics.hf_cutoff_hz, "number", "Hz", "> 0",
+               "τ power above this frequency counts as high-frequency chattering."),
+  };
+  return t;
+}
+#undef ST_FIELD
+#undef ST_CHOICE
+#undef ST_PER_JOINT
+
+/// Section names in file order.
+std::vector<std::string> section_names() {
+  std::vector<std::string> s;
+  for (const auto& f : fields())
+    if (std::find(s.begin(), s.end(), f.doc.section) == s.end()) s.push_back(f.doc.section);
+  return s;
+}
+std::vector<std::string> keys_of(const std::string& section) {
+  std::vector<std::string> k;
+  for (const auto& f : fields())
+    if (f.doc.section == section) k.push_back(f.doc.key);
+  return k;
+}
+
 void check_unknown(const YAML::Node& root, const Reader& rd) {
-  const auto& sch = schema();
-  std::vector<std::string> sections;
-  for (const auto& [k, v] : sch) sections.push_back(k);
+  const std::vector<std::string> sections = section_names();
   for (const auto& kv : root) {
-    const std::string sec = kv.first.as<std::string>();
-    auto it = sch.find(sec);
-    if (it == sch.end()) throw InputError(rd.label(sec) + ": " + sec + ": unknown section" + did_you_mean(sec, sections, ""));
+    if (!kv.first.IsScalar()) throw InputError(rd.label("") + ": a section name must be a plain string, not " + scalar_text(kv.first));
+    const std::string sec = kv.first.Scalar();
+    if (std::find(sections.begin(), sections.end(), sec) == sections.end())
+      throw InputError(rd.label(sec) + ": " + sec + ": unknown section" + did_you_mean(sec, sections, ""));
     if (sec == "name") continue;
     if (!kv.second.IsMap()) {
       if (kv.second.IsNull()) continue;
       rd.fail(sec, kv.second, "expected a map of fields");
     }
+    const std::vector<std::string> keys = keys_of(sec);
     for (const auto& f : kv.second) {
-      const std::string key = f.first.as<std::string>();
-      if (std::find(it->second.begin(), it->second.end(), key) == it->second.end()) {
+      if (!f.first.IsScalar())
+        throw InputError(rd.label(sec) + ": " + sec + ": a field name must be a plain string, not " + scalar_text(f.first));
+      const std::string key = f.first.Scalar();
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
         const std::string full = sec + "." + key;
-        throw InputError(rd.label(full) + ": " + full + ": unknown field" + did_you_mean(key, it->second, sec + "."));
+        throw InputError(rd.label(full) + ": " + full + ": unknown field" + did_you_mean(key, keys, sec + "."));
       }
     }
   }
@@ -215,89 +440,28 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   Scenario sc;
   sc.source = source;
   sc.overridden_fields = overridden;
-  if (root["name"]) sc.name = rd.text(root["name"], "name");
-  const YAML::Node& croot = root;
+  ParseState st;
+  for (const Field& fd : fields()) {
+    const std::string full = fd.doc.key.empty() ? fd.doc.section : fd.doc.section + "." + fd.doc.key;
+    // (yaml-cpp: Node::operator= assigns content, so the node is built in one expression.)
+    const YAML::Node n = [&] {
+      const YAML::Node& croot = root;
+      const YAML::Node s = croot[fd.doc.section];
+      if (fd.doc.key.empty() || !s || !s.IsMap()) return fd.doc.key.empty() ? s : YAML::Node(YAML::NodeType::Undefined);
+      return YAML::Node(s[fd.doc.key]);
+    }();
+    if (n.IsDefined()) fd.read(rd, n, full, sc, st);
+    else if (fd.absent) fd.absent(sc, st);
+  }
+  const std::size_t joints = st.joints;
   auto get = [&](const char* sec, const char* key) -> std::optional<YAML::Node> {
+    const YAML::Node& croot = root;
     const YAML::Node s = croot[sec];
     if (!s || !s.IsMap()) return std::nullopt;
     const YAML::Node v = s[key];
     if (!v) return std::nullopt;
     return v;
   };
-  auto f = [](const char* sec, const char* key) { return std::string(sec) + "." + key; };
-#define ST_NUM(sec, key, dst) \
-  if (auto n = get(sec, key)) dst = rd.number(*n, f(sec, key))
-#define ST_INT(sec, key, dst) \
-  if (auto n = get(sec, key)) dst = static_cast<decltype(dst)>(rd.integer(*n, f(sec, key)))
-#define ST_CHOICE(sec, key, dst) \
-  if (auto n = get(sec, key)) dst = rd.choice<decltype(dst)>(*n, f(sec, key))
-
-  // robot
-  if (auto n = get("robot", "link_lengths_m")) sc.robot.link_length_m = rd.numbers(*n, "robot.link_lengths_m");
-  const std::size_t joints = sc.robot.link_length_m.size();
-  if (auto n = get("robot", "masses_kg")) sc.robot.mass_kg = rd.per_joint(*n, "robot.masses_kg", joints);
-  else sc.robot.mass_kg.resize(joints, 1.0);
-  ST_NUM("robot", "gravity_m_per_s2", sc.robot.gravity_m_per_s2);
-  ST_CHOICE("robot", "coriolis", sc.robot.coriolis);
-  // environment
-  if (auto n = get("environment", "vertices_m")) sc.environment.vertices_m = rd.points(*n, "environment.vertices_m");
-  ST_NUM("environment", "restitution", sc.environment.restitution);
-  ST_NUM("environment", "baumgarte_rate_per_s", sc.environment.baumgarte_rate_per_s);
-  // reference
-  ST_CHOICE("reference", "kind", sc.reference.kind);
-  if (auto n = get("reference", "waypoints_m")) sc.reference.waypoints_m = rd.points(*n, "reference.waypoints_m");
-  ST_NUM("reference", "speed_m_per_s", sc.reference.speed_m_per_s);
-  ST_NUM("reference", "max_accel_m_per_s2", sc.reference.max_accel_m_per_s2);
-  ST_CHOICE("reference", "elbow", sc.reference.elbow);
-  ST_NUM("reference", "time_offset_s", sc.reference.time_offset_s);
-  // controller
-  ST_CHOICE("controller", "type", sc.controller.type);
-  ST_NUM("controller", "gamma", sc.controller.gamma);
-  ST_NUM("controller", "epsilon", sc.controller.epsilon);
-  ST_NUM("controller", "kd", sc.controller.kd);
-  ST_NUM("controller", "eta", sc.controller.eta);
-  if (auto n = get("controller", "mb")) sc.controller.mb = rd.per_joint(*n, "controller.mb", joints);
-  else sc.controller.mb.resize(joints, 0.2);
-  if (auto n = get("controller", "bhat0")) sc.controller.bhat0 = rd.per_joint(*n, "controller.bhat0", joints);
-  else sc.controller.bhat0.assign(joints, 0.0);
-  ST_NUM("controller", "torque_limit_nm", sc.controller.torque_limit_nm);
-  ST_NUM("controller", "model_mass_scale", sc.controller.model_mass_scale);
-  ST_NUM("controller", "model_length_scale", sc.controller.model_length_scale);
-  ST_CHOICE("controller", "model_coriolis", sc.controller.model_coriolis);
-  // sensors
-  ST_INT("sensors", "encoder_bits", sc.sensors.encoder_bits);
-  ST_CHOICE("sensors", "velocity", sc.sensors.velocity);
-  ST_NUM("sensors", "velocity_filter_hz", sc.sensors.velocity_filter_hz);
-  ST_NUM("sensors", "noise_std_rad", sc.sensors.noise_std_rad);
-  if (auto n = get("sensors", "seed")) {
-    const long s = rd.integer(*n, "sensors.seed");
-    if (s < 0) rd.fail("sensors.seed", *n, "must be >= 0");
-    sc.sensors.seed = static_cast<std::uint64_t>(s);
-  }
-  // initial
-  if (auto n = get("initial", "q_rad"); n && !n->IsNull()) sc.initial_q_rad = rd.numbers(*n, "initial.q_rad");
-  if (auto n = get("initial", "dq_rad_per_s")) sc.initial_dq_rad_per_s = rd.per_joint(*n, "initial.dq_rad_per_s", joints);
-  else sc.initial_dq_rad_per_s.assign(joints, 0.0);
-  ST_INT("initial", "sigma", sc.initial_sigma);
-  // simulation
-  ST_CHOICE("simulation", "integrator", sc.simulation.integrator.kind);
-  ST_NUM("simulation", "control_rate_hz", sc.simulation.control_rate_hz);
-  ST_NUM("simulation", "duration_s", sc.simulation.duration_s);
-  ST_NUM("simulation", "rtol", sc.simulation.integrator.rtol);
-  ST_NUM("simulation", "atol", sc.simulation.integrator.atol);
-  bool step_given = false;
-  if (auto n = get("simulation", "fast_step_s"); n && !n->IsNull()) {
-    sc.simulation.integrator.fast_step_s = rd.number(*n, "simulation.fast_step_s");
-    step_given = true;
-  }
-  ST_INT("simulation", "fast_order", sc.simulation.integrator.fast_order);
-  ST_INT("simulation", "max_events_per_instant", sc.simulation.max_events_per_instant);
-  // metrics
-  ST_NUM("metrics", "settle_window_s", sc.metrics.settle_window_s);
-  ST_NUM("metrics", "hf_cutoff_hz", sc.metrics.hf_cutoff_hz);
-#undef ST_NUM
-#undef ST_INT
-#undef ST_CHOICE
 
   // Validate every value-level rule now, so a bad file fails before anything runs.
   std::string why;
@@ -312,7 +476,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   } catch (const InputError& e) {
     rethrow_with_source(e, rd);
   }
-  if (!step_given) sc.simulation.integrator.fast_step_s = 1.0 / sc.simulation.control_rate_hz;
+  if (!st.fast_step_given) sc.simulation.integrator.fast_step_s = 1.0 / sc.simulation.control_rate_hz;
   const int segs = static_cast<int>(sc.environment.vertices_m.size()) - 1;
   if (sc.initial_sigma < 1 || sc.initial_sigma > segs)
     rd.fail("initial.sigma", YAML::Node(sc.initial_sigma), "must be a segment index in [1, " + std::to_string(segs) + "]");
@@ -376,69 +540,69 @@ InitialState initial_state(const Scenario& sc) {
   return is;
 }
 
-namespace {
-YAML::Node seq(const std::vector<double>& v) {
-  YAML::Node n(YAML::NodeType::Sequence);
-  for (double x : v) n.push_back(x);
-  n.SetStyle(YAML::EmitterStyle::Flow);
-  return n;
-}
-YAML::Node pts(const std::vector<Vec2>& v) {
-  YAML::Node n(YAML::NodeType::Sequence);
-  for (const auto& p : v) n.push_back(seq({p.x(), p.y()}));
-  n.SetStyle(YAML::EmitterStyle::Flow);
-  return n;
-}
-}  // namespace
-
 YAML::Node to_yaml(const Scenario& sc) {
   YAML::Node r;
-  r["name"] = sc.name;
-  auto s = [](std::string_view v) { return std::string(v); };
-  r["robot"]["link_lengths_m"] = seq(sc.robot.link_length_m);
-  r["robot"]["masses_kg"] = seq(sc.robot.mass_kg);
-  r["robot"]["gravity_m_per_s2"] = sc.robot.gravity_m_per_s2;
-  r["robot"]["coriolis"] = s(to_string(sc.robot.coriolis));
-  r["environment"]["vertices_m"] = pts(sc.environment.vertices_m);
-  r["environment"]["restitution"] = sc.environment.restitution;
-  r["environment"]["baumgarte_rate_per_s"] = sc.environment.baumgarte_rate_per_s;
-  r["reference"]["kind"] = s(to_string(sc.reference.kind));
-  r["reference"]["waypoints_m"] = pts(sc.reference.waypoints_m);
-  r["reference"]["speed_m_per_s"] = sc.reference.speed_m_per_s;
-  r["reference"]["max_accel_m_per_s2"] = sc.reference.max_accel_m_per_s2;
-  r["reference"]["elbow"] = s(to_string(sc.reference.elbow));
-  r["reference"]["time_offset_s"] = sc.reference.time_offset_s;
-  r["controller"]["type"] = s(to_string(sc.controller.type));
-  r["controller"]["gamma"] = sc.controller.gamma;
-  r["controller"]["epsilon"] = sc.controller.epsilon;
-  r["controller"]["kd"] = sc.controller.kd;
-  r["controller"]["eta"] = sc.controller.eta;
-  r["controller"]["mb"] = seq(sc.controller.mb);
-  r["controller"]["bhat0"] = seq(sc.controller.bhat0);
-  r["controller"]["torque_limit_nm"] = sc.controller.torque_limit_nm;
-  r["controller"]["model_mass_scale"] = sc.controller.model_mass_scale;
-  r["controller"]["model_length_scale"] = sc.controller.model_length_scale;
-  r["controller"]["model_coriolis"] = s(to_string(sc.controller.model_coriolis));
-  r["sensors"]["encoder_bits"] = sc.sensors.encoder_bits;
-  r["sensors"]["velocity"] = s(to_string(sc.sensors.velocity));
-  r["sensors"]["velocity_filter_hz"] = sc.sensors.velocity_filter_hz;
-  r["sensors"]["noise_std_rad"] = sc.sensors.noise_std_rad;
-  r["sensors"]["seed"] = sc.sensors.seed;
-  if (sc.initial_q_rad) r["initial"]["q_rad"] = seq(*sc.initial_q_rad);
-  else r["initial"]["q_rad"] = YAML::Node(YAML::NodeType::Null);
-  r["initial"]["dq_rad_per_s"] = seq(sc.initial_dq_rad_per_s);
-  r["initial"]["sigma"] = sc.initial_sigma;
-  r["simulation"]["integrator"] = s(to_string(sc.simulation.integrator.kind));
-  r["simulation"]["control_rate_hz"] = sc.simulation.control_rate_hz;
-  r["simulation"]["duration_s"] = sc.simulation.duration_s;
-  r["simulation"]["rtol"] = sc.simulation.integrator.rtol;
-  r["simulation"]["atol"] = sc.simulation.integrator.atol;
-  r["simulation"]["fast_step_s"] = sc.simulation.integrator.fast_step_s;
-  r["simulation"]["fast_order"] = sc.simulation.integrator.fast_order;
-  r["simulation"]["max_events_per_instant"] = sc.simulation.max_events_per_instant;
-  r["metrics"]["settle_window_s"] = sc.metrics.settle_window_s;
-  r["metrics"]["hf_cutoff_hz"] = sc.metrics.hf_cutoff_hz;
+  for (const Field& fd : fields()) {
+    if (fd.doc.key.empty()) r[fd.doc.section] = fd.write(sc);
+    else r[fd.doc.section][fd.doc.key] = fd.write(sc);
+  }
   return r;
+}
+
+const std::vector<ScenarioFieldDoc>& scenario_fields() {
+  static const std::vector<ScenarioFieldDoc> d = [] {
+    std::vector<ScenarioFieldDoc> v;
+    const nlohmann::json defaults = yaml_to_json(to_yaml(parse_scenario("", "<defaults>")));
+    for (const Field& fd : fields()) {
+      ScenarioFieldDoc doc = fd.doc;
+      if (doc.default_value.empty()) {
+        const nlohmann::json& j = doc.key.empty() ? defaults.at(doc.section) : defaults.at(doc.section).at(doc.key);
+        doc.default_value = j.is_string() ? j.get<std::string>() : j.dump();
+        doc.default_value.insert(doc.default_value.begin(), '`');
+        doc.default_value.push_back('`');
+      }
+      v.push_back(std::move(doc));
+    }
+    return v;
+  }();
+  return d;
+}
+
+std::string scenario_fields_markdown(const std::string& section) {
+  std::string md = "| field | type | unit | default | valid range | meaning |\n|---|---|---|---|---|---|\n";
+  bool any = false;
+  for (const auto& d : scenario_fields()) {
+    if (d.section != section) continue;
+    any = true;
+    md += "| `" + (d.key.empty() ? d.section : d.key) + "` | " + d.type + " | " + d.unit + " | " + d.default_value + " | " +
+          d.valid_range + " | " + d.meaning + " |\n";
+  }
+  if (!any) throw InputError("scenario section " + section + ": unknown");
+  return md;
+}
+
+std::vector<std::string> scenario_sections() { return section_names(); }
+
+std::string splice_scenario_field_tables(const std::string& doc) {
+  std::string out = doc;
+  for (const std::string& sec : section_names()) {
+    const std::string begin = "<!-- BEGIN scenario_fields " + sec + " ", end = "<!-- END scenario_fields " + sec + " -->";
+    const auto b = out.find(begin);
+    const auto e = out.find(end);
+    if (b == std::string::npos || e == std::string::npos || e < b)
+      throw InputError("docs: no marker pair '" + begin + "...-->' / '" + end + "' for section " + sec);
+    const auto body = out.find("-->\n", b);
+    if (body == std::string::npos || body > e) throw InputError("docs: unterminated marker " + begin);
+    out.replace(body + 4, e - (body + 4), scenario_fields_markdown(sec));
+  }
+  const auto stray = out.find("<!-- BEGIN scenario_fields ");
+  for (auto p = stray; p != std::string::npos; p = out.find("<!-- BEGIN scenario_fields ", p + 1)) {
+    const std::string name = out.substr(p + 27, out.find(' ', p + 27) - (p + 27));
+    const auto secs = section_names();
+    if (std::find(secs.begin(), secs.end(), name) == secs.end())
+      throw InputError("docs: marker names an unknown section: " + name);
+  }
+  return out;
 }
 
 nlohmann::json yaml_to_json(const YAML::Node& n) {

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <iostream>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -254,6 +255,69 @@ TEST(ScenarioTest, ResolvedScenarioReplaysToTheSameScenario) {
   EXPECT_EQ(back.controller.gamma, 12.5);
   EXPECT_EQ(back.controller.type, ControllerType::adaptive);
   EXPECT_EQ(back.sensors.encoder_bits, 16);
+}
+
+// ---------------------------------------------------------------------------
+// The one table of scenario fields drives the schema, parsing, to_yaml, the
+// did-you-mean and docs/scenario.md.
+// ---------------------------------------------------------------------------
+
+TEST(ScenarioFieldTableTest, DocsTablesAreTheGeneratedOnes) {
+  const std::string doc = read_text(fs::path(kSourceDir) / "docs/scenario.md");
+  std::string want;
+  ASSERT_NO_THROW(want = splice_scenario_field_tables(doc));
+  EXPECT_EQ(doc, want) << "docs/scenario.md is out of date: run build/bin/scenario_docs docs/scenario.md";
+  for (const auto& f : scenario_fields()) {
+    const std::string cell = "| `" + (f.key.empty() ? f.section : f.key) + "` | ";
+    EXPECT_NE(doc.find(cell), std::string::npos) << f.section << "." << f.key;
+  }
+}
+
+TEST(ScenarioFieldTableTest, ToYamlWritesExactlyTheTablesFields) {
+  const YAML::Node y = to_yaml(load_default_scenario());
+  std::set<std::string> written, table;
+  for (const auto& sec : y) {
+    const std::string s = sec.first.Scalar();
+    if (!sec.second.IsMap()) written.insert(s);
+    else
+      for (const auto& k : sec.second) written.insert(s + "." + k.first.Scalar());
+  }
+  for (const auto& f : scenario_fields()) table.insert(f.key.empty() ? f.section : f.section + "." + f.key);
+  EXPECT_EQ(written, table);
+  EXPECT_EQ(table.size(), scenario_fields().size()) << "a field is listed twice";
+}
+
+TEST(ScenarioFieldTableTest, EveryFieldIsReadFromItsKeyAndEveryNearMissGetsADidYouMean) {
+  const Scenario dflt = load_default_scenario();
+  const YAML::Node dumped = to_yaml(dflt);
+  for (const auto& f : scenario_fields()) {
+    if (f.key.empty()) continue;
+    const std::string full = f.section + "." + f.key;
+    // The default value written back under its own key parses (read and write agree on the key and the type).
+    YAML::Node one;
+    one[f.section][f.key] = dumped[f.section][f.key];
+    EXPECT_NO_THROW((void)parse_scenario(YAML::Dump(one), "one.yaml")) << full;
+    // A typo one letter off is rejected with the right suggestion.
+    YAML::Node typo;
+    typo[f.section][f.key + "x"] = 1;
+    const std::string msg = input_error_of([&] { (void)parse_scenario(YAML::Dump(typo), "t.yaml"); });
+    EXPECT_NE(msg.find("unknown field (did you mean '" + full + "'?)"), std::string::npos) << msg;
+  }
+}
+
+TEST(ScenarioFieldTableTest, IntegersAreRangeCheckedBeforeNarrowing) {
+  EXPECT_TRUE(matches(input_error_of([] { (void)parse_scenario("sensors:\n  encoder_bits: 4294967300\n", "w.yaml"); }),
+                      "^w\\.yaml: sensors\\.encoder_bits: 4294967300: out of the range"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)parse_scenario("sensors:\n  seed: -1\n", "w.yaml"); }),
+                      "^w\\.yaml: sensors\\.seed: -1: must be >= 0$"));
+  EXPECT_EQ(parse_scenario("sensors:\n  seed: 9223372036854775807\n", "w.yaml").sensors.seed, 9223372036854775807ULL);
+}
+
+TEST(ScenarioFieldTableTest, NonStringKeysAreInputErrorsNotCrashes) {
+  for (const char* text : {"? [a, b]\n: 1\n", "controller:\n  ? [a, b]\n  : 1\n", "? {x: 1}\n: 2\n"}) {
+    const std::string msg = input_error_of([&] { (void)parse_scenario(text, "k.yaml"); });
+    EXPECT_NE(msg.find("must be a plain string"), std::string::npos) << text << " -> " << msg;
+  }
 }
 
 // ---------------------------------------------------------------------------

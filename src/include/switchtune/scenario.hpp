@@ -69,6 +69,28 @@ InitialState initial_state(const Scenario& sc);
 
 /// The scenario with every default filled in, as YAML (a replayable file).
 YAML::Node to_yaml(const Scenario& sc);
+/// One scenario field as documented: docs/scenario.md's tables are generated
+/// from the same table that drives parsing, the unknown-field check (with its
+/// did-you-mean) and to_yaml (src/scenario.cpp).
+struct ScenarioFieldDoc {
+  std::string section, key;  ///< key is empty for a top-level scalar (`name`)
+  std::string type, unit;
+  std::string default_value;  ///< markdown; rendered from the built-in defaults unless given
+  std::string valid_range, meaning;  ///< markdown
+};
+/// Every scenario field, in file order.
+const std::vector<ScenarioFieldDoc>& scenario_fields();
+/// Section names, in file order.
+std::vector<std::string> scenario_sections();
+/// The markdown table of one section's fields, as in docs/scenario.md. @throws InputError for an unknown section.
+std::string scenario_fields_markdown(const std::string& section);
+
+/// `doc` with the text between every pair of markers
+///   <!-- BEGIN scenario_fields SECTION ... -->  ...  <!-- END scenario_fields SECTION -->
+/// replaced by scenario_fields_markdown(SECTION). @throws InputError when a
+/// section has no marker pair or a marker names an unknown section.
+std::string splice_scenario_field_tables(const std::string& doc);
+
 /// Generic YAML -> JSON conversion (numbers, booleans, strings, lists, maps).
 nlohmann::json yaml_to_json(const YAML::Node& node);
 
