@@ -288,6 +288,75 @@ TrajectoryReport check_trajectory(const Scenario& sc_in, const InitialCondition&
   return tr;
 }
 
+void assess(const SystemModel& sys, const ControllerParameters& controller, VerificationReport& rep) {
+  const int n = sys.plant.dof();
+  rep.simulation_failed = false;
+  rep.failed_trajectory = -1;
+  rep.violated_checks.clear();
+  rep.notes.clear();
+  rep.assumptions = AssumptionReport{};
+  // Assumptions.
+  AssumptionReport& as = rep.assumptions;
+  as.mb = controller.mb;
+  as.bound_max.assign(n, 0.0);
+  for (const TrajectoryReport& t : rep.trajectories) {
+    if (t.status != SimulationStatus::ok) {
+      if (!rep.simulation_failed) rep.failed_trajectory = t.index;
+      rep.simulation_failed = true;
+      continue;
+    }
+    for (int i = 0; i < n; ++i) as.bound_max[i] = std::max(as.bound_max[i], t.bound[i]);
+    if (!t.ub_ok) as.ub_ok = false;
+  }
+  as.mb_margin.resize(n);
+  for (int i = 0; i < n; ++i) {
+    as.mb_margin[i] = as.mb[i] - as.bound_max[i];
+    if (as.mb_margin[i] < 0.0) as.mb_ok = false;
+  }
+  as.kd_ok = controller.kd >= 0.0;
+  for (const ReferenceJumpCheck& rj : rep.trajectories[0].reference_jumps)
+    if (rj.dqd_jump > 1e-9) ++as.reference_velocity_jumps;
+  for (const SwitchCheck& sw : rep.trajectories[0].switches) {
+    if (sw.t_reference < 0.0) continue;
+    const JointReference rm = sys.reference.joint_left(sw.t_reference), rp = sys.reference.joint(sw.t_reference);
+    if ((rp.dq - rm.dq).norm() > 1e-9) ++as.reference_velocity_jumps;
+  }
+  as.reference_continuous = as.reference_velocity_jumps == 0;
+  as.plant = check_model(sys.plant);
+  as.controller_model = check_model(sys.law.model());
+
+  // Verdict.
+  auto any = [&](auto pred) {
+    for (const TrajectoryReport& t : rep.trajectories)
+      if (t.status == SimulationStatus::ok && pred(t)) return true;
+    return false;
+  };
+  auto& v = rep.violated_checks;
+  if (any([](const TrajectoryReport& t) { return !t.switch_ok; })) v.push_back("switch_delta_v");
+  if (any([](const TrajectoryReport& t) { return !t.flow_ok; })) v.push_back("flow_rise");
+  if (any([](const TrajectoryReport& t) { return !t.vdot_ok; })) v.push_back("vdot_bound");
+  if (any([](const TrajectoryReport& t) { return !t.sequence_ok; })) v.push_back("switch_sequence");
+  if (!as.mb_ok) v.push_back("mb_ge_bound");
+  if (!as.kd_ok) v.push_back("kd_nonnegative");
+  if (!as.ub_ok) v.push_back("ultimate_bound");
+  if (!as.reference_continuous) v.push_back("reference_continuity");
+  if (!as.plant.p1_holds || !as.plant.p2_holds) v.push_back("plant_model_p1_p2");
+  if (!as.controller_model.p1_holds || !as.controller_model.p2_holds) v.push_back("controller_model_p1_p2");
+  int switches = 0;
+  for (const TrajectoryReport& t : rep.trajectories) switches += static_cast<int>(t.switches.size());
+  if (!v.empty()) {
+    rep.verdict = Verdict::violated;
+  } else if (rep.simulation_failed) {
+    rep.verdict = Verdict::inconclusive;
+    rep.notes.push_back("trajectory " + std::to_string(rep.failed_trajectory) + " did not simulate");
+  } else if (switches == 0) {
+    rep.verdict = Verdict::inconclusive;
+    rep.notes.push_back("no constraint switch happened on any trajectory: nothing to verify across switches");
+  } else {
+    rep.verdict = Verdict::verified;
+  }
+}
+
 VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   std::string why;
@@ -330,66 +399,7 @@ VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
     if (!errors[i].empty()) throw InputError("trajectory " + std::to_string(i) + ": " + errors[i]);
   rep.simulations = static_cast<long>(ics.size());
 
-  // Assumptions.
-  AssumptionReport& as = rep.assumptions;
-  as.mb = sc.controller.mb;
-  as.bound_max.assign(n, 0.0);
-  for (const TrajectoryReport& t : rep.trajectories) {
-    if (t.status != SimulationStatus::ok) {
-      if (!rep.simulation_failed) rep.failed_trajectory = t.index;
-      rep.simulation_failed = true;
-      continue;
-    }
-    for (int i = 0; i < n; ++i) as.bound_max[i] = std::max(as.bound_max[i], t.bound[i]);
-    if (!t.ub_ok) as.ub_ok = false;
-  }
-  as.mb_margin.resize(n);
-  for (int i = 0; i < n; ++i) {
-    as.mb_margin[i] = as.mb[i] - as.bound_max[i];
-    if (as.mb_margin[i] < 0.0) as.mb_ok = false;
-  }
-  as.kd_ok = sc.controller.kd >= 0.0;
-  for (const ReferenceJumpCheck& rj : rep.trajectories[0].reference_jumps)
-    if (rj.dqd_jump > 1e-9) ++as.reference_velocity_jumps;
-  for (const SwitchCheck& sw : rep.trajectories[0].switches) {
-    if (sw.t_reference < 0.0) continue;
-    const JointReference rm = sys.reference.joint_left(sw.t_reference), rp = sys.reference.joint(sw.t_reference);
-    if ((rp.dq - rm.dq).norm() > 1e-9) ++as.reference_velocity_jumps;
-  }
-  as.reference_continuous = as.reference_velocity_jumps == 0;
-  as.plant = check_model(sys.plant);
-  as.controller_model = check_model(sys.law.model());
-
-  // Verdict.
-  auto any = [&](auto pred) {
-    for (const TrajectoryReport& t : rep.trajectories)
-      if (t.status == SimulationStatus::ok && pred(t)) return true;
-    return false;
-  };
-  auto& v = rep.violated_checks;
-  if (any([](const TrajectoryReport& t) { return !t.switch_ok; })) v.push_back("switch_delta_v");
-  if (any([](const TrajectoryReport& t) { return !t.flow_ok; })) v.push_back("flow_rise");
-  if (any([](const TrajectoryReport& t) { return !t.vdot_ok; })) v.push_back("vdot_bound");
-  if (any([](const TrajectoryReport& t) { return !t.sequence_ok; })) v.push_back("switch_sequence");
-  if (!as.mb_ok) v.push_back("mb_ge_bound");
-  if (!as.kd_ok) v.push_back("kd_nonnegative");
-  if (!as.ub_ok) v.push_back("ultimate_bound");
-  if (!as.reference_continuous) v.push_back("reference_continuity");
-  if (!as.plant.p1_holds || !as.plant.p2_holds) v.push_back("plant_model_p1_p2");
-  if (!as.controller_model.p1_holds || !as.controller_model.p2_holds) v.push_back("controller_model_p1_p2");
-  int switches = 0;
-  for (const TrajectoryReport& t : rep.trajectories) switches += static_cast<int>(t.switches.size());
-  if (!v.empty()) {
-    rep.verdict = Verdict::violated;
-  } else if (rep.simulation_failed) {
-    rep.verdict = Verdict::inconclusive;
-    rep.notes.push_back("trajectory " + std::to_string(rep.failed_trajectory) + " did not simulate");
-  } else if (switches == 0) {
-    rep.verdict = Verdict::inconclusive;
-    rep.notes.push_back("no constraint switch happened on any trajectory: nothing to verify across switches");
-  } else {
-    rep.verdict = Verdict::verified;
-  }
+  assess(sys, sc.controller, rep);
   rep.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return rep;
 }

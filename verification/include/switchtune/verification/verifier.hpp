@@ -145,6 +145,10 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
 /// Check one trajectory (accurate integrator). Never throws for numerical failures.
 TrajectoryReport check_trajectory(const Scenario& sc, const InitialCondition& ic, int index, const VerifierOptions& opt);
 
+/// The assumptions (MB >= B, kd >= 0, ultimate bound, reference continuity,
+/// P1/P2) and the verdict of `rep.trajectories` (already checked), written into
+/// `rep`. `verify` ends with it; the tuner calls it on an in-process trace.
+void assess(const SystemModel& sys, const ControllerParameters& controller, VerificationReport& rep);
 /// The whole verification. @throws InputError on invalid options or scenario.
 VerificationReport verify(const Scenario& sc, const VerifierOptions& opt);
 
