@@ -30,6 +30,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(src)
 add_subdirectory(verification)
+add_subdirectory(tuning)
 
 if(SWITCHTUNE_BUILD_TESTS)
   enable_testing()

@@ -20,8 +20,11 @@ target_link_libraries(switchtune_core
 # Embed the default scenario so `simulate` runs with no file.
 set(SWITCHTUNE_EMBED_SRC ${CMAKE_CURRENT_BINARY_DIR}/embedded_scenarios.cpp)
 file(READ ${PROJECT_SOURCE_DIR}/data/scenarios/paper.yaml SWITCHTUNE_PAPER_YAML)
+file(READ ${PROJECT_SOURCE_DIR}/data/scenarios/paper-encoder.yaml SWITCHTUNE_PAPER_ENCODER_YAML)
+file(READ ${PROJECT_SOURCE_DIR}/data/scenarios/paper-smoothed.yaml SWITCHTUNE_PAPER_SMOOTHED_YAML)
 configure_file(embedded_scenarios.cpp.in ${SWITCHTUNE_EMBED_SRC} @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/scenarios/paper.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/scenarios/paper.yaml
+  ${PROJECT_SOURCE_DIR}/data/scenarios/paper-encoder.yaml ${PROJECT_SOURCE_DIR}/data/scenarios/paper-smoothed.yaml)
 add_library(switchtune_io scenario.cpp output.cpp ${SWITCHTUNE_EMBED_SRC})
 add_library(switchtune::io ALIAS switchtune_io)
 set_target_properties(switchtune_io PROPERTIES EXPORT_NAME io OUTPUT_NAME switchtune_io)

@@ -35,6 +35,9 @@ struct Scenario {
 
 /// The YAML text of data/scenarios/paper.yaml, embedded at build time.
 const char* embedded_paper_scenario_yaml();
+/// The YAML text of data/scenarios/NAME.yaml for NAME in {paper, paper-encoder,
+/// paper-smoothed}, embedded at build time; nullptr for any other name.
+const char* embedded_scenario_yaml(const std::string& name);
 
 /// Parse a scenario from YAML text. `source` names it in error messages;
 /// `overrides` are "dotted.key=value" strings (value in YAML syntax) applied

@@ -1,0 +1,530 @@
+// tuner: recommended gains that trade tracking against chattering (SPEC section 7).
+// Exit codes: 0 done; 1 --require verified and no candidate verified (results
+// still written); 2 bad input (nothing written); 3 the reference gains did not
+// simulate; 4 cannot write results; 130 interrupted (everything found so far written).
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "switchtune/output.hpp"
+#include "switchtune/scenario.hpp"
+#include "switchtune/tuning/plots.hpp"
+#include "switchtune/tuning/tuner.hpp"
+#include "switchtune/verification/gains.hpp"
+#include "switchtune/verification/verifier.hpp"
+
+using namespace switchtune;
+using namespace switchtune::tuning;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_sigint(int) { g_stop.store(true); }
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ULL;
+  return h;
+}
+std::string hex(std::uint64_t v) {
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(v));
+  return b;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string p; std::getline(ss, p, sep);)
+    if (!p.empty()) out.push_back(p);
+  return out;
+}
+
+double parse_double(const std::string& opt, const std::string& text) {
+  try {
+    std::size_t pos = 0;
+    const double v = std::stod(text, &pos);
+    if (pos != text.size()) throw std::invalid_argument(text);
+    return v;
+  } catch (const std::exception&) {
+    throw InputError(opt + ": " + text + ": expected a number");
+  }
+}
+
+std::string sensors_label(const Scenario& sc) {
+  return sc.sensors.encoder_bits == 0 && sc.sensors.velocity == VelocityEstimate::ideal && sc.sensors.noise_std_rad == 0.0
+             ? "ideal"
+             : "encoder";
+}
+
+nlohmann::json gains_json(const Gains& g) {
+  return {{"gamma", g.gamma}, {"epsilon", g.epsilon}, {"kd", g.kd}, {"eta", g.eta}, {"mb", g.mb}};
+}
+nlohmann::json nanable(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json record_json(const EvalRecord& r) {
+  nlohmann::json j = {{"stage", r.stage}, {"gains", gains_json(r.gains)}, {"status", r.status},
+                      {"track", nanable(r.track)}, {"chatter", nanable(r.chatter)}, {"objective", nanable(r.objective)},
+                      {"feasible", r.feasible}, {"reason", r.reason},
+                      {"e_rms_settled", r.metrics.e_rms_settled}, {"tv_tau", r.metrics.tv_tau},
+                      {"hf_power_share", r.metrics.hf_power_share}, {"switch_rate", r.metrics.switch_rate},
+                      {"tau_max", r.metrics.tau_max}, {"f_max", r.metrics.f_max},
+                      {"min_switch_sample_distance_s", nanable(r.min_switch_sample_distance_s)}};
+  if (!r.verdict.empty()) j["verdict_fast"] = r.verdict, j["failed_checks_fast"] = r.failed_checks;
+  return j;
+}
+
+nlohmann::json rows_json(const std::vector<SensitivityRow>& rows) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const SensitivityRow& s : rows)
+    a.push_back({{"parameter", s.parameter}, {"factor", s.factor}, {"value", s.value}, {"d_track", nanable(s.d_track)},
+                 {"d_chatter", nanable(s.d_chatter)}, {"d_tau_max", nanable(s.d_tau_max)}, {"d_f_max", nanable(s.d_f_max)}});
+  return a;
+}
+
+struct Check {
+  std::string verdict;
+  std::vector<std::string> failed;
+  std::string error;
+};
+
+/// The verifier on the nominal trajectory with the accurate integrator.
+Check verify_gains(const Scenario& base, const Gains& g, int trajectories) {
+  Scenario sc = base;
+  sc.controller = g.apply_to(sc.controller);
+  sc.simulation.integrator.kind = IntegratorKind::accurate;
+  VerifierOptions vo;
+  vo.trajectories = trajectories;
+  Check c;
+  try {
+    const VerificationReport rep = verify(sc, vo);
+    std::string v(to_string(rep.verdict));
+    for (auto& ch : v) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    c.verdict = v;
+    c.failed = rep.violated_checks;
+    for (const auto& n : rep.notes) c.error += (c.error.empty() ? "" : "; ") + n;
+  } catch (const std::exception& e) {
+    c.verdict = "INCONCLUSIVE";
+    c.error = e.what();
+  }
+  return c;
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
+  return s;
+}
+
+struct Setting {
+  Scenario scenario;
+  std::string label;  // ideal | encoder
+  TuningRun run;
+  Check rec_check, ref_check;
+  std::size_t recommended = 0;  // after the verifier's veto under --require verified
+  bool verified_found = false;
+};
+
+void print_table(const Setting& s, bool require_verified) {
+  const EvalRecord& rec = s.run.records[s.recommended];
+  const EvalRecord& ref = s.run.records[s.run.reference];
+  auto row = [](const char* name, const EvalRecord& r, const Check& c) {
+    std::printf("  %-12s gamma %-9.4g eps %-9.4g kd %-8.4g eta %-8.4g mb [", name, r.gains.gamma, r.gains.epsilon, r.gains.kd, r.gains.eta);
+    for (std::size_t i = 0; i < r.gains.mb.size(); ++i) std::printf("%s%.4g", i ? ", " : "", r.gains.mb[i]);
+    std::printf("]\n  %-12s e_rms_settled [", "");
+    for (std::size_t i = 0; i < r.metrics.e_rms_settled.size(); ++i) std::printf("%s%.3e", i ? ", " : "", r.metrics.e_rms_settled[i]);
+    std::printf("] rad  tv_tau [");
+    for (std::size_t i = 0; i < r.metrics.tv_tau.size(); ++i) std::printf("%s%.4g", i ? ", " : "", r.metrics.tv_tau[i]);
+    std::printf("] N m/s  track %.4g  chatter %.4g\n  %-12s verifier (accurate, nominal): %s%s%s\n", r.track, r.chatter, "",
+                c.verdict.c_str(), c.failed.empty() ? "" : " — failed: ", join(c.failed, ", ").c_str());
+  };
+  std::printf("[%s] %s (%s)\n", s.label.c_str(), s.scenario.name.c_str(), s.run.recommendation_rule.c_str());
+  row("recommended", rec, s.rec_check);
+  row("paper gains", ref, s.ref_check);
+  std::printf("  paper gains %s the Pareto front; scaled distance to the knee %.3g\n",
+              s.run.reference_on_front ? "are on" : "are not on", s.run.reference_to_knee);
+  if (require_verified && !s.verified_found)
+    std::printf("  NO candidate within the bounds verified: the recommendation above is the best unverified one, labelled %s.\n",
+                s.rec_check.verdict.c_str());
+  if (!s.run.sensitivity.empty()) {
+    std::printf("  sensitivity at the recommendation (relative change):\n    %-8s %6s %10s %10s %10s %10s\n", "param", "factor",
+                "track", "chatter", "tau_max", "f_max");
+    for (const SensitivityRow& r : s.run.sensitivity)
+      std::printf("    %-8s %6.2f %+10.3f %+10.3f %+10.3f %+10.3f\n", r.parameter.c_str(), r.factor, r.d_track, r.d_chatter,
+                  r.d_tau_max, r.d_f_max);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Tune gamma, epsilon, kd, eta, MB: tracking vs chattering, Pareto front, verifier-checked recommendation"};
+  std::string scenario_path, tune_list = "gamma,epsilon,kd,eta,mb", objective = "weighted", weights, algorithm = "GN_DIRECT_L",
+                             local_alg = "LN_BOBYQA", chatter_metric = "tv_tau", require, robust, resume_dir, out_dir;
+  std::vector<std::string> fixes, bounds, sets;
+  double max_track = 0.0, max_torque = 0.0, time_limit = 0.0;
+  long max_evals = 600;
+  long long seed = 1;
+  int threads = 0, phases = 1, grid_n = 20, sweep_n = 15;
+  bool paper_study = false, quick = false, no_plots = false;
+  app.add_option("scenario", scenario_path, "Scenario YAML (default: the embedded paper scenario)");
+  app.add_option("--tune", tune_list, "Parameters to tune (gamma,epsilon,kd,eta,mb or mb1,mb2)");
+  app.add_option("--fix", fixes, "Fix a parameter: --fix kd=30");
+  app.add_option("--bounds", bounds, "Bounds: --bounds gamma=1:100");
+  app.add_option("--objective", objective, "weighted | constrained");
+  app.add_option("--weights", weights, "Weights of the weighted objective: track=1,chatter=1 (given: recommend the best objective)");
+  app.add_option("--chatter-metric", chatter_metric, "tv_tau | hf_power_share | switch_rate");
+  app.add_option("--max-track", max_track, "Tracking bound: mean settled RMS joint error [rad]");
+  app.add_option("--max-torque", max_torque, "Hard constraint: max |tau_i| [N m]");
+  app.add_option("--robust", robust, "Scenario set (not implemented yet)");
+  app.add_option("--require", require, "'verified': the verifier's verdict is a hard constraint");
+  app.add_option("--max-evals", max_evals, "Search budget (distinct evaluations of global + local + Ceres + epsilon-constraint)");
+  app.add_option("--time-limit", time_limit, "Wall-time limit for the whole run [s] (0 = none)");
+  app.add_option("--algorithm", algorithm, "Global NLopt algorithm: GN_DIRECT_L | GN_CRS2_LM | GN_ISRES");
+  app.add_option("--local-algorithm", local_alg, "Local NLopt algorithm: LN_BOBYQA | LN_SBPLX | LN_COBYLA");
+  app.add_option("--seed", seed, "Seed (same seed, same files at any --threads)");
+  app.add_option("--threads", threads, "Worker threads (0 = all cores)");
+  app.add_option("--phases", phases, "Reference phase offsets averaged per evaluation (docs/evaluation.md)");
+  app.add_option("--grid", grid_n, "gamma-epsilon grid size per axis (>= 20 for the study)");
+  app.add_option("--sweep", sweep_n, "Points per sweep curve");
+  app.add_option("--set", sets, "Override a scenario field: --set controller.kd=40");
+  app.add_option("--resume", resume_dir, "Continue from DIR/evaluations.csv (same scenario, parameters and seed)");
+  app.add_option("--out", out_dir, "Output folder (default results/<scenario>/tuning, or results/paper-study/tuning)");
+  app.add_flag("--paper-study", paper_study, "The paper's own tuning: gamma and epsilon only, ideal sensors and 20-bit encoders");
+  app.add_flag("--quick", quick, "Small budget and grid (first contact, tests)");
+  app.add_flag("--no-plots", no_plots, "Do not draw figures");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+
+  std::vector<Setting> settings;
+  TunerOptions base;
+  std::string resume_key_text;
+  nlohmann::json resume_key;
+  try {
+    if (!robust.empty()) throw InputError("--robust: " + robust + ": robust tuning over a scenario set is not implemented yet");
+    if (!require.empty() && require != "verified") throw InputError("--require: " + require + ": the only requirement is 'verified'");
+    if (seed < 0) throw InputError("--seed: " + std::to_string(seed) + ": must be >= 0");
+    if (quick) {
+      if (!app.count("--max-evals")) max_evals = 60;
+      if (!app.count("--grid")) grid_n = 6;
+      if (!app.count("--sweep")) sweep_n = 5;
+    }
+    // Scenarios.
+    if (paper_study) {
+      if (!scenario_path.empty()) throw InputError("--paper-study: takes no scenario (it uses paper.yaml and paper-encoder.yaml)");
+      for (const char* name : {"paper", "paper-encoder"}) {
+        Setting s;
+        s.scenario = parse_scenario(embedded_scenario_yaml(name), std::string("<embedded ") + name + ".yaml>",
+                                    std::vector<OverrideGroup>{{sets, "--set"}});
+        s.label = sensors_label(s.scenario);
+        settings.push_back(std::move(s));
+      }
+    } else {
+      Setting s;
+      s.scenario = load_scenario(scenario_path, {{sets, "--set"}});
+      s.label = sensors_label(s.scenario);
+      settings.push_back(std::move(s));
+    }
+    const Scenario& sc0 = settings[0].scenario;
+    const int joints = static_cast<int>(sc0.robot.link_length_m.size());
+    const Gains ref = Gains::of(sc0.controller);
+    // Parameter space.
+    std::vector<std::string> tune = split(paper_study && !app.count("--tune") ? std::string("gamma,epsilon") : tune_list, ',');
+    bool per_joint = false;
+    for (const auto& t : tune)
+      if (t.rfind("mb", 0) == 0 && t != "mb") per_joint = true;
+    ParameterSpace space = ParameterSpace::standard(ref, per_joint);
+    for (const auto& t : tune) (void)space.spec(t);  // unknown names: did-you-mean
+    for (const ParameterSpec& p : std::vector<ParameterSpec>(space.all()))
+      if (std::find(tune.begin(), tune.end(), p.name) == tune.end()) space.fix(p.name, p.value);
+    for (const auto& b : bounds) {
+      const auto eq = b.find('='), colon = b.find(':');
+      if (eq == std::string::npos || colon == std::string::npos || colon < eq)
+        throw InputError("--bounds: " + b + ": expected name=lower:upper, e.g. gamma=1:100");
+      (void)space.spec(b.substr(0, eq));
+      space.set_bounds(b.substr(0, eq), parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
+                       parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1)));
+    }
+    for (const auto& f : fixes) {
+      const auto eq = f.find('=');
+      if (eq == std::string::npos) throw InputError("--fix: " + f + ": expected name=value, e.g. kd=30");
+      (void)space.spec(f.substr(0, eq));
+      space.fix(f.substr(0, eq), parse_double("--fix " + f.substr(0, eq), f.substr(eq + 1)));
+    }
+    std::string why;
+    if (!space.IsValid(&why)) throw InputError(why);
+    // Objective.
+    ObjectiveSpec spec;
+    std::string choices;
+    if (!from_string(objective, spec.kind, &choices)) throw InputError("--objective: " + objective + ": choose one of " + choices);
+    if (!from_string(chatter_metric, spec.chatter, &choices))
+      throw InputError("--chatter-metric: " + chatter_metric + ": choose one of " + choices);
+    if (!weights.empty()) {
+      for (const auto& w : split(weights, ',')) {
+        const auto eq = w.find('=');
+        const std::string k = eq == std::string::npos ? w : w.substr(0, eq);
+        if (eq == std::string::npos || (k != "track" && k != "chatter"))
+          throw InputError("--weights: " + w + ": expected track=W or chatter=W");
+        (k == "track" ? spec.w_track : spec.w_chatter) = parse_double("--weights " + k, w.substr(eq + 1));
+      }
+    }
+    if (app.count("--max-track")) spec.max_track = max_track;
+    if (app.count("--max-torque")) spec.max_torque = max_torque;
+    spec.require_verified = require == "verified";
+    base.space = space;
+    base.objective = spec;
+    base.user_weights = !weights.empty() || spec.max_track.has_value();
+    base.global_algorithm = algorithm;
+    base.local_algorithm = local_alg;
+    base.max_evals = max_evals;
+    base.time_limit_s = time_limit;
+    base.seed = static_cast<std::uint64_t>(seed);
+    base.threads = threads;
+    base.phases = phases;
+    base.grid_n = grid_n;
+    base.sweep_n = sweep_n;
+    base.reference_gains = ref;
+    base.stop = &g_stop;
+    if (!base.IsValid(&why)) throw InputError(why);
+    (void)joints;
+    // Output folder and the resume key (what must match for --resume).
+    if (out_dir.empty()) out_dir = resume_dir.empty() ? "results/" + (paper_study ? std::string("paper-study") : sc0.name) + "/tuning" : resume_dir;
+    nlohmann::json space_j = nlohmann::json::array();
+    for (const ParameterSpec& p : space.all())
+      space_j.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}, {"log", p.log_scale}, {"fixed", p.fixed}, {"value", p.value}});
+    nlohmann::json scen = nlohmann::json::array();
+    for (const Setting& s : settings) scen.push_back({{"name", s.scenario.name}, {"hash", hex(fnv1a(YAML::Dump(to_yaml(s.scenario))))}});
+    resume_key = {{"scenarios", scen}, {"parameters", space_j}, {"objective", objective}, {"chatter_metric", chatter_metric},
+                  {"seed", seed}, {"algorithm", algorithm}, {"local_algorithm", local_alg}, {"phases", phases},
+                  {"require", require}};
+    if (!resume_dir.empty()) {
+      std::ifstream sj(resume_dir + "/summary.json"), ev(resume_dir + "/evaluations.csv");
+      if (!sj || !ev) throw InputError("--resume: " + resume_dir + ": no summary.json and evaluations.csv of a tuner run there");
+      nlohmann::json old;
+      try {
+        old = nlohmann::json::parse(sj).at("resume_key");
+      } catch (const std::exception& e) {
+        throw InputError("--resume: " + resume_dir + "/summary.json: not a tuner summary (" + e.what() + ")");
+      }
+      for (auto it = resume_key.begin(); it != resume_key.end(); ++it)
+        if (!old.contains(it.key()) || old[it.key()] != it.value())
+          throw InputError("--resume: " + resume_dir + ": differs in " + it.key() + ": was " +
+                           (old.contains(it.key()) ? old[it.key()].dump() : "absent") + ", now " + it.value().dump());
+      std::stringstream ss;
+      ss << ev.rdbuf();
+      base.resume = parse_records_csv(ss.str(), resume_dir + "/evaluations.csv", joints);
+    }
+    // Can the folder be written? Check before any work.
+    std::error_code ec;
+    fs::create_directories(out_dir, ec);
+    const std::string probe = out_dir + "/.tuner-write-test";
+    std::ofstream pf(probe);
+    if (ec || !pf) {
+      std::cerr << "error: --out: " << out_dir << ": cannot write there\n";
+      return 4;
+    }
+    pf.close();
+    fs::remove(probe, ec);
+  } catch (const InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+
+  std::signal(SIGINT, on_sigint);
+  const bool tty = isatty(fileno(stderr));
+  const auto wall0 = std::chrono::steady_clock::now();
+  int rc = 0;
+  for (Setting& s : settings) {
+    TunerOptions o = base;
+    o.sensors = s.label;
+    double last = -1.0;
+    o.progress = [&, label = s.label](const Progress& p) {
+      if (p.elapsed_s - last < (tty ? 0.2 : 2.0)) return;
+      last = p.elapsed_s;
+      std::fprintf(stderr, "%stuner [%s] %-18s %ld/%s evaluations (total %ld), best %.4g, %.1f s%s", tty ? "\r" : "",
+                   label.c_str(), p.stage.c_str(), p.stage_done, p.stage_budget < 0 ? "-" : std::to_string(p.stage_budget).c_str(),
+                   p.total, p.best, p.elapsed_s, tty ? "   " : "\n");
+    };
+    if (base.objective.require_verified)
+      o.verdict = [sys_sc = s.scenario](const Evaluation& e, const Gains& g, EvalRecord& r) {
+        Scenario sc = sys_sc;
+        sc.controller = g.apply_to(sc.controller);
+        const SystemModel sys = build_system(sc);
+        Trace tr = *e.trace;
+        VerificationReport rep;
+        rep.trajectories.push_back(check_lyapunov(sys, sc.simulation, sc.metrics, tr, VerifierOptions{}));
+        assess(sys, sc.controller, rep);
+        std::string v(to_string(rep.verdict));
+        for (auto& ch : v) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        r.verdict = v;
+        r.failed_checks = join(rep.violated_checks, ";");
+      };
+    try {
+      Scenario sc = s.scenario;
+      sc.simulation.integrator.kind = IntegratorKind::fast;
+      const Evaluator ev(build_system(sc), sc.simulation, initial_state(sc), sc.metrics);
+      s.run = run_tuning(ev, o);
+    } catch (const InputError& e) {
+      std::cerr << (tty ? "\n" : "") << "error: " << e.what() << "\n";
+      return 2;
+    }
+    if (tty) std::fprintf(stderr, "\n");
+    if (!s.run.records[s.run.reference].ok()) {
+      std::cerr << "error: " << s.scenario.source << ": the scenario's own gains did not simulate: " << s.run.records[s.run.reference].reason << "\n";
+      rc = 3;
+    }
+    // The verifier (accurate integrator) on the recommendation and on the paper's gains.
+    std::fprintf(stderr, "tuner [%s] verifying the recommendation and the paper's gains (accurate integrator)...\n", s.label.c_str());
+    s.recommended = s.run.recommended;
+    s.rec_check = verify_gains(s.scenario, s.run.records[s.recommended].gains, 0);
+    s.ref_check = verify_gains(s.scenario, s.run.records[s.run.reference].gains, 0);
+    s.verified_found = s.rec_check.verdict == "VERIFIED";
+    if (base.objective.require_verified && !s.verified_found) {
+      // Try the next best candidates the fast trace called verified.
+      std::vector<std::size_t> cand;
+      for (std::size_t i = 0; i < s.run.records.size(); ++i)
+        if (s.run.records[i].feasible && i != s.recommended) cand.push_back(i);
+      std::stable_sort(cand.begin(), cand.end(), [&](std::size_t a, std::size_t b) { return s.run.records[a].objective < s.run.records[b].objective; });
+      for (std::size_t k = 0; k < cand.size() && k < 5; ++k) {
+        const Check c = verify_gains(s.scenario, s.run.records[cand[k]].gains, 0);
+        if (c.verdict == "VERIFIED") {
+          s.recommended = cand[k], s.rec_check = c, s.verified_found = true;
+          break;
+        }
+      }
+      if (!s.verified_found) rc = std::max(rc, 1);
+    }
+    if (g_stop.load()) break;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+  // ----- outputs (all written together, atomically) -----
+  const int joints = static_cast<int>(settings[0].scenario.robot.link_length_m.size());
+  std::vector<EvalRecord> all, front_rows, grid_rows, sg_rows, se_rows;
+  std::vector<std::vector<std::string>> front_extra, sg_extra, se_extra;
+  nlohmann::json summary;
+  summary["tool"] = "switchtune tuner " + std::string(SWITCHTUNE_VERSION);
+  summary["resume_key"] = resume_key;
+  summary["objective"] = {{"kind", objective}, {"w_track", base.objective.w_track}, {"w_chatter", base.objective.w_chatter},
+                          {"chatter_metric", chatter_metric}, {"max_track_rad", base.objective.max_track ? nlohmann::json(*base.objective.max_track) : nlohmann::json(nullptr)},
+                          {"max_torque_nm", base.objective.max_torque ? nlohmann::json(*base.objective.max_torque) : nlohmann::json(nullptr)},
+                          {"require_verified", base.objective.require_verified},
+                          {"normalisation", "track = sum_i e_rms_settled_i / same at the scenario's own gains; chatter likewise"}};
+  summary["knee_rule"] = "Pareto front of (track, chatter) over every feasible evaluation, scaled to [0,1] by its extremes; the knee is the "
+                         "front point farthest below the chord between the two extremes. Recommended = knee, unless weights or a "
+                         "tracking bound were given (then the lowest objective).";
+  summary["interrupted"] = g_stop.load();
+  nlohmann::json sets_j = nlohmann::json::array();
+  long total_evals = 0, total_sims = 0;
+  std::string yaml_out;
+  for (const Setting& s : settings) {
+    if (s.run.records.empty()) continue;
+    const std::size_t off = all.size();
+    all.insert(all.end(), s.run.records.begin(), s.run.records.end());
+    total_evals += static_cast<long>(s.run.records.size());
+    total_sims += s.run.simulations;
+    for (std::size_t i : s.run.front) {
+      front_rows.push_back(s.run.records[i]);
+      front_extra.push_back({i == s.run.knee ? "1" : "0", i == s.recommended ? "1" : "0", i == s.run.reference ? "1" : "0"});
+    }
+    for (std::size_t i : s.run.grid)
+      if (i != Engine::npos) grid_rows.push_back(s.run.records[i]);
+    for (std::size_t k = 0; k < s.run.sweep_gamma.size(); ++k)
+      if (s.run.sweep_gamma[k] != Engine::npos) {
+        sg_rows.push_back(s.run.records[s.run.sweep_gamma[k]]);
+        sg_extra.push_back({num(s.run.records[s.run.sweep_gamma[k]].gains.epsilon)});
+      }
+    for (std::size_t k = 0; k < s.run.sweep_epsilon.size(); ++k)
+      if (s.run.sweep_epsilon[k] != Engine::npos) {
+        se_rows.push_back(s.run.records[s.run.sweep_epsilon[k]]);
+        se_extra.push_back({num(s.run.records[s.run.sweep_epsilon[k]].gains.gamma)});
+      }
+    (void)off;
+    nlohmann::json j;
+    j["sensors"] = s.label;
+    j["scenario"] = {{"name", s.scenario.name}, {"source", s.scenario.source}, {"hash", hex(fnv1a(YAML::Dump(to_yaml(s.scenario))))}};
+    nlohmann::json st = nlohmann::json::array();
+    for (const StageReport& r : s.run.stages)
+      st.push_back({{"name", r.name}, {"algorithm", r.algorithm}, {"termination", r.termination}, {"evaluations", r.evaluations},
+                    {"best_before", nanable(r.best_before)}, {"best_after", nanable(r.best_after)},
+                    {"gain", nanable(r.best_before - r.best_after)}});
+    j["stages"] = st;
+    j["recommendation"] = record_json(s.run.records[s.recommended]);
+    j["recommendation"]["rule"] = s.run.recommendation_rule;
+    j["recommendation"]["verifier"] = {{"verdict", s.rec_check.verdict}, {"failed_checks", s.rec_check.failed}, {"note", s.rec_check.error},
+                                       {"integrator", "accurate"}, {"trajectories", "nominal only"}};
+    j["no_verified_candidate"] = base.objective.require_verified && !s.verified_found;
+    j["best_objective"] = record_json(s.run.records[s.run.best]);
+    j["any_feasible"] = s.run.any_feasible;
+    j["knee"] = s.run.front.empty() ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.knee]);
+    j["pareto_front_size"] = s.run.front.size();
+    j["paper_point"] = record_json(s.run.records[s.run.reference]);
+    j["paper_point"]["on_pareto_front"] = s.run.reference_on_front;
+    j["paper_point"]["scaled_distance_to_knee"] = s.run.reference_to_knee;
+    j["paper_point"]["moves"] = rows_json(s.run.paper_moves);
+    j["paper_point"]["verifier"] = {{"verdict", s.ref_check.verdict}, {"failed_checks", s.ref_check.failed}, {"note", s.ref_check.error}};
+    j["sensitivity"] = rows_json(s.run.sensitivity);
+    j["evaluations"] = s.run.records.size();
+    j["reused_from_resume"] = s.run.reused;
+    j["time_limited"] = s.run.time_limited;
+    sets_j.push_back(j);
+    if (yaml_out.empty()) {
+      const EvalRecord& r = s.run.records[s.recommended];
+      std::string src = "tuner " + std::string(SWITCHTUNE_VERSION) + ": " + objective + " objective (track=" + num(base.objective.w_track) +
+                        ", chatter=" + num(base.objective.w_chatter) + ", " + chatter_metric + "), " + s.run.recommendation_rule +
+                        ", scenario " + s.scenario.name + " (hash " + hex(fnv1a(YAML::Dump(to_yaml(s.scenario)))) + "), seed " +
+                        std::to_string(seed) + ", " + std::to_string(s.run.records.size()) + " evaluations; verifier " + s.rec_check.verdict;
+      yaml_out = "# Recommended gains (switchtune tuner). Check them with: verifier --gains THIS_FILE\n" +
+                 gains_yaml(std::string(to_string(s.scenario.controller.type)), r.gains.gamma, r.gains.epsilon, r.gains.kd, r.gains.eta,
+                            r.gains.mb, src);
+    }
+  }
+  summary["settings"] = sets_j;
+  summary["timing"] = {{"wall_s", wall}, {"evaluations", total_evals}, {"simulations", total_sims},
+                       {"evaluations_per_s", wall > 0 ? total_sims / wall : 0.0}, {"threads", threads}};
+  std::vector<std::pair<std::string, std::string>> files{
+      {"evaluations.csv", records_csv(all, joints)},
+      {"pareto.csv", records_csv(front_rows, joints, {"knee", "recommended", "paper"}, front_extra)},
+      {"sweep_gamma.csv", records_csv(sg_rows, joints, {"curve_epsilon"}, sg_extra)},
+      {"sweep_epsilon.csv", records_csv(se_rows, joints, {"curve_gamma"}, se_extra)},
+      {"grid_gamma_epsilon.csv", records_csv(grid_rows, joints)},
+      {"recommended_gains.yaml", yaml_out},
+      {"summary.json", summary.dump(2) + "\n"}};
+  try {
+    write_files_atomically(out_dir, files);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 4;
+  }
+  if (!no_plots) {
+    std::string msg;
+    PlotSpec ps;
+    ps.sensors.clear();
+    for (const Setting& s : settings)
+      if (!s.run.records.empty()) ps.sensors.push_back(s.label);
+    ps.sweep_epsilons = base.sweep_epsilons;
+    ps.sweep_gammas = base.sweep_gammas;
+    if (!draw_tuning_plots(out_dir, ps, &msg)) std::cerr << "warning: " << msg << "\n";
+  }
+  for (const Setting& s : settings)
+    if (!s.run.records.empty()) print_table(s, base.objective.require_verified);
+  std::printf("wrote %s/{evaluations.csv,pareto.csv,sweep_gamma.csv,sweep_epsilon.csv,grid_gamma_epsilon.csv,recommended_gains.yaml,summary.json}%s\n",
+              out_dir.c_str(), no_plots ? "" : " and figures");
+  if (g_stop.load()) {
+    std::fprintf(stderr, "tuner: interrupted; everything found so far is written (summary.json: interrupted = true)\n");
+    return 130;
+  }
+  return rc;
+}

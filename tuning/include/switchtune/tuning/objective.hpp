@@ -1,0 +1,85 @@
+#pragma once
+/// @file objective.hpp
+/// What the tuner optimises (SPEC sections 5 and 7) and the record of one
+/// evaluation, as written to evaluations.csv.
+///
+/// Terms are normalised by the paper's gains' values on the same scenario:
+///   track   = sum_i e_rms_settled_i / sum_i e_rms_settled_i(paper gains)
+///   chatter = sum_i c_i / sum_i c_i(paper gains), c = tv_tau (default),
+///             hf_power_share or switch_rate (all on the settled window)
+/// so 1 means "as the paper's gains". Objectives:
+///   weighted:    J = w_track * track + w_chatter * chatter
+///   constrained: J = chatter, subject to the tracking bound
+///                sum_i e_rms_settled_i / n <= max_track [rad]
+/// Hard constraints: the simulation succeeds, max |tau_i| <= max_torque (if
+/// set), the tracking bound (if set), and the verifier's verdict (if
+/// required). An infeasible point gets J + penalty (documented in README).
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "switchtune/evaluation.hpp"
+
+namespace switchtune::tuning {
+
+enum class ChatterMetric { tv_tau, hf_power_share, switch_rate };
+enum class ObjectiveKind { weighted, constrained };
+std::string_view to_string(ChatterMetric m);
+std::string_view to_string(ObjectiveKind k);
+bool from_string(std::string_view s, ChatterMetric& out, std::string* choices = nullptr);
+bool from_string(std::string_view s, ObjectiveKind& out, std::string* choices = nullptr);
+
+struct ObjectiveSpec {
+  ObjectiveKind kind = ObjectiveKind::weighted;
+  double w_track = 1.0, w_chatter = 1.0;   ///< >= 0, not both 0
+  ChatterMetric chatter = ChatterMetric::tv_tau;
+  std::optional<double> max_track;         ///< mean settled RMS error bound [rad]; required for constrained
+  std::optional<double> max_torque;        ///< max |tau_i| bound [N m]
+  bool require_verified = false;
+  /// Normalisers: the paper's gains' sums on this scenario (set by the tuner).
+  double ref_track = 1.0, ref_chatter = 1.0;
+  double penalty = 100.0;                  ///< added per violated hard constraint (plus its relative size)
+  bool IsValid(std::string* why) const;
+};
+
+/// The raw metric sums the terms are made of.
+double track_sum(const Metrics& m);
+double chatter_sum(const Metrics& m, ChatterMetric c);
+
+/// One evaluation: the gains, the outcome, the metrics, the objective terms.
+struct EvalRecord {
+  std::string stage;               ///< "reference", "grid", "sweep_gamma", "global", "local", "ceres", ...
+  std::string sensors = "ideal";   ///< ideal | encoder
+  Gains gains;
+  std::string status = "ok";       ///< SimulationStatus name
+  std::string reason;              ///< why infeasible (empty if feasible)
+  Metrics metrics;
+  double min_switch_sample_distance_s = 0.0;
+  double track = 0.0, chatter = 0.0, objective = 0.0;
+  bool feasible = false;
+  std::string verdict;             ///< VERIFIED / VIOLATED / INCONCLUSIVE, empty if not computed
+  std::string failed_checks;       ///< ';'-separated
+  bool ok() const { return status == "ok"; }
+};
+
+/// Fill track, chatter, objective, feasible and reason of `r` from its metrics
+/// and status (and verdict, if the spec requires it).
+void score(const ObjectiveSpec& spec, EvalRecord& r);
+
+/// evaluations.csv (and the sweep/grid/pareto files): header, one row per
+/// record. Parameters by their scenario keys (gamma,epsilon,kd,eta,mb1..mbn),
+/// every metric per joint with a joint suffix as in trace.csv. Numbers are
+/// written shortest-round-trip, so reading them back gives the same doubles.
+std::string records_csv(const std::vector<EvalRecord>& records, int joints,
+                        const std::vector<std::string>& extra_columns = {},
+                        const std::vector<std::vector<std::string>>& extra_values = {});
+/// Read records back (for --resume). @throws InputError naming the file,
+/// line and column on a malformed file.
+std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);
+
+/// Shortest round-trip decimal text of a double ("nan", "inf", "-inf" for non-finite).
+std::string num(double v);
+
+}  // namespace switchtune::tuning

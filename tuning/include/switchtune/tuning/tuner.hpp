@@ -1,0 +1,156 @@
+#pragma once
+/// @file tuner.hpp
+/// The tuner's search (SPEC section 7): an evaluation engine with a cache and
+/// enforced budgets over the in-process Evaluator, NLopt global and local
+/// stages, a Ceres least-squares stage, epsilon-constraint runs for the
+/// Pareto front, trade-off sweeps and a gamma-epsilon grid, the knee, the
+/// sensitivity at the recommendation and where the paper's gains lie.
+/// No files here: the `tuner` program writes the results (tuning/apps).
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "switchtune/evaluation.hpp"
+#include "switchtune/parameter_space.hpp"
+#include "switchtune/tuning/objective.hpp"
+#include "switchtune/tuning/pareto.hpp"
+
+namespace switchtune::tuning {
+
+/// Names accepted by --algorithm (global stage) and for the local stage.
+const std::vector<std::string>& global_algorithms();
+const std::vector<std::string>& local_algorithms();
+
+struct Progress {
+  std::string stage;
+  long stage_done = 0, stage_budget = 0;  ///< distinct evaluations in this stage / its budget
+  long total = 0;                         ///< distinct evaluations so far
+  double best = 0.0;                      ///< best objective so far (feasible or not)
+  double elapsed_s = 0.0;
+};
+
+struct TunerOptions {
+  ParameterSpace space = ParameterSpace::standard(Gains{}, false);
+  ObjectiveSpec objective;
+  bool user_weights = false;       ///< weights or a bound were given: recommend the best objective, not the knee
+  std::string global_algorithm = "GN_DIRECT_L";
+  std::string local_algorithm = "LN_BOBYQA";
+  long max_evals = 600;            ///< search budget (global + local + ceres + epsilon-constraint), distinct evaluations
+  double time_limit_s = 0.0;       ///< 0 = none; wall time for the whole run (studies included)
+  std::uint64_t seed = 1;
+  int threads = 0;                 ///< 0 = all cores; results do not depend on it
+  int phases = 1;                  ///< reference phase offsets averaged per evaluation
+  bool use_ceres = true;
+  int epsilon_constraint_runs = 4;
+  // Trade-off studies over (gamma, epsilon), other gains at the scenario's values.
+  bool studies = true;
+  int grid_n = 20;                 ///< grid_n x grid_n, log-spaced over the space's gamma and epsilon bounds
+  int sweep_n = 15;
+  std::vector<double> sweep_epsilons{0.003, 0.01, 0.03};  ///< sweep_gamma at these epsilons
+  std::vector<double> sweep_gammas{3.0, 10.0, 30.0};      ///< sweep_epsilon at these gammas
+  Gains reference_gains;           ///< the scenario's own (paper) gains: normalisers, studies, paper point
+  std::string sensors = "ideal";   ///< label of the sensor setting (ideal / encoder)
+  std::vector<EvalRecord> resume;  ///< records of an earlier run: reused instead of simulated
+  const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop cleanly
+  std::function<void(const Progress&)> progress;
+  /// Verdict of a gain set on the nominal trajectory of an in-process (fast) trace,
+  /// for require_verified: fills verdict and failed_checks. Set by the caller
+  /// (it needs the verifier); null = no verdict.
+  std::function<void(const Evaluation&, const Gains&, EvalRecord&)> verdict;
+  bool IsValid(std::string* why) const;
+};
+
+struct StageReport {
+  std::string name, algorithm, termination;
+  long evaluations = 0;
+  double best_before = 0.0, best_after = 0.0;  ///< best feasible objective before and after the stage (NaN if none)
+};
+
+/// How each metric changes when one tuned parameter moves by a factor.
+struct SensitivityRow {
+  std::string parameter;
+  double factor = 1.0;       ///< e.g. 0.9, 1.1 (or 0.5, 2 for the paper point's moves)
+  double value = 0.0;        ///< the moved parameter's value
+  std::size_t record = 0;    ///< its evaluation
+  double d_track = 0.0, d_chatter = 0.0, d_tau_max = 0.0, d_f_max = 0.0;  ///< relative changes [-]
+};
+
+struct TuningRun {
+  std::string sensors;
+  std::vector<EvalRecord> records;        ///< every distinct evaluation, in order
+  std::size_t reference = 0;              ///< the scenario's own (paper) gains
+  std::vector<std::size_t> grid, sweep_gamma, sweep_epsilon;  ///< record of each study point, in order
+  std::vector<std::size_t> front;         ///< Pareto front (feasible records), by increasing track
+  std::size_t knee = 0;
+  std::size_t best = 0;                   ///< lowest objective among feasible records (or among all if none)
+  std::size_t recommended = 0;
+  std::string recommendation_rule;        ///< "knee" or "best objective"
+  bool any_feasible = false;
+  std::vector<StageReport> stages;
+  std::vector<SensitivityRow> sensitivity;   ///< at the recommendation, +/-10 %
+  std::vector<SensitivityRow> paper_moves;   ///< at the reference gains: gamma and epsilon x0.5 and x2
+  bool reference_on_front = false;
+  double reference_to_knee = 0.0;         ///< scaled (track, chatter) distance
+  bool interrupted = false, time_limited = false;
+  long simulations = 0, reused = 0;       ///< evaluations simulated / taken from the resumed file
+  double wall_s = 0.0;
+};
+
+/// The whole search on one sensor setting. @throws InputError for invalid options.
+TuningRun run_tuning(const Evaluator& evaluator, TunerOptions options);
+
+/// The evaluation engine: a cache keyed on the exact gains, enforced budgets,
+/// parallel batches whose results do not depend on the number of threads.
+class Engine {
+ public:
+  Engine(const Evaluator& ev, const TunerOptions& opt);
+  static constexpr std::size_t npos = static_cast<std::size_t>(-1);
+  /// Start a stage with this many new evaluations allowed (< 0: unlimited).
+  void begin_stage(const std::string& name, long budget);
+  /// Index of the record of `g` (cached, resumed or simulated now); npos if
+  /// the stage budget, the time limit or a stop request forbids a new one.
+  std::size_t eval(const Gains& g);
+  /// The record of `g` and its least-squares residuals (always simulated;
+  /// counts against the stage budget); npos if not allowed.
+  std::size_t eval_residuals(const Gains& g, Residuals& out);
+  /// Several gain sets, simulated in parallel; same order as `gs`.
+  std::vector<std::size_t> eval_batch(const std::vector<Gains>& gs);
+  bool stopped() const;                    ///< stop request or time limit
+  long stage_done() const { return stage_done_; }
+  const std::vector<EvalRecord>& records() const { return records_; }
+  std::vector<EvalRecord>& records() { return records_; }
+  const ObjectiveSpec& spec() const { return spec_; }
+  void set_spec(const ObjectiveSpec& s);
+  long simulations() const { return sims_; }
+  long reused() const { return reused_; }
+  bool time_limited() const { return time_limited_; }
+  bool interrupted() const;
+  double elapsed_s() const;
+
+ private:
+  EvalRecord simulate_one(const Gains& g, Residuals* residuals = nullptr) const;
+  bool may_add();
+  std::size_t add(EvalRecord r, const std::vector<double>& key);
+  void report() const;
+  const Evaluator& ev_;
+  const TunerOptions& opt_;
+  ObjectiveSpec spec_;
+  std::vector<EvalRecord> records_;
+  std::map<std::vector<double>, std::size_t> cache_;
+  std::map<std::vector<double>, const EvalRecord*> resumed_;
+  std::string stage_;
+  long stage_budget_ = -1, stage_done_ = 0, sims_ = 0, reused_ = 0;
+  mutable bool time_limited_ = false;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+/// The key of a gain set: gamma, epsilon, kd, eta, mb... (exact doubles).
+std::vector<double> gains_key(const Gains& g);
+
+}  // namespace switchtune::tuning

@@ -1,0 +1,273 @@
+#include "switchtune/tuning/objective.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <functional>
+#include <numeric>
+#include <sstream>
+
+namespace switchtune::tuning {
+
+std::string_view to_string(ChatterMetric m) {
+  switch (m) {
+    case ChatterMetric::tv_tau: return "tv_tau";
+    case ChatterMetric::hf_power_share: return "hf_power_share";
+    case ChatterMetric::switch_rate: return "switch_rate";
+  }
+  return "?";
+}
+std::string_view to_string(ObjectiveKind k) { return k == ObjectiveKind::weighted ? "weighted" : "constrained"; }
+bool from_string(std::string_view s, ChatterMetric& out, std::string* choices) {
+  for (ChatterMetric m : {ChatterMetric::tv_tau, ChatterMetric::hf_power_share, ChatterMetric::switch_rate})
+    if (s == to_string(m)) return out = m, true;
+  if (choices) *choices = "tv_tau | hf_power_share | switch_rate";
+  return false;
+}
+bool from_string(std::string_view s, ObjectiveKind& out, std::string* choices) {
+  for (ObjectiveKind k : {ObjectiveKind::weighted, ObjectiveKind::constrained})
+    if (s == to_string(k)) return out = k, true;
+  if (choices) *choices = "weighted | constrained";
+  return false;
+}
+
+bool ObjectiveSpec::IsValid(std::string* why) const {
+  auto bad = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(w_track >= 0.0) || !std::isfinite(w_track)) return bad("--weights: track=" + num(w_track) + ": must be >= 0 and finite");
+  if (!(w_chatter >= 0.0) || !std::isfinite(w_chatter))
+    return bad("--weights: chatter=" + num(w_chatter) + ": must be >= 0 and finite");
+  if (w_track + w_chatter <= 0.0) return bad("--weights: track=0,chatter=0: at least one weight must be > 0");
+  if (max_track && (!(*max_track > 0.0) || !std::isfinite(*max_track)))
+    return bad("--max-track: " + num(*max_track) + ": must be > 0 [rad]");
+  if (max_torque && (!(*max_torque > 0.0) || !std::isfinite(*max_torque)))
+    return bad("--max-torque: " + num(*max_torque) + ": must be > 0 [N m]");
+  if (kind == ObjectiveKind::constrained && !max_track)
+    return bad("--objective: constrained: needs --max-track (the tracking bound, mean settled RMS error [rad])");
+  return true;
+}
+
+double track_sum(const Metrics& m) { return std::accumulate(m.e_rms_settled.begin(), m.e_rms_settled.end(), 0.0); }
+double chatter_sum(const Metrics& m, ChatterMetric c) {
+  const std::vector<double>& v =
+      c == ChatterMetric::tv_tau ? m.tv_tau : c == ChatterMetric::hf_power_share ? m.hf_power_share : m.switch_rate;
+  return std::accumulate(v.begin(), v.end(), 0.0);
+}
+
+void score(const ObjectiveSpec& spec, EvalRecord& r) {
+  r.reason.clear();
+  if (!r.ok()) {
+    r.track = r.chatter = std::nan("");
+    r.objective = 1e6;
+    r.feasible = false;
+    r.reason = "simulation " + r.status;
+    return;
+  }
+  const double ts = track_sum(r.metrics), cs = chatter_sum(r.metrics, spec.chatter);
+  r.track = ts / spec.ref_track;
+  r.chatter = cs / spec.ref_chatter;
+  const double base = spec.kind == ObjectiveKind::weighted ? spec.w_track * r.track + spec.w_chatter * r.chatter : r.chatter;
+  double pen = 0.0;
+  std::vector<std::string> why;
+  const double n = static_cast<double>(std::max<std::size_t>(1, r.metrics.e_rms_settled.size()));
+  if (spec.max_track && ts / n > *spec.max_track) {
+    pen += spec.penalty * (1.0 + (ts / n - *spec.max_track) / *spec.max_track);
+    why.push_back("tracking " + num(ts / n) + " rad > max_track " + num(*spec.max_track));
+  }
+  if (spec.max_torque) {
+    double tm = 0.0;
+    for (double t : r.metrics.tau_max) tm = std::max(tm, t);
+    if (tm > *spec.max_torque) {
+      pen += spec.penalty * (1.0 + (tm - *spec.max_torque) / *spec.max_torque);
+      why.push_back("max |tau| " + num(tm) + " N m > max_torque " + num(*spec.max_torque));
+    }
+  }
+  if (spec.require_verified && r.verdict != "VERIFIED") {
+    const double checks = r.failed_checks.empty() ? 1.0 : 1.0 + std::count(r.failed_checks.begin(), r.failed_checks.end(), ';');
+    pen += spec.penalty * checks;
+    why.push_back("not verified (" + (r.verdict.empty() ? std::string("no verdict") : r.verdict) +
+                  (r.failed_checks.empty() ? "" : ": " + r.failed_checks) + ")");
+  }
+  r.objective = base + pen;
+  r.feasible = why.empty() && std::isfinite(base);
+  for (std::size_t i = 0; i < why.size(); ++i) r.reason += (i ? "; " : "") + why[i];
+  if (!std::isfinite(base)) r.reason = "non-finite objective", r.objective = 1e6;
+}
+
+std::string num(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
+}
+
+// ----- the columns of evaluations.csv: one table for writing and reading -----
+namespace {
+
+double parse_num(const std::string& s, bool& ok) {
+  if (s == "nan") return std::nan("");
+  if (s == "inf") return INFINITY;
+  if (s == "-inf") return -INFINITY;
+  double v = 0.0;
+  const auto res = std::from_chars(s.data(), s.data() + s.size(), v);
+  ok = ok && res.ec == std::errc() && res.ptr == s.data() + s.size();
+  return v;
+}
+
+struct Column {
+  std::string name;
+  std::function<std::string(const EvalRecord&)> get;
+  std::function<void(EvalRecord&, const std::string&, bool&)> set;
+};
+
+std::string quote(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+std::vector<Column> columns(int joints) {
+  std::vector<Column> c;
+  auto text = [&](std::string name, std::string EvalRecord::*m) {
+    c.push_back({name, [m](const EvalRecord& r) { return quote(r.*m); }, [m](EvalRecord& r, const std::string& s, bool&) { r.*m = s; }});
+  };
+  auto real = [&](std::string name, std::function<double&(EvalRecord&)> ref) {
+    c.push_back({name, [ref](const EvalRecord& r) { return num(ref(const_cast<EvalRecord&>(r))); },
+                 [ref](EvalRecord& r, const std::string& s, bool& ok) { ref(r) = parse_num(s, ok); }});
+  };
+  text("stage", &EvalRecord::stage);
+  text("sensors", &EvalRecord::sensors);
+  real("gamma", [](EvalRecord& r) -> double& { return r.gains.gamma; });
+  real("epsilon", [](EvalRecord& r) -> double& { return r.gains.epsilon; });
+  real("kd", [](EvalRecord& r) -> double& { return r.gains.kd; });
+  real("eta", [](EvalRecord& r) -> double& { return r.gains.eta; });
+  for (int i = 0; i < joints; ++i)
+    real("mb" + std::to_string(i + 1), [i](EvalRecord& r) -> double& {
+      if (static_cast<int>(r.gains.mb.size()) <= i) r.gains.mb.resize(i + 1, 0.0);
+      return r.gains.mb[i];
+    });
+  text("status", &EvalRecord::status);
+  using V = std::vector<double> Metrics::*;
+  const std::vector<std::pair<const char*, V>> per_joint{
+      {"e_rms", &Metrics::e_rms}, {"e_max", &Metrics::e_max}, {"e_rms_settled", &Metrics::e_rms_settled},
+      {"e_max_settled", &Metrics::e_max_settled}, {"tv_tau", &Metrics::tv_tau}, {"hf_power_share", &Metrics::hf_power_share},
+      {"switch_rate", &Metrics::switch_rate}, {"tv_tau_events", &Metrics::tv_tau_events},
+      {"tv_tau_event_share", &Metrics::tv_tau_event_share}, {"switch_rate_events", &Metrics::switch_rate_events},
+      {"tv_tau_total", &Metrics::tv_tau_total}, {"tau_rms", &Metrics::tau_rms}, {"tau_max", &Metrics::tau_max},
+      {"f_max", &Metrics::f_max}, {"ub_t_enter", &Metrics::ub_t_enter}, {"ub_held_share", &Metrics::ub_held_share}};
+  for (const auto& [name, m] : per_joint)
+    for (int i = 0; i < joints; ++i)
+      real(name + std::to_string(i + 1), [m, i, joints](EvalRecord& r) -> double& {
+        auto& v = r.metrics.*m;
+        if (static_cast<int>(v.size()) < joints) v.resize(joints, std::nan(""));
+        return v[i];
+      });
+  const std::vector<std::pair<const char*, V>> per_axis{
+      {"ee_rms", &Metrics::ee_rms}, {"ee_max", &Metrics::ee_max}, {"ee_rms_settled", &Metrics::ee_rms_settled}};
+  for (const auto& [name, m] : per_axis)
+    for (int a = 0; a < 2; ++a)
+      real(std::string(name) + (a ? "_y" : "_x"), [m, a](EvalRecord& r) -> double& {
+        auto& v = r.metrics.*m;
+        if (v.size() < 2) v.resize(2, std::nan(""));
+        return v[a];
+      });
+  real("constraint_residual_max", [](EvalRecord& r) -> double& { return r.metrics.constraint_residual_max; });
+  c.push_back({"switch_count", [](const EvalRecord& r) { return std::to_string(r.metrics.switch_count); },
+               [](EvalRecord& r, const std::string& s, bool& ok) { r.metrics.switch_count = static_cast<int>(parse_num(s, ok)); }});
+  c.push_back({"reference_event_count", [](const EvalRecord& r) { return std::to_string(r.metrics.reference_event_count); },
+               [](EvalRecord& r, const std::string& s, bool& ok) { r.metrics.reference_event_count = static_cast<int>(parse_num(s, ok)); }});
+  real("settled_share", [](EvalRecord& r) -> double& { return r.metrics.settled_share; });
+  real("duration_s", [](EvalRecord& r) -> double& { return r.metrics.duration_s; });
+  real("min_switch_sample_distance_s", [](EvalRecord& r) -> double& { return r.min_switch_sample_distance_s; });
+  c.push_back({"phases", [](const EvalRecord& r) { return std::to_string(r.metrics.phases); },
+               [](EvalRecord& r, const std::string& s, bool& ok) { r.metrics.phases = static_cast<int>(parse_num(s, ok)); }});
+  real("track", [](EvalRecord& r) -> double& { return r.track; });
+  real("chatter", [](EvalRecord& r) -> double& { return r.chatter; });
+  real("objective", [](EvalRecord& r) -> double& { return r.objective; });
+  c.push_back({"feasible", [](const EvalRecord& r) { return std::string(r.feasible ? "1" : "0"); },
+               [](EvalRecord& r, const std::string& s, bool& ok) {
+                 ok = ok && (s == "0" || s == "1");
+                 r.feasible = s == "1";
+               }});
+  text("reason", &EvalRecord::reason);
+  text("verdict", &EvalRecord::verdict);
+  text("failed_checks", &EvalRecord::failed_checks);
+  return c;
+}
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> f;
+  std::string cur;
+  bool q = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char ch = line[i];
+    if (q) {
+      if (ch == '"' && i + 1 < line.size() && line[i + 1] == '"') cur += '"', ++i;
+      else if (ch == '"') q = false;
+      else cur += ch;
+    } else if (ch == '"') {
+      q = true;
+    } else if (ch == ',') {
+      f.push_back(cur), cur.clear();
+    } else {
+      cur += ch;
+    }
+  }
+  f.push_back(cur);
+  return f;
+}
+
+}  // namespace
+
+std::string records_csv(const std::vector<EvalRecord>& records, int joints, const std::vector<std::string>& extra_columns,
+                        const std::vector<std::vector<std::string>>& extra_values) {
+  const std::vector<Column> cols = columns(joints);
+  std::string out;
+  out.reserve(records.size() * 900 + 1000);
+  for (std::size_t k = 0; k < cols.size(); ++k) out += (k ? "," : "") + cols[k].name;
+  for (const auto& e : extra_columns) out += "," + e;
+  out += '\n';
+  for (std::size_t r = 0; r < records.size(); ++r) {
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      if (k) out += ',';
+      out += cols[k].get(records[r]);
+    }
+    if (r < extra_values.size())
+      for (const auto& v : extra_values[r]) out += "," + quote(v);
+    out += '\n';
+  }
+  return out;
+}
+
+std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints) {
+  const std::vector<Column> cols = columns(joints);
+  std::vector<EvalRecord> out;
+  std::stringstream ss(text);
+  std::string line;
+  if (!std::getline(ss, line)) throw InputError(source + ": empty file (expected the evaluations.csv header)");
+  const std::vector<std::string> head = split_csv_line(line);
+  if (head.size() < cols.size()) throw InputError(source + ": line 1: header has " + std::to_string(head.size()) + " columns, expected " + std::to_string(cols.size()));
+  for (std::size_t k = 0; k < cols.size(); ++k)
+    if (head[k] != cols[k].name)
+      throw InputError(source + ": line 1: column " + std::to_string(k + 1) + " is '" + head[k] + "', expected '" + cols[k].name + "'");
+  for (int ln = 2; std::getline(ss, line); ++ln) {
+    if (line.empty()) continue;
+    const std::vector<std::string> f = split_csv_line(line);
+    if (f.size() < cols.size())
+      throw InputError(source + ": line " + std::to_string(ln) + ": " + std::to_string(f.size()) + " fields, expected " + std::to_string(cols.size()));
+    EvalRecord r;
+    r.gains.mb.assign(joints, 0.0);
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      bool ok = true;
+      cols[k].set(r, f[k], ok);
+      if (!ok) throw InputError(source + ": line " + std::to_string(ln) + ", column " + cols[k].name + ": " + f[k] + ": not a number");
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace switchtune::tuning

@@ -1,0 +1,614 @@
+#include "switchtune/tuning/tuner.hpp"
+
+#include <ceres/ceres.h>
+#include <nlopt.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <set>
+#include <thread>
+
+namespace switchtune::tuning {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}
+
+const std::vector<std::string>& global_algorithms() {
+  static const std::vector<std::string> a{"GN_DIRECT_L", "GN_CRS2_LM", "GN_ISRES"};
+  return a;
+}
+const std::vector<std::string>& local_algorithms() {
+  static const std::vector<std::string> a{"LN_BOBYQA", "LN_SBPLX", "LN_COBYLA"};
+  return a;
+}
+
+bool TunerOptions::IsValid(std::string* why) const {
+  auto bad = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!space.IsValid(why)) return false;
+  if (!objective.IsValid(why)) return false;
+  auto listed = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& a : v) s += (s.empty() ? "" : ", ") + a;
+    return s;
+  };
+  if (std::find(global_algorithms().begin(), global_algorithms().end(), global_algorithm) == global_algorithms().end())
+    return bad("--algorithm: " + global_algorithm + ": unknown global algorithm; choose one of " + listed(global_algorithms()));
+  if (std::find(local_algorithms().begin(), local_algorithms().end(), local_algorithm) == local_algorithms().end())
+    return bad("--local-algorithm: " + local_algorithm + ": unknown local algorithm; choose one of " + listed(local_algorithms()));
+  if (max_evals < 0 || max_evals > 10'000'000) return bad("--max-evals: " + std::to_string(max_evals) + ": must be in [0, 10000000]");
+  if (!(time_limit_s >= 0.0) || !std::isfinite(time_limit_s)) return bad("--time-limit: " + num(time_limit_s) + ": must be >= 0 [s] (0 = none)");
+  if (phases < 1 || phases > 64) return bad("--phases: " + std::to_string(phases) + ": must be in [1, 64]");
+  if (grid_n < 2 || grid_n > 200) return bad("--grid: " + std::to_string(grid_n) + ": must be in [2, 200]");
+  if (sweep_n < 2 || sweep_n > 1000) return bad("--sweep: " + std::to_string(sweep_n) + ": must be in [2, 1000]");
+  if (epsilon_constraint_runs < 0 || epsilon_constraint_runs > 100)
+    return bad("--epsilon-constraint-runs: " + std::to_string(epsilon_constraint_runs) + ": must be in [0, 100]");
+  if (threads < 0 || threads > 1024) return bad("--threads: " + std::to_string(threads) + ": must be in [0, 1024]");
+  return gains_valid(reference_gains, static_cast<int>(reference_gains.mb.size()), why);
+}
+
+std::vector<double> gains_key(const Gains& g) {
+  std::vector<double> k{g.gamma, g.epsilon, g.kd, g.eta};
+  k.insert(k.end(), g.mb.begin(), g.mb.end());
+  return k;
+}
+
+// ----- engine -----
+
+Engine::Engine(const Evaluator& ev, const TunerOptions& opt) : ev_(ev), opt_(opt), spec_(opt.objective) {
+  t0_ = std::chrono::steady_clock::now();
+  for (const EvalRecord& r : opt_.resume)
+    if (r.sensors == opt_.sensors) resumed_.emplace(gains_key(r.gains), &r);
+}
+
+double Engine::elapsed_s() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count(); }
+bool Engine::interrupted() const { return opt_.stop && opt_.stop->load(); }
+bool Engine::stopped() const {
+  if (interrupted()) return true;
+  if (opt_.time_limit_s > 0.0 && elapsed_s() > opt_.time_limit_s) time_limited_ = true;
+  return time_limited_;
+}
+
+void Engine::begin_stage(const std::string& name, long budget) {
+  stage_ = name;
+  stage_budget_ = budget;
+  stage_done_ = 0;
+}
+
+void Engine::set_spec(const ObjectiveSpec& s) {
+  spec_ = s;
+  for (EvalRecord& r : records_) score(spec_, r);
+}
+
+EvalRecord Engine::simulate_one(const Gains& g, Residuals* residuals) const {
+  EvalRecord r;
+  r.stage = stage_;
+  r.sensors = opt_.sensors;
+  r.gains = g;
+  EvaluationOptions eo;
+  eo.phases = opt_.phases;
+  eo.integrator = IntegratorKind::fast;
+  eo.residuals = residuals != nullptr;
+  eo.keep_trace = spec_.require_verified && opt_.verdict != nullptr;
+  try {
+    Evaluation e = ev_.evaluate(g, eo);
+    r.status = std::string(to_string(e.status));
+    r.metrics = e.metrics;
+    r.min_switch_sample_distance_s = e.min_switch_sample_distance_s;
+    if (!e.ok()) r.reason = e.message;
+    if (e.ok() && eo.keep_trace) opt_.verdict(e, g, r);
+    if (residuals) *residuals = std::move(e.residuals);
+  } catch (const InputError& err) {
+    r.status = "invalid";
+    r.reason = err.what();
+  }
+  const std::string why = r.reason;
+  score(spec_, r);
+  if (!r.ok() && !why.empty()) r.reason = "simulation " + r.status + ": " + why;
+  return r;
+}
+
+bool Engine::may_add() { return !stopped() && (stage_budget_ < 0 || stage_done_ < stage_budget_); }
+
+std::size_t Engine::add(EvalRecord r, const std::vector<double>& key) {
+  records_.push_back(std::move(r));
+  cache_.emplace(key, records_.size() - 1);
+  report();
+  return records_.size() - 1;
+}
+
+void Engine::report() const {
+  if (!opt_.progress) return;
+  Progress p;
+  p.stage = stage_;
+  p.stage_done = stage_done_;
+  p.stage_budget = stage_budget_;
+  p.total = static_cast<long>(records_.size());
+  p.best = INFINITY;
+  for (const EvalRecord& r : records_) p.best = std::min(p.best, r.objective);
+  p.elapsed_s = elapsed_s();
+  opt_.progress(p);
+}
+
+std::size_t Engine::eval(const Gains& g) {
+  const std::vector<double> key = gains_key(g);
+  if (auto it = cache_.find(key); it != cache_.end()) return it->second;
+  if (!may_add()) return npos;
+  ++stage_done_;
+  if (auto it = resumed_.find(key); it != resumed_.end()) {
+    EvalRecord r = *it->second;
+    r.stage = stage_;
+    score(spec_, r);
+    ++reused_;
+    return add(std::move(r), key);
+  }
+  ++sims_;
+  return add(simulate_one(g), key);
+}
+
+std::size_t Engine::eval_residuals(const Gains& g, Residuals& out) {
+  if (!may_add()) return npos;
+  ++stage_done_;
+  ++sims_;
+  EvalRecord r = simulate_one(g, &out);
+  const std::vector<double> key = gains_key(g);
+  if (auto it = cache_.find(key); it != cache_.end()) return it->second;
+  return add(std::move(r), key);
+}
+
+std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
+  std::vector<std::size_t> out(gs.size(), npos);
+  // Serial pass: cache hits, duplicates within the batch, resumed records, budget.
+  std::map<std::vector<double>, std::size_t> pending;  // key -> slot in todo
+  std::vector<std::size_t> todo;                        // indices into gs to simulate, in order
+  std::vector<std::size_t> slot_of(gs.size(), npos);
+  for (std::size_t i = 0; i < gs.size(); ++i) {
+    const std::vector<double> key = gains_key(gs[i]);
+    if (auto it = cache_.find(key); it != cache_.end()) {
+      out[i] = it->second;
+      continue;
+    }
+    if (auto it = pending.find(key); it != pending.end()) {
+      slot_of[i] = it->second;
+      continue;
+    }
+    if (stage_budget_ >= 0 && stage_done_ + static_cast<long>(todo.size()) >= stage_budget_) continue;
+    pending.emplace(key, todo.size());
+    slot_of[i] = todo.size();
+    todo.push_back(i);
+  }
+  // Parallel simulation into fixed slots (the results do not depend on the thread count).
+  std::vector<std::optional<EvalRecord>> done(todo.size());
+  std::vector<const EvalRecord*> from_resume(todo.size(), nullptr);
+  for (std::size_t s = 0; s < todo.size(); ++s)
+    if (auto it = resumed_.find(gains_key(gs[todo[s]])); it != resumed_.end()) from_resume[s] = it->second;
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    for (std::size_t s; (s = next.fetch_add(1)) < todo.size();) {
+      if (from_resume[s] || stopped()) continue;
+      done[s] = simulate_one(gs[todo[s]]);
+    }
+  };
+  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int nt = std::max(1, std::min<int>(opt_.threads > 0 ? opt_.threads : hw, static_cast<int>(todo.size())));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  // Append in batch order.
+  std::vector<std::size_t> rec_of_slot(todo.size(), npos);
+  for (std::size_t s = 0; s < todo.size(); ++s) {
+    const std::vector<double> key = gains_key(gs[todo[s]]);
+    if (from_resume[s]) {
+      EvalRecord r = *from_resume[s];
+      r.stage = stage_;
+      score(spec_, r);
+      ++reused_, ++stage_done_;
+      rec_of_slot[s] = add(std::move(r), key);
+    } else if (done[s]) {
+      ++sims_, ++stage_done_;
+      rec_of_slot[s] = add(std::move(*done[s]), key);
+    }
+  }
+  for (std::size_t i = 0; i < gs.size(); ++i)
+    if (out[i] == npos && slot_of[i] != npos) out[i] = rec_of_slot[slot_of[i]];
+  return out;
+}
+
+// ----- stages -----
+
+namespace {
+
+double best_feasible(const std::vector<EvalRecord>& rs) {
+  double b = kNaN;
+  for (const EvalRecord& r : rs)
+    if (r.feasible && !(r.objective >= b)) b = r.objective;
+  return b;
+}
+
+/// Index of the lowest objective (feasible first); npos if empty.
+std::size_t best_index(const std::vector<EvalRecord>& rs) {
+  std::size_t b = Engine::npos;
+  for (std::size_t i = 0; i < rs.size(); ++i) {
+    if (b == Engine::npos) {
+      b = i;
+      continue;
+    }
+    const EvalRecord &x = rs[i], &y = rs[b];
+    if ((x.feasible && !y.feasible) || (x.feasible == y.feasible && x.objective < y.objective)) b = i;
+  }
+  return b;
+}
+
+std::string result_name(nlopt::result r) { return nlopt_result_to_string(static_cast<nlopt_result>(r)); }
+
+using RecordFn = std::function<double(const EvalRecord&)>;
+
+struct NloptCtx {
+  Engine* E;
+  const ParameterSpace* sp;
+  const RecordFn* f;
+  const RecordFn* g;
+  nlopt::opt* o;
+};
+/// The record at a point of the unit cube; null (and NLopt told to stop) when
+/// the engine refuses a new evaluation (budget, time limit, interrupt).
+const EvalRecord* eval_unit(NloptCtx& c, const std::vector<double>& x) {
+  std::vector<double> xc(x);
+  for (double& v : xc) v = std::clamp(v, 0.0, 1.0);
+  const std::size_t i = c.E->eval(c.sp->to_gains(c.sp->from_unit(xc)));
+  if (i == Engine::npos) {
+    c.o->force_stop();
+    return nullptr;
+  }
+  return &c.E->records()[i];
+}
+
+/// One NLopt run in the unit cube of the free parameters.
+StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& name, const std::string& alg,
+                        std::vector<double> u, long budget, std::uint64_t seed, const RecordFn& f,
+                        const RecordFn* constraint = nullptr, double initial_step = 0.0) {
+  StageReport rep;
+  rep.name = name;
+  rep.algorithm = alg;
+  rep.best_before = best_feasible(E.records());
+  const std::size_t before = E.records().size();
+  E.begin_stage(name, budget);
+  const unsigned d = static_cast<unsigned>(u.size());
+  if (d == 0 || budget <= 0) {
+    rep.termination = d == 0 ? "skipped (no free parameter)" : "skipped (no budget)";
+    rep.best_after = rep.best_before;
+    return rep;
+  }
+  nlopt::srand(seed);
+  nlopt::opt o(alg.c_str(), d);
+  o.set_lower_bounds(std::vector<double>(d, 0.0));
+  o.set_upper_bounds(std::vector<double>(d, 1.0));
+  o.set_maxeval(static_cast<int>(std::min<long>(budget * 4 + 10, std::numeric_limits<int>::max())));  // the engine enforces `budget`
+  o.set_xtol_rel(1e-6);
+  o.set_ftol_rel(1e-9);
+  if (initial_step > 0.0) o.set_initial_step(initial_step);
+  NloptCtx ctx{&E, &sp, &f, constraint, &o};
+  o.set_min_objective(
+      [](const std::vector<double>& x, std::vector<double>&, void* data) -> double {
+        NloptCtx& c = *static_cast<NloptCtx*>(data);
+        const EvalRecord* r = eval_unit(c, x);
+        return r ? (*c.f)(*r) : 1e9;
+      },
+      &ctx);
+  if (constraint)
+    o.add_inequality_constraint(
+        [](const std::vector<double>& x, std::vector<double>&, void* data) -> double {
+          NloptCtx& c = *static_cast<NloptCtx*>(data);
+          const EvalRecord* r = eval_unit(c, x);
+          return r ? (*c.g)(*r) : 0.0;
+        },
+        &ctx, 1e-9);
+  double fval = 0.0;
+  try {
+    rep.termination = result_name(o.optimize(u, fval));
+  } catch (const nlopt::forced_stop&) {
+    rep.termination = E.interrupted() ? "forced_stop (interrupted)"
+                      : E.time_limited() ? "forced_stop (time limit)"
+                                         : "forced_stop (evaluation budget)";
+  } catch (const nlopt::roundoff_limited&) {
+    rep.termination = "roundoff_limited";
+  } catch (const std::exception& e) {
+    rep.termination = std::string("failure: ") + e.what();
+  }
+  rep.evaluations = static_cast<long>(E.records().size() - before);
+  rep.best_after = best_feasible(E.records());
+  return rep;
+}
+
+/// Ceres least-squares stage on the evaluator's residuals (tracking and torque
+/// increments over the settled window), bounded to the unit cube.
+class LsFunctor {
+ public:
+  LsFunctor(Engine& E, const ParameterSpace& sp, double st, double si, std::size_t nt, std::size_t ni)
+      : E_(E), sp_(sp), st_(st), si_(si), nt_(nt), ni_(ni) {}
+  bool operator()(double const* const* params, double* res) const {
+    std::vector<double> u(params[0], params[0] + sp_.dimension());
+    for (double& v : u) v = std::clamp(v, 0.0, 1.0);
+    Residuals r;
+    const std::size_t i = E_.eval_residuals(sp_.to_gains(sp_.from_unit(u)), r);
+    if (i == Engine::npos || !E_.records()[i].ok() || r.tracking.size() != nt_ || r.torque_increments.size() != ni_) return false;
+    for (std::size_t k = 0; k < nt_; ++k) res[k] = st_ * r.tracking[k];
+    for (std::size_t k = 0; k < ni_; ++k) res[nt_ + k] = si_ * r.torque_increments[k];
+    return true;
+  }
+
+ private:
+  Engine& E_;
+  const ParameterSpace& sp_;
+  double st_, si_;
+  std::size_t nt_, ni_;
+};
+
+StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& reference, std::vector<double> u, long budget) {
+  StageReport rep;
+  rep.name = "ceres";
+  rep.algorithm = "ceres LM (central differences), bounded";
+  rep.best_before = best_feasible(E.records());
+  const std::size_t before = E.records().size();
+  E.begin_stage("ceres", budget);
+  const int d = static_cast<int>(u.size());
+  if (d == 0 || budget <= 2 * d + 2) {
+    rep.termination = d == 0 ? "skipped (no free parameter)" : "skipped (budget below one Jacobian)";
+    rep.best_after = rep.best_before;
+    return rep;
+  }
+  // Normalise by the reference gains' residual norms, weighted as the objective.
+  Residuals r0;
+  const std::size_t i0 = E.eval_residuals(reference, r0);
+  if (i0 == Engine::npos || !E.records()[i0].ok()) {
+    rep.termination = "skipped (reference gains did not simulate)";
+    rep.best_after = rep.best_before;
+    return rep;
+  }
+  auto norm = [](const std::vector<double>& v) {
+    double s = 0.0;
+    for (double x : v) s += x * x;
+    return std::sqrt(s);
+  };
+  const double nt = norm(r0.tracking), ni = norm(r0.torque_increments);
+  const double wt = E.spec().kind == ObjectiveKind::weighted ? E.spec().w_track : 0.0;
+  const double wc = E.spec().kind == ObjectiveKind::weighted ? E.spec().w_chatter : 1.0;
+  const double st = nt > 0 ? std::sqrt(wt) / nt : 0.0, si = ni > 0 ? std::sqrt(wc) / ni : 0.0;
+  // Its residual sizes are fixed by the scenario (the settled set comes from the reference).
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = 1e-2;
+  auto* cf = new ceres::DynamicNumericDiffCostFunction<LsFunctor, ceres::CENTRAL>(
+      new LsFunctor(E, sp, st, si, r0.tracking.size(), r0.torque_increments.size()), ceres::TAKE_OWNERSHIP, nd);
+  cf->AddParameterBlock(d);
+  cf->SetNumResiduals(static_cast<int>(r0.tracking.size() + r0.torque_increments.size()));
+  ceres::Problem problem;
+  problem.AddResidualBlock(cf, nullptr, u.data());
+  for (int k = 0; k < d; ++k) {
+    problem.SetParameterLowerBound(u.data(), k, 0.0);
+    problem.SetParameterUpperBound(u.data(), k, 1.0);
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.num_threads = 1;  // the engine is serial here; results do not depend on threads
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  so.max_num_iterations = 50;
+  so.function_tolerance = 1e-8;
+  ceres::Solver::Summary sum;
+  ceres::Solve(so, &problem, &sum);
+  rep.termination = std::string(ceres::TerminationTypeToString(sum.termination_type)) +
+                    (E.stopped() || E.stage_done() >= budget ? " (budget, time limit or interrupt reached)" : "") + ": " +
+                    sum.message;
+  rep.evaluations = static_cast<long>(E.records().size() - before);
+  rep.best_after = best_feasible(E.records());
+  return rep;
+}
+
+std::vector<double> logspace(double a, double b, int n) {
+  std::vector<double> v(n);
+  for (int i = 0; i < n; ++i)
+    v[i] = n == 1 ? a : std::pow(10.0, std::log10(a) + (std::log10(b) - std::log10(a)) * i / (n - 1));
+  return v;
+}
+
+bool front_eligible(const ObjectiveSpec& spec, const EvalRecord& r) {
+  if (!r.ok() || !std::isfinite(r.track) || !std::isfinite(r.chatter)) return false;
+  if (spec.require_verified && r.verdict != "VERIFIED") return false;
+  if (spec.max_torque)
+    for (double t : r.metrics.tau_max)
+      if (t > *spec.max_torque) return false;
+  return true;
+}
+
+double rel(double a, double b) { return b != 0.0 ? a / b - 1.0 : kNaN; }
+double vmax(const std::vector<double>& v) { return v.empty() ? kNaN : *std::max_element(v.begin(), v.end()); }
+
+SensitivityRow move_row(const EvalRecord& base, const EvalRecord& moved, const std::string& p, double f, double value,
+                        std::size_t idx) {
+  SensitivityRow s;
+  s.parameter = p;
+  s.factor = f;
+  s.value = value;
+  s.record = idx;
+  s.d_track = rel(moved.track, base.track);
+  s.d_chatter = rel(moved.chatter, base.chatter);
+  s.d_tau_max = rel(vmax(moved.metrics.tau_max), vmax(base.metrics.tau_max));
+  s.d_f_max = rel(vmax(moved.metrics.f_max), vmax(base.metrics.f_max));
+  return s;
+}
+
+/// g with the named parameter scaled by f.
+Gains scaled(Gains g, const std::string& p, double f, double* value) {
+  double* x = p == "gamma" ? &g.gamma : p == "epsilon" ? &g.epsilon : p == "kd" ? &g.kd : p == "eta" ? &g.eta : nullptr;
+  if (x) {
+    *x *= f;
+    *value = *x;
+  } else if (p == "mb") {
+    for (double& m : g.mb) m *= f;
+    *value = g.mb.empty() ? kNaN : g.mb[0];
+  } else {  // mb1, mb2, ...
+    const std::size_t j = static_cast<std::size_t>(std::stoi(p.substr(2)) - 1);
+    g.mb[j] *= f;
+    *value = g.mb[j];
+  }
+  return g;
+}
+
+}  // namespace
+
+TuningRun run_tuning(const Evaluator& evaluator, TunerOptions opt) {
+  std::string why;
+  if (!opt.IsValid(&why)) throw InputError(why);
+  TuningRun run;
+  run.sensors = opt.sensors;
+  Engine E(evaluator, opt);
+  const ParameterSpace& sp = opt.space;
+
+  // The reference (paper) gains: the normalisers of the objective.
+  E.begin_stage("reference", -1);
+  run.reference = E.eval(opt.reference_gains);
+  if (run.reference == Engine::npos) throw InputError("tuner: stopped before the reference gains were evaluated");
+  {
+    ObjectiveSpec s = E.spec();
+    const EvalRecord& r = E.records()[run.reference];
+    const double ts = r.ok() ? track_sum(r.metrics) : kNaN, cs = r.ok() ? chatter_sum(r.metrics, s.chatter) : kNaN;
+    s.ref_track = std::isfinite(ts) && ts > 0 ? ts : 1.0;
+    s.ref_chatter = std::isfinite(cs) && cs > 0 ? cs : 1.0;
+    E.set_spec(s);
+  }
+
+  // Trade-off studies over (gamma, epsilon) at the reference's other gains.
+  if (opt.studies) {
+    const ParameterSpec &G = sp.spec("gamma"), &Ep = sp.spec("epsilon");
+    const double g0 = G.fixed ? 1.0 : G.lower, g1 = G.fixed ? 100.0 : G.upper;
+    const double e0 = Ep.fixed ? 1e-4 : Ep.lower, e1 = Ep.fixed ? 0.1 : Ep.upper;
+    auto at = [&](double g, double e) {
+      Gains x = opt.reference_gains;
+      x.gamma = g;
+      x.epsilon = e;
+      return x;
+    };
+    std::vector<Gains> grid;
+    for (double g : logspace(g0, g1, opt.grid_n))
+      for (double e : logspace(e0, e1, opt.grid_n)) grid.push_back(at(g, e));
+    E.begin_stage("grid", -1);
+    run.grid = E.eval_batch(grid);
+    std::vector<Gains> sg, se;
+    for (double e : opt.sweep_epsilons)
+      for (double g : logspace(g0, g1, opt.sweep_n)) sg.push_back(at(g, e));
+    for (double g : opt.sweep_gammas)
+      for (double e : logspace(e0, e1, opt.sweep_n)) se.push_back(at(g, e));
+    E.begin_stage("sweep_gamma", -1);
+    run.sweep_gamma = E.eval_batch(sg);
+    E.begin_stage("sweep_epsilon", -1);
+    run.sweep_epsilon = E.eval_batch(se);
+  }
+
+  // Search: global -> local -> Ceres -> epsilon-constraint runs.
+  const long B = opt.max_evals;
+  const long b_global = B / 2, b_local = B / 4, b_ceres = B / 10;
+  const RecordFn objective = [](const EvalRecord& r) { return r.objective; };
+  auto unit_of = [&](const Gains& g) { return sp.to_unit(sp.from_gains(g)); };
+  // The global stage searches the whole box: its start is the box's own start point.
+  run.stages.push_back(nlopt_stage(E, sp, "global", opt.global_algorithm, sp.to_unit(sp.start()), b_global, opt.seed, objective));
+  auto best_u = [&] {
+    const std::size_t b = best_index(E.records());
+    return unit_of(E.records()[b].gains);
+  };
+  run.stages.push_back(nlopt_stage(E, sp, "local", opt.local_algorithm, best_u(), b_local, opt.seed + 1, objective, nullptr, 0.05));
+  if (opt.use_ceres) run.stages.push_back(ceres_stage(E, sp, opt.reference_gains, best_u(), b_ceres));
+  {
+    // epsilon-constraint: minimise chatter subject to mean settled RMS error <= b, for
+    // bounds spread over the current front's tracking range.
+    const long spent = std::accumulate(run.stages.begin(), run.stages.end(), 0L, [](long a, const StageReport& s) { return a + s.evaluations; });
+    const long left = std::max(0L, B - spent);
+    std::vector<Point2> pts;
+    for (const EvalRecord& r : E.records()) pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+    const std::vector<std::size_t> fr = pareto_front(pts);
+    const int runs = (fr.size() >= 2 && left > 0) ? opt.epsilon_constraint_runs : 0;
+    const double n = static_cast<double>(opt.reference_gains.mb.size());
+    for (int k = 0; k < runs; ++k) {
+      const double t0 = E.records()[fr.front()].track, t1 = E.records()[fr.back()].track;
+      const double tb = t0 + (t1 - t0) * (k + 1.0) / (runs + 1.0);             // normalised track bound
+      const double bound_rad = tb * E.spec().ref_track / n;                     // as mean settled RMS [rad]
+      // Start from the front point with the largest track still inside the bound.
+      std::size_t s = fr.front();
+      for (std::size_t i : fr)
+        if (E.records()[i].track <= tb) s = i;
+      const RecordFn chatter = [](const EvalRecord& r) { return r.ok() && std::isfinite(r.chatter) ? r.chatter : 1e6; };
+      const RecordFn cons = [bound_rad, n](const EvalRecord& r) {
+        return r.ok() ? track_sum(r.metrics) / n - bound_rad : 1e3;
+      };
+      StageReport rep = nlopt_stage(E, sp, "epsilon_constraint", "LN_COBYLA", unit_of(E.records()[s].gains), left / runs,
+                                    opt.seed + 10 + k, chatter, &cons, 0.05);
+      rep.algorithm += " (mean settled RMS error <= " + num(bound_rad) + " rad)";
+      run.stages.push_back(rep);
+    }
+  }
+
+  // Front, knee, recommendation.
+  std::vector<Point2> pts;
+  for (const EvalRecord& r : E.records()) pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+  run.front = pareto_front(pts);
+  run.best = best_index(E.records());
+  run.any_feasible = E.records()[run.best].feasible;
+  if (!run.front.empty()) run.knee = knee(pts, run.front);
+  if (opt.user_weights || run.front.empty()) {
+    run.recommended = run.best;
+    run.recommendation_rule = "best objective";
+  } else {
+    run.recommended = run.knee;
+    run.recommendation_rule = "knee";
+  }
+  const EvalRecord& ref = E.records()[run.reference];
+  run.reference_on_front = std::find(run.front.begin(), run.front.end(), run.reference) != run.front.end();
+  if (!run.front.empty() && std::isfinite(ref.track))
+    run.reference_to_knee = scaled_distance(pts, run.front, {ref.track, ref.chatter}, pts[run.knee]);
+
+  // Sensitivity at the recommendation (+/-10 %) and the paper point's moves (x0.5, x2).
+  {
+    const Gains rec = E.records()[run.recommended].gains;
+    std::vector<std::pair<std::string, double>> moves;
+    for (const std::string& p : sp.free_names())
+      for (double f : {0.9, 1.1}) moves.emplace_back(p, f);
+    std::vector<Gains> gs;
+    std::vector<double> vals;
+    for (const auto& [p, f] : moves) {
+      double v = 0.0;
+      gs.push_back(scaled(rec, p, f, &v));
+      vals.push_back(v);
+    }
+    E.begin_stage("sensitivity", -1);
+    const std::vector<std::size_t> idx = E.eval_batch(gs);
+    for (std::size_t k = 0; k < moves.size(); ++k)
+      if (idx[k] != Engine::npos)
+        run.sensitivity.push_back(move_row(E.records()[run.recommended], E.records()[idx[k]], moves[k].first, moves[k].second, vals[k], idx[k]));
+    std::vector<std::pair<std::string, double>> pm{{"gamma", 0.5}, {"gamma", 2.0}, {"epsilon", 0.5}, {"epsilon", 2.0}};
+    gs.clear(), vals.clear();
+    for (const auto& [p, f] : pm) {
+      double v = 0.0;
+      gs.push_back(scaled(opt.reference_gains, p, f, &v));
+      vals.push_back(v);
+    }
+    E.begin_stage("paper_moves", -1);
+    const std::vector<std::size_t> pidx = E.eval_batch(gs);
+    for (std::size_t k = 0; k < pm.size(); ++k)
+      if (pidx[k] != Engine::npos)
+        run.paper_moves.push_back(move_row(E.records()[run.reference], E.records()[pidx[k]], pm[k].first, pm[k].second, vals[k], pidx[k]));
+  }
+  run.records = E.records();
+  run.interrupted = E.interrupted();
+  run.time_limited = E.time_limited();
+  run.simulations = E.simulations();
+  run.reused = E.reused();
+  run.wall_s = E.elapsed_s();
+  return run;
+}
+
+}  // namespace switchtune::tuning
