@@ -59,8 +59,8 @@ std::size_t knee(const std::vector<Point2>& pts, const std::vector<std::size_t>&
   auto Y = [&](std::size_t i) { return (pts[i].chatter - s.c0) / s.cr; };
   if (front.size() <= 2) {
     std::size_t best = front.front();
-    for (std::size_t i : front)
-      if (X(i) + Y(i) < X(best) + Y(best)) best = i;
+    for (std::size_t i : front)  // scaling maps two points to (0,1) and (1,0): compare the raw sums
+      if (pts[i].track + pts[i].chatter < pts[best].track + pts[best].chatter) best = i;
     return best;
   }
   // Chord from the first (lowest track) to the last (lowest chatter) point.

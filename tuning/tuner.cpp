@@ -60,7 +60,7 @@ std::vector<double> gains_key(const Gains& g) {
 
 // ----- engine -----
 
-Engine::Engine(const Evaluator& ev, const TunerOptions& opt) : ev_(ev), opt_(opt), spec_(opt.objective) {
+Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(opt), spec_(opt.objective) {
   t0_ = std::chrono::steady_clock::now();
   for (const EvalRecord& r : opt_.resume)
     if (r.sensors == opt_.sensors) resumed_.emplace(gains_key(r.gains), &r);
@@ -90,19 +90,8 @@ EvalRecord Engine::simulate_one(const Gains& g, Residuals* residuals) const {
   r.stage = stage_;
   r.sensors = opt_.sensors;
   r.gains = g;
-  EvaluationOptions eo;
-  eo.phases = opt_.phases;
-  eo.integrator = IntegratorKind::fast;
-  eo.residuals = residuals != nullptr;
-  eo.keep_trace = spec_.require_verified && opt_.verdict != nullptr;
   try {
-    Evaluation e = ev_.evaluate(g, eo);
-    r.status = std::string(to_string(e.status));
-    r.metrics = e.metrics;
-    r.min_switch_sample_distance_s = e.min_switch_sample_distance_s;
-    if (!e.ok()) r.reason = e.message;
-    if (e.ok() && eo.keep_trace) opt_.verdict(e, g, r);
-    if (residuals) *residuals = std::move(e.residuals);
+    fn_(g, r, residuals);
   } catch (const InputError& err) {
     r.status = "invalid";
     r.reason = err.what();
@@ -111,6 +100,24 @@ EvalRecord Engine::simulate_one(const Gains& g, Residuals* residuals) const {
   score(spec_, r);
   if (!r.ok() && !why.empty()) r.reason = "simulation " + r.status + ": " + why;
   return r;
+}
+
+EvalFn evaluator_function(const Evaluator& ev, const TunerOptions& opt) {
+  const bool trace = opt.objective.require_verified && opt.verdict != nullptr;
+  return [&ev, phases = opt.phases, trace, verdict = opt.verdict](const Gains& g, EvalRecord& r, Residuals* residuals) {
+    EvaluationOptions eo;
+    eo.phases = phases;
+    eo.integrator = IntegratorKind::fast;
+    eo.residuals = residuals != nullptr;
+    eo.keep_trace = trace;
+    Evaluation e = ev.evaluate(g, eo);
+    r.status = std::string(to_string(e.status));
+    r.metrics = e.metrics;
+    r.min_switch_sample_distance_s = e.min_switch_sample_distance_s;
+    if (!e.ok()) r.reason = e.message;
+    if (e.ok() && trace) verdict(e, g, r);
+    if (residuals) *residuals = std::move(e.residuals);
+  };
 }
 
 bool Engine::may_add() { return !stopped() && (stage_budget_ < 0 || stage_done_ < stage_budget_); }
@@ -247,8 +254,6 @@ std::size_t best_index(const std::vector<EvalRecord>& rs) {
 
 std::string result_name(nlopt::result r) { return nlopt_result_to_string(static_cast<nlopt_result>(r)); }
 
-using RecordFn = std::function<double(const EvalRecord&)>;
-
 struct NloptCtx {
   Engine* E;
   const ParameterSpace* sp;
@@ -269,10 +274,11 @@ const EvalRecord* eval_unit(NloptCtx& c, const std::vector<double>& x) {
   return &c.E->records()[i];
 }
 
-/// One NLopt run in the unit cube of the free parameters.
+}  // namespace
+
 StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& name, const std::string& alg,
                         std::vector<double> u, long budget, std::uint64_t seed, const RecordFn& f,
-                        const RecordFn* constraint = nullptr, double initial_step = 0.0) {
+                        const RecordFn* constraint, double initial_step) {
   StageReport rep;
   rep.name = name;
   rep.algorithm = alg;
@@ -326,6 +332,7 @@ StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& 
   return rep;
 }
 
+namespace {
 /// Ceres least-squares stage on the evaluator's residuals (tracking and torque
 /// increments over the settled window), bounded to the unit cube.
 class LsFunctor {
@@ -349,6 +356,8 @@ class LsFunctor {
   double st_, si_;
   std::size_t nt_, ni_;
 };
+
+}  // namespace
 
 StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& reference, std::vector<double> u, long budget) {
   StageReport rep;
@@ -410,6 +419,7 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   return rep;
 }
 
+namespace {
 std::vector<double> logspace(double a, double b, int n) {
   std::vector<double> v(n);
   for (int i = 0; i < n; ++i)
@@ -463,11 +473,16 @@ Gains scaled(Gains g, const std::string& p, double f, double* value) {
 }  // namespace
 
 TuningRun run_tuning(const Evaluator& evaluator, TunerOptions opt) {
+  const EvalFn fn = evaluator_function(evaluator, opt);
+  return run_tuning(fn, std::move(opt));
+}
+
+TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   std::string why;
   if (!opt.IsValid(&why)) throw InputError(why);
   TuningRun run;
   run.sensors = opt.sensors;
-  Engine E(evaluator, opt);
+  Engine E(evaluate, opt);
   const ParameterSpace& sp = opt.space;
 
   // The reference (paper) gains: the normalisers of the objective.
@@ -558,7 +573,18 @@ TuningRun run_tuning(const Evaluator& evaluator, TunerOptions opt) {
   run.front = pareto_front(pts);
   run.best = best_index(E.records());
   run.any_feasible = E.records()[run.best].feasible;
-  if (!run.front.empty()) run.knee = knee(pts, run.front);
+  // The knee and distances in log10 coordinates (the terms are ratios that span
+  // decades), unless some front coordinate is not positive.
+  bool positive = true;
+  for (std::size_t i : run.front) positive = positive && pts[i].track > 0.0 && pts[i].chatter > 0.0;
+  auto to_log = [positive](Point2 p) {
+    return positive && p.track > 0.0 && p.chatter > 0.0 ? Point2{std::log10(p.track), std::log10(p.chatter)}
+           : positive ? Point2{kNaN, kNaN} : p;
+  };
+  std::vector<Point2> kpts;
+  for (const Point2& p : pts) kpts.push_back(to_log(p));
+  run.knee_space = positive ? "log10" : "linear";
+  if (!run.front.empty()) run.knee = knee(kpts, run.front);
   if (opt.user_weights || run.front.empty()) {
     run.recommended = run.best;
     run.recommendation_rule = "best objective";
@@ -569,7 +595,7 @@ TuningRun run_tuning(const Evaluator& evaluator, TunerOptions opt) {
   const EvalRecord& ref = E.records()[run.reference];
   run.reference_on_front = std::find(run.front.begin(), run.front.end(), run.reference) != run.front.end();
   if (!run.front.empty() && std::isfinite(ref.track))
-    run.reference_to_knee = scaled_distance(pts, run.front, {ref.track, ref.chatter}, pts[run.knee]);
+    run.reference_to_knee = scaled_distance(kpts, run.front, to_log({ref.track, ref.chatter}), kpts[run.knee]);
 
   // Sensitivity at the recommendation (+/-10 %) and the paper point's moves (x0.5, x2).
   {

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "switchtune/output.hpp"
@@ -124,6 +125,18 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
   return s;
 }
 
+/// How many of the judged candidates (those with a fast-trace verdict) failed each check.
+std::map<std::string, long> failed_check_counts(const std::vector<EvalRecord>& records, long& judged) {
+  std::map<std::string, long> counts;
+  judged = 0;
+  for (const EvalRecord& r : records) {
+    if (r.verdict.empty()) continue;
+    ++judged;
+    for (const auto& c : split(r.failed_checks, ';')) ++counts[c];
+  }
+  return counts;
+}
+
 struct Setting {
   Scenario scenario;
   std::string label;  // ideal | encoder
@@ -151,9 +164,15 @@ void print_table(const Setting& s, bool require_verified) {
   row("paper gains", ref, s.ref_check);
   std::printf("  paper gains %s the Pareto front; scaled distance to the knee %.3g\n",
               s.run.reference_on_front ? "are on" : "are not on", s.run.reference_to_knee);
-  if (require_verified && !s.verified_found)
+  if (require_verified && !s.verified_found) {
     std::printf("  NO candidate within the bounds verified: the recommendation above is the best unverified one, labelled %s.\n",
                 s.rec_check.verdict.c_str());
+    long judged = 0;
+    const std::map<std::string, long> counts = failed_check_counts(s.run.records, judged);
+    for (const auto& [c, k] : counts)
+      std::printf("    %-22s failed on %ld of %ld candidates%s\n", c.c_str(), k, judged,
+                  k == judged ? (c == "reference_continuity" ? " (the reference has velocity jumps: no gain set can pass; try a smoothed reference)" : " (every candidate)") : "");
+  }
   if (!s.run.sensitivity.empty()) {
     std::printf("  sensitivity at the recommendation (relative change):\n    %-8s %6s %10s %10s %10s %10s\n", "param", "factor",
                 "track", "chatter", "tau_max", "f_max");
@@ -254,14 +273,23 @@ int main(int argc, char** argv) {
       if (eq == std::string::npos || colon == std::string::npos || colon < eq)
         throw InputError("--bounds: " + b + ": expected name=lower:upper, e.g. gamma=1:100");
       (void)space.spec(b.substr(0, eq));
+      const double lo = parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
+                   hi = parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1));
+      if (!(lo < hi))
+        throw InputError("--bounds: " + b + ": " + (lo == hi ? "empty range (to fix a parameter use --fix " + b.substr(0, eq) + "=VALUE)"
+                                                               : std::string("inverted range: lower > upper")));
       space.set_bounds(b.substr(0, eq), parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
                        parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1)));
     }
     for (const auto& f : fixes) {
       const auto eq = f.find('=');
       if (eq == std::string::npos) throw InputError("--fix: " + f + ": expected name=value, e.g. kd=30");
-      (void)space.spec(f.substr(0, eq));
-      space.fix(f.substr(0, eq), parse_double("--fix " + f.substr(0, eq), f.substr(eq + 1)));
+      const ParameterSpec& ps = space.spec(f.substr(0, eq));
+      const double v = parse_double("--fix " + f.substr(0, eq), f.substr(eq + 1));
+      if (!(v >= ps.lower && v <= ps.upper))
+        throw InputError("--fix: " + f + ": outside the bounds [" + num(ps.lower) + ", " + num(ps.upper) + "] of " + ps.name +
+                         " (widen them with --bounds " + ps.name + "=LOWER:UPPER)");
+      space.fix(f.substr(0, eq), v);
     }
     std::string why;
     if (!space.IsValid(&why)) throw InputError(why);
@@ -422,8 +450,9 @@ int main(int argc, char** argv) {
                           {"max_torque_nm", base.objective.max_torque ? nlohmann::json(*base.objective.max_torque) : nlohmann::json(nullptr)},
                           {"require_verified", base.objective.require_verified},
                           {"normalisation", "track = sum_i e_rms_settled_i / same at the scenario's own gains; chatter likewise"}};
-  summary["knee_rule"] = "Pareto front of (track, chatter) over every feasible evaluation, scaled to [0,1] by its extremes; the knee is the "
-                         "front point farthest below the chord between the two extremes. Recommended = knee, unless weights or a "
+  summary["knee_rule"] = "Pareto front of (track, chatter) over every feasible evaluation; on log10 of both terms (linear if a term is "
+                         "not positive), scaled to [0,1] by the front's extremes, the knee is the front point farthest below the chord "
+                         "between the two extremes. Recommended = knee, unless weights or a "
                          "tracking bound were given (then the lowest objective).";
   summary["interrupted"] = g_stop.load();
   nlohmann::json sets_j = nlohmann::json::array();
@@ -466,6 +495,13 @@ int main(int argc, char** argv) {
     j["recommendation"]["verifier"] = {{"verdict", s.rec_check.verdict}, {"failed_checks", s.rec_check.failed}, {"note", s.rec_check.error},
                                        {"integrator", "accurate"}, {"trajectories", "nominal only"}};
     j["no_verified_candidate"] = base.objective.require_verified && !s.verified_found;
+    if (base.objective.require_verified) {
+      // Which checks the candidates failed (fast-trace verdicts of the search).
+      long judged = 0;
+      const std::map<std::string, long> counts = failed_check_counts(s.run.records, judged);
+      j["candidates_judged"] = judged;
+      j["failed_checks_over_candidates"] = counts;
+    }
     j["best_objective"] = record_json(s.run.records[s.run.best]);
     j["any_feasible"] = s.run.any_feasible;
     j["knee"] = s.run.front.empty() ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.knee]);
@@ -473,11 +509,11 @@ int main(int argc, char** argv) {
     j["paper_point"] = record_json(s.run.records[s.run.reference]);
     j["paper_point"]["on_pareto_front"] = s.run.reference_on_front;
     j["paper_point"]["scaled_distance_to_knee"] = s.run.reference_to_knee;
+    j["knee_space"] = s.run.knee_space;
     j["paper_point"]["moves"] = rows_json(s.run.paper_moves);
     j["paper_point"]["verifier"] = {{"verdict", s.ref_check.verdict}, {"failed_checks", s.ref_check.failed}, {"note", s.ref_check.error}};
     j["sensitivity"] = rows_json(s.run.sensitivity);
     j["evaluations"] = s.run.records.size();
-    j["reused_from_resume"] = s.run.reused;
     j["time_limited"] = s.run.time_limited;
     sets_j.push_back(j);
     if (yaml_out.empty()) {
@@ -492,7 +528,10 @@ int main(int argc, char** argv) {
     }
   }
   summary["settings"] = sets_j;
-  summary["timing"] = {{"wall_s", wall}, {"evaluations", total_evals}, {"simulations", total_sims},
+  // Everything that depends on how the run went (time, threads, resume) is here, and only here.
+  long total_reused = 0;
+  for (const Setting& s : settings) total_reused += s.run.reused;
+  summary["timing"] = {{"wall_s", wall}, {"evaluations", total_evals}, {"simulations", total_sims}, {"reused_from_resume", total_reused},
                        {"evaluations_per_s", wall > 0 ? total_sims / wall : 0.0}, {"threads", threads}};
   std::vector<std::pair<std::string, std::string>> files{
       {"evaluations.csv", records_csv(all, joints)},

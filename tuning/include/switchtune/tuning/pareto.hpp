@@ -6,8 +6,8 @@
 /// worse in both and better in one. Knee rule: scale the front to [0, 1] in
 /// each coordinate (by its own extremes) and take the point farthest from the
 /// straight line through the two extreme points (the "maximum distance to the
-/// chord" rule); with one or two points, the one with the smaller sum of the
-/// scaled coordinates.
+/// chord" rule); with one or two points, the one with the smaller
+/// track + chatter (the tuner's terms are both normalised by the paper gains).
 
 #include <cstddef>
 #include <utility>

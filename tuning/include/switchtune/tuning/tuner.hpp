@@ -88,6 +88,7 @@ struct TuningRun {
   std::vector<std::size_t> grid, sweep_gamma, sweep_epsilon;  ///< record of each study point, in order
   std::vector<std::size_t> front;         ///< Pareto front (feasible records), by increasing track
   std::size_t knee = 0;
+  std::string knee_space;                 ///< "log10" (knee and distances on log10 of the terms) or "linear"
   std::size_t best = 0;                   ///< lowest objective among feasible records (or among all if none)
   std::size_t recommended = 0;
   std::string recommendation_rule;        ///< "knee" or "best objective"
@@ -96,20 +97,31 @@ struct TuningRun {
   std::vector<SensitivityRow> sensitivity;   ///< at the recommendation, +/-10 %
   std::vector<SensitivityRow> paper_moves;   ///< at the reference gains: gamma and epsilon x0.5 and x2
   bool reference_on_front = false;
-  double reference_to_knee = 0.0;         ///< scaled (track, chatter) distance
+  double reference_to_knee = 0.0;         ///< distance in the knee's scaled coordinates (front extremes = 0..1)
   bool interrupted = false, time_limited = false;
   long simulations = 0, reused = 0;       ///< evaluations simulated / taken from the resumed file
   double wall_s = 0.0;
 };
 
+/// What the engine evaluates: fills `r`'s status, reason, metrics, event-to-
+/// sample distance (and verdict, if it computes one) for gain set `g`, and the
+/// least-squares residuals if `residuals` is not null. Must be thread-safe and
+/// deterministic. `evaluator_function` makes one from an Evaluator; tests use
+/// synthetic ones with known optima.
+using EvalFn = std::function<void(const Gains& g, EvalRecord& r, Residuals* residuals)>;
+/// The fast-integrator evaluation of the tuner (phases, and the verdict hook
+/// of `options` when a verdict is required).
+EvalFn evaluator_function(const Evaluator& evaluator, const TunerOptions& options);
+
 /// The whole search on one sensor setting. @throws InputError for invalid options.
 TuningRun run_tuning(const Evaluator& evaluator, TunerOptions options);
+TuningRun run_tuning(const EvalFn& evaluate, TunerOptions options);
 
 /// The evaluation engine: a cache keyed on the exact gains, enforced budgets,
 /// parallel batches whose results do not depend on the number of threads.
 class Engine {
  public:
-  Engine(const Evaluator& ev, const TunerOptions& opt);
+  Engine(EvalFn fn, const TunerOptions& opt);
   static constexpr std::size_t npos = static_cast<std::size_t>(-1);
   /// Start a stage with this many new evaluations allowed (< 0: unlimited).
   void begin_stage(const std::string& name, long budget);
@@ -138,7 +150,7 @@ class Engine {
   bool may_add();
   std::size_t add(EvalRecord r, const std::vector<double>& key);
   void report() const;
-  const Evaluator& ev_;
+  EvalFn fn_;
   const TunerOptions& opt_;
   ObjectiveSpec spec_;
   std::vector<EvalRecord> records_;
@@ -149,6 +161,19 @@ class Engine {
   mutable bool time_limited_ = false;
   std::chrono::steady_clock::time_point t0_;
 };
+
+/// A function of an evaluation record that a stage minimises (or constrains, <= 0).
+using RecordFn = std::function<double(const EvalRecord&)>;
+/// One NLopt run (algorithm by name) in the unit cube of the free parameters
+/// from `u0`, with at most `budget` new evaluations; `constraint` (<= 0) for
+/// algorithms that support it. NLopt's roundoff_limited and forced_stop are
+/// terminations, not errors.
+StageReport nlopt_stage(Engine& engine, const ParameterSpace& space, const std::string& name, const std::string& algorithm,
+                        std::vector<double> u0, long budget, std::uint64_t seed, const RecordFn& f,
+                        const RecordFn* constraint = nullptr, double initial_step = 0.0);
+/// Ceres' bounded Levenberg-Marquardt on the least-squares residuals
+/// (normalised by those of `reference`, weighted as the objective) from `u0`.
+StageReport ceres_stage(Engine& engine, const ParameterSpace& space, const Gains& reference, std::vector<double> u0, long budget);
 
 /// The key of a gain set: gamma, epsilon, kd, eta, mb... (exact doubles).
 std::vector<double> gains_key(const Gains& g);

@@ -81,7 +81,7 @@ struct TrajectoryReport {
   std::vector<SwitchCheck> switches;
   std::vector<ReferenceJumpCheck> reference_jumps;
   // Flow between events (control-sample resolution).
-  double flow_max_rise = 0.0, flow_max_rise_t = 0.0;       ///< largest V_k+1 - V_k over event-free intervals
+  double flow_max_rise = 0.0, flow_max_rise_t = 0.0;       ///< largest rise of V along the flow: V_k+1 - V_k over event-free sample intervals, and piecewise (t_k -> t_e-, t_e+ -> t_k+1) over intervals holding events
   double vdot_max_excess = 0.0, vdot_max_excess_t = 0.0;   ///< largest (V_k+1 - V_k) + kd Ts mean(se'se)
   double sequence_max_rise = 0.0, sequence_max_rise_t = 0.0; ///< largest V+(switch j+1) - V+(switch j)
   double switch_max_dv = 0.0, switch_max_dv_t = 0.0;
@@ -91,7 +91,7 @@ struct TrajectoryReport {
   std::vector<double> ub_t_enter, ub_held_share;
   bool ub_ok = true;
   Metrics metrics;
-  /// Largest excess over its tolerance (value - tol_abs - tol_rel |V|) of any
+  /// Largest excess over its tolerance (value - tol_abs - tol_rel * 1/2 z'Mz) of any
   /// Lyapunov check: switch Delta V, flow rise, Vdot excess, sequence rise [J].
   /// > 0 means a violation; -inf if the run had nothing to check.
   double worst_excess = -std::numeric_limits<double>::infinity();

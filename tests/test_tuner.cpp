@@ -1,0 +1,440 @@
+// The tuner (tuning/): Pareto front and knee against hand-made sets, each
+// search stage and the whole pipeline on synthetic objectives with known
+// optima, the paper scenario with a small budget, determinism across thread
+// counts, resume after an interrupt, --require verified, and the tuner CLI's
+// bad input.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <thread>
+
+#include "cli_support.hpp"
+#include "switchtune/scenario.hpp"
+#include "switchtune/tuning/tuner.hpp"
+
+namespace {
+
+using namespace switchtune;
+using namespace switchtune::tuning;
+using namespace switchtune_test;
+
+const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
+const std::string kTuner = SWITCHTUNE_TUNER_EXE;
+
+// ---------------------------------------------------------------------------
+// Pareto front and knee
+// ---------------------------------------------------------------------------
+
+TEST(ParetoTest, HandMadeSetFrontAndKnee) {
+  // An L-shaped front with a clear knee at (1, 1); dominated points, a duplicate and a NaN.
+  const std::vector<Point2> p{{0.1, 10}, {1, 1}, {10, 0.1}, {2, 2}, {5, 5}, {1, 1}, {NAN, 0}, {0.5, 4}, {4, 0.5}, {10, 10}};
+  const std::vector<std::size_t> f = pareto_front(p);
+  EXPECT_EQ(f, (std::vector<std::size_t>{0, 7, 1, 8, 2}));
+  EXPECT_EQ(knee(p, f), 1u);
+  EXPECT_TRUE(dominated(p, {2, 2}));
+  EXPECT_FALSE(dominated(p, {1, 1}));
+  EXPECT_FALSE(dominated(p, {0.05, 20}));
+  // One or two points: the smaller scaled sum.
+  EXPECT_EQ(knee(p, {0}), 0u);
+  const std::vector<Point2> two{{0, 1}, {0.5, 0.2}};
+  EXPECT_EQ(knee(two, pareto_front(two)), 1u);
+}
+
+TEST(ParetoTest, RandomSetsFrontIsExactlyTheNonDominatedSet) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<Point2> p(1 + rng() % 60);
+    for (auto& x : p) x = {std::round(u(rng) * 20) / 20, std::round(u(rng) * 20) / 20};  // ties on purpose
+    const std::vector<std::size_t> f = pareto_front(p);
+    std::vector<bool> on(p.size(), false);
+    for (std::size_t i : f) on[i] = true;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      bool dup_earlier = false;
+      for (std::size_t j = 0; j < i; ++j) dup_earlier |= p[j].track == p[i].track && p[j].chatter == p[i].chatter;
+      EXPECT_EQ(on[i], !dominated(p, p[i]) && !dup_earlier) << "trial " << trial << " point " << i;
+    }
+    for (std::size_t k = 1; k < f.size(); ++k) {
+      EXPECT_LT(p[f[k - 1]].track, p[f[k]].track);
+      EXPECT_GT(p[f[k - 1]].chatter, p[f[k]].chatter);
+    }
+    const std::size_t kn = knee(p, f);
+    EXPECT_TRUE(on[kn]);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Synthetic objectives with known optima
+// ---------------------------------------------------------------------------
+
+// track = 1 + (log10 gamma - log10 30)^2 + (log10 eps + 2.5)^2, chatter = 1: the
+// weighted objective's minimum is at gamma = 30, eps = 10^-2.5. Residuals: the
+// two log offsets (and a constant), so the least-squares minimum is the same point.
+EvalFn bowl() {
+  return [](const Gains& g, EvalRecord& r, Residuals* res) {
+    const double a = std::log10(g.gamma) - std::log10(30.0), b = std::log10(g.epsilon) + 2.5;
+    r.status = "ok";
+    r.metrics.e_rms_settled = {1.0 + a * a + b * b, 0.0};
+    r.metrics.tv_tau = {1.0, 0.0};
+    r.metrics.hf_power_share = {0.0, 0.0};
+    r.metrics.switch_rate = {0.0, 0.0};
+    r.metrics.tau_max = {1.0, 1.0};
+    r.metrics.f_max = {1.0, 1.0};
+    if (res) {
+      res->tracking = {a, b, 1.0};
+      res->torque_increments = {1.0};
+    }
+  };
+}
+
+TunerOptions two_d_options() {
+  TunerOptions o;
+  o.space = ParameterSpace::standard(Gains{}, false);
+  for (const char* p : {"kd", "eta", "mb"}) o.space.fix(p, o.space.spec(p).value);
+  o.reference_gains = Gains{};
+  o.studies = false;
+  o.threads = 1;
+  return o;
+}
+
+struct StageCase {
+  const char* algorithm;
+  bool local;
+  long budget;
+  double tol_log10;  // accepted distance from the optimum in log10 units
+};
+
+class SyntheticStageTest : public testing::TestWithParam<StageCase> {};
+
+TEST_P(SyntheticStageTest, FindsTheKnownOptimum) {
+  const StageCase c = GetParam();
+  TunerOptions o = two_d_options();
+  Engine E(bowl(), o);
+  const ParameterSpace& sp = o.space;
+  const RecordFn f = [](const EvalRecord& r) { return r.objective; };
+  // Local stages start away from the optimum: gamma = 5, eps = 0.03.
+  Gains start;
+  start.gamma = 5.0;
+  start.epsilon = 0.03;
+  const std::vector<double> u0 = c.local ? sp.to_unit(sp.from_gains(start)) : sp.to_unit(sp.start());
+  const StageReport rep = std::string(c.algorithm) == "ceres"
+                              ? ceres_stage(E, sp, Gains{}, u0, c.budget)
+                              : nlopt_stage(E, sp, "s", c.algorithm, u0, c.budget, 3, f, nullptr, c.local ? 0.1 : 0.0);
+  ASSERT_FALSE(E.records().empty()) << rep.termination;
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < E.records().size(); ++i)
+    if (E.records()[i].objective < E.records()[best].objective) best = i;
+  const Gains& g = E.records()[best].gains;
+  EXPECT_NEAR(std::log10(g.gamma), std::log10(30.0), c.tol_log10) << c.algorithm << ": " << rep.termination;
+  EXPECT_NEAR(std::log10(g.epsilon), -2.5, c.tol_log10) << c.algorithm << ": " << rep.termination;
+  EXPECT_LE(E.stage_done(), c.budget) << "the engine enforces the budget";
+}
+
+INSTANTIATE_TEST_SUITE_P(Stages, SyntheticStageTest,
+                         testing::Values(StageCase{"GN_DIRECT_L", false, 300, 0.05}, StageCase{"GN_CRS2_LM", false, 400, 0.05},
+                                         StageCase{"GN_ISRES", false, 1500, 0.1}, StageCase{"LN_BOBYQA", true, 200, 0.01},
+                                         StageCase{"LN_SBPLX", true, 300, 0.01}, StageCase{"LN_COBYLA", true, 300, 0.01},
+                                         StageCase{"ceres", true, 200, 0.01}),
+                         [](const auto& i) { return std::string(i.param.algorithm); });
+
+TEST(SyntheticStageTest, BudgetIsEnforcedEvenWhenTheAlgorithmWouldOverrun) {
+  TunerOptions o = two_d_options();
+  Engine E(bowl(), o);
+  const RecordFn f = [](const EvalRecord& r) { return r.objective; };
+  const StageReport rep = nlopt_stage(E, o.space, "s", "LN_COBYLA", {0.1, 0.9}, 7, 1, f, nullptr, 0.1);
+  EXPECT_EQ(E.records().size(), 7u);
+  EXPECT_EQ(rep.termination, "forced_stop (evaluation budget)");
+}
+
+TEST(SyntheticPipelineTest, WholePipelineFindsTheOptimumAndRecommendsIt) {
+  TunerOptions o = two_d_options();
+  o.user_weights = true;  // recommend the best objective
+  o.max_evals = 300;
+  o.studies = true;
+  o.grid_n = 5;
+  o.sweep_n = 4;
+  const TuningRun run = run_tuning(bowl(), o);
+  const Gains& g = run.records[run.recommended].gains;
+  EXPECT_EQ(run.recommendation_rule, "best objective");
+  EXPECT_NEAR(std::log10(g.gamma), std::log10(30.0), 0.01);
+  EXPECT_NEAR(std::log10(g.epsilon), -2.5, 0.01);
+  EXPECT_EQ(run.grid.size(), 25u);
+  EXPECT_EQ(run.sweep_gamma.size(), 3u * 4u);
+  // Identical gain sets are never evaluated twice.
+  std::set<std::vector<double>> keys;
+  for (const EvalRecord& r : run.records) EXPECT_TRUE(keys.insert(gains_key(r.gains)).second);
+  ASSERT_FALSE(run.stages.empty());
+  EXPECT_EQ(run.stages[0].name, "global");
+}
+
+// A trade-off: track falls and chatter rises with gamma; the knee is at gamma = 10
+// (track = 1 + (10/gamma)^4, chatter = 1 + (gamma/10)^4 on log axes bends at 10).
+TEST(SyntheticPipelineTest, KneeOfASymmetricTradeOff) {
+  TunerOptions o = two_d_options();
+  o.space.fix("epsilon", 0.01);
+  o.max_evals = 120;
+  o.studies = true;
+  o.grid_n = 41;
+  const EvalFn fn = [](const Gains& g, EvalRecord& r, Residuals*) {
+    const double x = g.gamma / 10.0;
+    r.status = "ok";
+    r.metrics.e_rms_settled = {1.0 + std::pow(x, -4.0), 0.0};
+    r.metrics.tv_tau = {1.0 + std::pow(x, 4.0), 0.0};
+    r.metrics.tau_max = {1, 1};
+    r.metrics.f_max = {1, 1};
+  };
+  o.use_ceres = false;
+  const TuningRun run = run_tuning(fn, o);
+  EXPECT_EQ(run.recommendation_rule, "knee");
+  EXPECT_NEAR(std::log10(run.records[run.knee].gains.gamma), 1.0, 0.06);
+  EXPECT_GT(run.front.size(), 10u);
+}
+
+// ---------------------------------------------------------------------------
+// The paper scenario (small budgets)
+// ---------------------------------------------------------------------------
+
+Evaluator paper_evaluator(const std::string& name = "paper") {
+  Scenario sc = parse_scenario(embedded_scenario_yaml(name), name);
+  sc.simulation.integrator.kind = IntegratorKind::fast;
+  return Evaluator(build_system(sc), sc.simulation, initial_state(sc), sc.metrics);
+}
+
+TunerOptions paper_options() {
+  TunerOptions o;
+  o.reference_gains = Gains{};
+  o.space = ParameterSpace::standard(o.reference_gains, false);
+  o.max_evals = 40;
+  o.grid_n = 3;
+  o.sweep_n = 3;
+  o.epsilon_constraint_runs = 1;
+  return o;
+}
+
+TEST(PaperTuningTest, SearchBeatsThePaperGainsOnTheChosenObjective) {
+  const Evaluator ev = paper_evaluator();
+  TunerOptions o = paper_options();
+  o.user_weights = true;
+  o.studies = false;
+  const TuningRun run = run_tuning(ev, o);
+  const EvalRecord &rec = run.records[run.recommended], &ref = run.records[run.reference];
+  EXPECT_EQ(ref.stage, "reference");
+  EXPECT_NE(rec.stage, "reference") << "a search stage found the recommendation";
+  EXPECT_TRUE(rec.feasible);
+  EXPECT_LT(rec.objective, ref.objective);
+  EXPECT_NEAR(ref.track, 1.0, 1e-12);
+  EXPECT_NEAR(ref.chatter, 1.0, 1e-12);
+}
+
+TEST(PaperTuningTest, SameSeedSameRecordsWhateverTheThreadCount) {
+  const Evaluator ev = paper_evaluator();
+  TunerOptions o = paper_options();
+  o.threads = 1;
+  const TuningRun a = run_tuning(ev, o);
+  o.threads = 2;
+  const TuningRun b = run_tuning(ev, o);
+  EXPECT_EQ(records_csv(a.records, 2), records_csv(b.records, 2));
+  EXPECT_EQ(a.recommended, b.recommended);
+}
+
+TEST(PaperTuningTest, ResumeAfterAnInterruptGivesTheSameRecords) {
+  const Evaluator ev = paper_evaluator();
+  TunerOptions o = paper_options();
+  const TuningRun full = run_tuning(ev, o);
+  // Interrupt after 25 evaluations (inside the global stage).
+  std::atomic<bool> stop{false};
+  TunerOptions oi = o;
+  oi.stop = &stop;
+  oi.progress = [&](const Progress& p) {
+    if (p.total >= 25) stop = true;
+  };
+  const TuningRun cut = run_tuning(ev, oi);
+  EXPECT_TRUE(cut.interrupted);
+  ASSERT_LT(cut.records.size(), full.records.size());
+  // Resume from the written file (round trip through evaluations.csv).
+  TunerOptions orr = o;
+  orr.resume = parse_records_csv(records_csv(cut.records, 2), "evaluations.csv", 2);
+  const TuningRun resumed = run_tuning(ev, orr);
+  EXPECT_EQ(records_csv(resumed.records, 2), records_csv(full.records, 2));
+  EXPECT_EQ(resumed.reused, static_cast<long>(cut.records.size()));
+  EXPECT_EQ(resumed.simulations + resumed.reused, full.simulations);
+}
+
+TEST(PaperTuningTest, RecordsRoundTripThroughTheCsvExactly) {
+  const Evaluator ev = paper_evaluator("paper-encoder");
+  TunerOptions o = paper_options();
+  o.max_evals = 6;
+  o.studies = false;
+  o.use_ceres = false;
+  o.sensors = "encoder";
+  const TuningRun run = run_tuning(ev, o);
+  const std::string csv = records_csv(run.records, 2);
+  EXPECT_EQ(records_csv(parse_records_csv(csv, "e.csv", 2), 2), csv);
+  EXPECT_NE(csv.find("e_rms_settled1,e_rms_settled2"), std::string::npos);
+  EXPECT_NE(csv.find("\nreference,encoder,10,0.01,30,1,0.2,0.2,ok,"), std::string::npos) << csv.substr(0, 2000);
+}
+
+// ---------------------------------------------------------------------------
+// The tuner CLI
+// ---------------------------------------------------------------------------
+
+TEST(TunerCliTest, QuickRunWritesEveryFileAndAVerifierReadableGainsFile) {
+  TempDir tmp;
+  const std::string out = (tmp / "t").string();
+  const CliResult r = run_command(kTuner, tmp, {"--quick", "--out", out, "--max-evals", "20"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
+                        "recommended_gains.yaml", "summary.json", "pareto.png", "pareto.svg", "tradeoff_gamma.png"})
+    EXPECT_TRUE(fs::exists(tmp / "t" / f)) << f;
+  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
+  const auto& set = s.at("settings").at(0);
+  EXPECT_TRUE(set.at("recommendation").at("verifier").at("verdict") == "VIOLATED" ||
+              set.at("recommendation").at("verifier").at("verdict") == "VERIFIED");
+  EXPECT_EQ(set.at("paper_point").at("gains").at("gamma"), 10.0);
+  EXPECT_EQ(set.at("paper_point").at("moves").size(), 4u);
+  EXPECT_GE(set.at("sensitivity").size(), 10u);
+  // The gains file is exactly what the verifier reads.
+  const CliResult v = run_command(SWITCHTUNE_VERIFIER_EXE, tmp, {"--gains", out + "/recommended_gains.yaml", "--trajectories", "0",
+                                                                  "--quiet", "--out", (tmp / "v").string()});
+  EXPECT_TRUE(v.rc == 0 || v.rc == 1) << v.err;
+  EXPECT_TRUE(matches(r.out, "recommended +gamma"));
+  EXPECT_TRUE(matches(r.out, "paper gains +gamma 10 "));
+}
+
+TEST(TunerCliTest, RequireVerifiedFindsAVerifiedSetWhereOneExists) {
+  TempDir tmp;
+  const CliResult r = run_command(kTuner, tmp, {kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--tune", "epsilon", "--bounds",
+                                                "epsilon=0.03:0.1", "--fix", "mb=20", "--require", "verified", "--quick", "--no-plots",
+                                                "--out", (tmp / "t").string()});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
+  EXPECT_EQ(s["settings"][0]["recommendation"]["verifier"]["verdict"], "VERIFIED");
+  EXPECT_EQ(s["settings"][0]["no_verified_candidate"], false);
+  EXPECT_NE(read_text(tmp / "t/recommended_gains.yaml").find("verifier VERIFIED"), std::string::npos);
+}
+
+TEST(TunerCliTest, RequireVerifiedSaysSoWhenNothingCanVerify) {
+  TempDir tmp;
+  const CliResult r = run_command(kTuner, tmp, {"--require", "verified", "--quick", "--max-evals", "12", "--no-plots", "--out",
+                                                (tmp / "t").string()});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_TRUE(matches(r.out, "NO candidate within the bounds verified"));
+  EXPECT_TRUE(matches(r.out, "reference_continuity +failed on (\\d+) of \\1 candidates"));
+  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
+  EXPECT_EQ(s["settings"][0]["no_verified_candidate"], true);
+  EXPECT_NE(s["settings"][0]["recommendation"]["verifier"]["verdict"], "VERIFIED");
+  EXPECT_EQ(read_text(tmp / "t/recommended_gains.yaml").find("verifier VERIFIED"), std::string::npos);
+}
+
+/// summary.json without the one block that may differ between runs.
+std::string summary_without_timing(const fs::path& p) {
+  nlohmann::json j = nlohmann::json::parse(read_text(p));
+  j.erase("timing");
+  j.erase("interrupted");
+  return j.dump(1);
+}
+
+TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) {
+  TempDir tmp;
+  const std::vector<std::string> args{"--quick", "--max-evals", "150", "--no-plots", "--threads", "2"};
+  auto with_out = [&](std::vector<std::string> a, const std::string& o) {
+    a.push_back("--out");
+    a.push_back((tmp / o).string());
+    return a;
+  };
+  const CliResult full = run_command(kTuner, tmp, with_out(args, "full"));
+  ASSERT_EQ(full.rc, 0) << full.err;
+  // Interrupt a second run with SIGINT once it is under way.
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::vector<std::string> a = with_out(args, "cut");
+    std::vector<char*> argv{const_cast<char*>(kTuner.c_str())};
+    for (const auto& s : a) argv.push_back(const_cast<char*>(s.c_str()));
+    argv.push_back(nullptr);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    dup2(devnull, 1), dup2(devnull, 2);
+    execv(kTuner.c_str(), argv.data());
+    _exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 130) << "the run finished before the interrupt (make it longer) or failed";
+  const nlohmann::json cut = nlohmann::json::parse(read_text(tmp / "cut/summary.json"));
+  EXPECT_EQ(cut["interrupted"], true);
+  const CliResult res = run_command(kTuner, tmp, {"--quick", "--max-evals", "150", "--no-plots", "--threads", "1", "--resume",
+                                                  (tmp / "cut").string()});
+  ASSERT_EQ(res.rc, 0) << res.err;
+  for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
+                        "recommended_gains.yaml"})
+    EXPECT_EQ(read_text(tmp / "cut" / f), read_text(tmp / "full" / f)) << f;
+  EXPECT_EQ(summary_without_timing(tmp / "cut/summary.json"), summary_without_timing(tmp / "full/summary.json"));
+  const nlohmann::json after = nlohmann::json::parse(read_text(tmp / "cut/summary.json"));
+  EXPECT_GT(after["timing"]["reused_from_resume"].get<long>(), 0);
+}
+
+struct TunerBadCase {
+  const char* name;
+  std::vector<std::string> args;
+  const char* message_re;
+};
+
+const std::vector<TunerBadCase> kTunerBad{
+    {"unknown_parameter", {"--tune", "gama,epsilon"}, "^error: .*gama.*did you mean 'gamma'"},
+    {"inverted_bounds", {"--bounds", "gamma=100:1"}, "^error: .*gamma.*100.*1"},
+    {"empty_bounds", {"--bounds", "gamma=5:5"}, "^error: .*gamma"},
+    {"fixed_outside_bound", {"--tune", "gamma", "--bounds", "epsilon=0.001:0.01", "--fix", "epsilon=0.5"}, "^error: .*epsilon.*0\\.5"},
+    {"unknown_algorithm", {"--algorithm", "GN_FOO"}, "^error: --algorithm: GN_FOO: unknown global algorithm; choose one of GN_DIRECT_L, GN_CRS2_LM, GN_ISRES$"},
+    {"negative_budget", {"--max-evals", "-5"}, "^error: --max-evals: -5: must be in"},
+    {"negative_time_limit", {"--time-limit", "-1"}, "^error: --time-limit: -1: must be >= 0"},
+    {"bad_weights", {"--weights", "track=1,chat=2"}, "^error: --weights: chat=2: expected track=W or chatter=W$"},
+    {"constrained_without_bound", {"--objective", "constrained"}, "^error: --objective: constrained: needs --max-track"},
+    {"bad_require", {"--require", "stable"}, "^error: --require: stable: the only requirement is 'verified'$"},
+    {"missing_scenario", {"/nonexistent/s.yaml"}, "^error: /nonexistent/s\\.yaml: cannot open the scenario file"},
+    {"resume_missing", {"--resume", "/nonexistent/dir"}, "^error: --resume: /nonexistent/dir: no summary.json"},
+};
+
+class TunerBadInputTest : public testing::TestWithParam<TunerBadCase> {};
+
+TEST_P(TunerBadInputTest, ExitCode2OneLineMessageNoOutput) {
+  TempDir tmp;
+  std::vector<std::string> args = GetParam().args;
+  args.push_back("--out");
+  args.push_back((tmp / "out").string());
+  const CliResult r = run_command(kTuner, tmp, args);
+  EXPECT_EQ(r.rc, 2) << r.err;
+  const std::string line = r.err.substr(0, r.err.find('\n'));
+  EXPECT_TRUE(matches(line, GetParam().message_re)) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "out")) << "no output on bad input";
+}
+
+INSTANTIATE_TEST_SUITE_P(TunerCliTest, TunerBadInputTest, testing::ValuesIn(kTunerBad),
+                         [](const auto& i) { return std::string(i.param.name); });
+
+TEST(TunerCliTest, ResumeFromADifferentSetupSaysWhatDiffers) {
+  TempDir tmp;
+  const CliResult a = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--out", (tmp / "a").string()});
+  ASSERT_EQ(a.rc, 0) << a.err;
+  const std::string before = read_text(tmp / "a/evaluations.csv");
+  const CliResult b = run_command(kTuner, tmp, {"--quick", "--seed", "2", "--resume", (tmp / "a").string()});
+  EXPECT_EQ(b.rc, 2);
+  EXPECT_TRUE(matches(b.err, "^error: --resume: .*: differs in seed: was 1, now 2\n$")) << b.err;
+  const CliResult c = run_command(kTuner, tmp, {"--quick", "--tune", "gamma,epsilon", "--resume", (tmp / "a").string()});
+  EXPECT_EQ(c.rc, 2);
+  EXPECT_TRUE(matches(c.err, "differs in parameters")) << c.err;
+  EXPECT_EQ(read_text(tmp / "a/evaluations.csv"), before) << "a refused resume changes nothing";
+}
+
+}  // namespace
