@@ -384,6 +384,71 @@ TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) 
   EXPECT_GT(after["timing"]["reused_from_resume"].get<long>(), 0);
 }
 
+/// The value of `column` in the row of evaluations.csv whose stage is "reference".
+double reference_value(const std::string& csv, const std::string& column) {
+  std::stringstream ss(csv);
+  std::string head, line;
+  std::getline(ss, head);
+  std::vector<std::string> cols;
+  std::stringstream hs(head);
+  for (std::string c; std::getline(hs, c, ',');) cols.push_back(c);
+  while (std::getline(ss, line)) {
+    if (line.rfind("reference,", 0) != 0) continue;
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
+    for (std::size_t k = 0; k < cols.size(); ++k)
+      if (cols[k] == column) return std::stod(f.at(k));
+  }
+  return NAN;
+}
+
+TEST(TunerCliTest, RobustWorstCaseIsTheWorstOfTheMembersRunAlone) {
+  TempDir tmp;
+  write_text(tmp / "set.yaml", "aggregate: worst\nmembers:\n  - name: nominal\n  - name: heavy\n    mass_scale: 1.25\n");
+  const std::vector<std::string> small{"--max-evals", "0", "--grid", "2", "--sweep", "2", "--no-plots"};
+  auto run = [&](const std::string& out, std::vector<std::string> extra) {
+    std::vector<std::string> a = small;
+    a.insert(a.end(), extra.begin(), extra.end());
+    a.push_back("--out");
+    a.push_back((tmp / out).string());
+    const CliResult r = run_command(kTuner, tmp, a);
+    EXPECT_EQ(r.rc, 0) << r.err;
+    return read_text(tmp / out / "evaluations.csv");
+  };
+  const std::string robust = run("r", {"--robust", (tmp / "set.yaml").string()});
+  const std::string nominal = run("n", {});
+  // The heavy member alone: plant masses x1.25, the controller's model of the nominal plant.
+  const std::string heavy = run("h", {"--set", "robot.masses_kg=[1.25,1.25]", "--set", "controller.model_mass_scale=0.8"});
+  for (const char* c : {"e_rms_settled1", "e_rms_settled2", "tv_tau1", "tv_tau2", "tau_max1", "f_max2"}) {
+    const double r = reference_value(robust, c), a = reference_value(nominal, c), b = reference_value(heavy, c);
+    EXPECT_NEAR(r, std::max(a, b), 1e-9 * std::max(a, b)) << c;
+    EXPECT_NE(a, b) << c << ": the members must differ for the test to mean anything";
+  }
+  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "r/summary.json"));
+  EXPECT_EQ(s["settings"][0]["robust"]["aggregate"], "worst");
+  EXPECT_EQ(s["settings"][0]["robust"]["members"].size(), 2u);
+}
+
+TEST(TunerCliTest, RobustSetBadInput) {
+  TempDir tmp;
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"aggregate: median\nmembers: [{name: a}]\n", "aggregate: median: choose one of mean \\| worst"},
+      {"members: [{name: a, mass_scale: 0}]\n", "members\\[0\\]\\.mass_scale: 0.*must be in \\(0, 100\\]"},
+      {"members: [{name: a, massscale: 2}]\n", "members\\[0\\]\\.massscale: unknown field"},
+      {"members: []\n", "members: expected a list of 1 to 64 members"},
+      {"members: [{set: [\"controller.gama=3\"]}]\n", "controller\\.gama: unknown field \\(did you mean 'controller\\.gamma'\\?\\)"},
+      {"members: [{initial_offset_m: 5}]\n", "initial_offset_m: 5.*out of reach"},
+  };
+  for (const auto& [text, re] : cases) {
+    write_text(tmp / "bad.yaml", text);
+    const CliResult r = run_command(kTuner, tmp, {"--robust", (tmp / "bad.yaml").string(), "--out", (tmp / "o").string()});
+    EXPECT_EQ(r.rc, 2) << text << r.err;
+    EXPECT_TRUE(matches(r.err, re)) << text;
+    EXPECT_FALSE(fs::exists(tmp / "o"));
+  }
+}
+
 struct TunerBadCase {
   const char* name;
   std::vector<std::string> args;

@@ -9,7 +9,7 @@ target_include_directories(switchtune_tuning PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(switchtune_tuning PUBLIC switchtune_core PRIVATE NLopt::nlopt_cxx Ceres::ceres Threads::Threads)
 
-add_executable(tuner apps/tuner.cpp)
+add_executable(tuner apps/tuner.cpp apps/robust_set.cpp)
 target_compile_options(tuner PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(tuner PRIVATE SWITCHTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(tuner PRIVATE switchtune::tuning switchtune::verification CLI11::CLI11)

@@ -12,8 +12,10 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
+#include "robust_set.hpp"
 #include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/tuning/plots.hpp"
@@ -138,7 +140,9 @@ std::map<std::string, long> failed_check_counts(const std::vector<EvalRecord>& r
 }
 
 struct Setting {
+  double eval_duration_s = 0.0, cycles = 0.0;
   Scenario scenario;
+  std::optional<RobustSet> robust;
   std::string label;  // ideal | encoder
   TuningRun run;
   Check rec_check, ref_check;
@@ -164,6 +168,12 @@ void print_table(const Setting& s, bool require_verified) {
   row("paper gains", ref, s.ref_check);
   std::printf("  paper gains %s the Pareto front; scaled distance to the knee %.3g\n",
               s.run.reference_on_front ? "are on" : "are not on", s.run.reference_to_knee);
+  if (!s.run.paper_moves.empty()) {
+    std::printf("  moving the paper's gains (one at a time; relative change of track / chatter):\n");
+    for (const SensitivityRow& r : s.run.paper_moves)
+      std::printf("    %-8s x%-4g -> %-9.4g track %+8.1f %%  chatter %+8.1f %%\n", r.parameter.c_str(), r.factor, r.value,
+                  100.0 * r.d_track, 100.0 * r.d_chatter);
+  }
   if (require_verified && !s.verified_found) {
     std::printf("  NO candidate within the bounds verified: the recommendation above is the best unverified one, labelled %s.\n",
                 s.rec_check.verdict.c_str());
@@ -203,7 +213,7 @@ int main(int argc, char** argv) {
   app.add_option("--chatter-metric", chatter_metric, "tv_tau | hf_power_share | switch_rate");
   app.add_option("--max-track", max_track, "Tracking bound: mean settled RMS joint error [rad]");
   app.add_option("--max-torque", max_torque, "Hard constraint: max |tau_i| [N m]");
-  app.add_option("--robust", robust, "Scenario set (not implemented yet)");
+  app.add_option("--robust", robust, "Scenario set YAML: evaluate every candidate on its members, by mean or worst case");
   app.add_option("--require", require, "'verified': the verifier's verdict is a hard constraint");
   app.add_option("--max-evals", max_evals, "Search budget (distinct evaluations of global + local + Ceres + epsilon-constraint)");
   app.add_option("--time-limit", time_limit, "Wall-time limit for the whole run [s] (0 = none)");
@@ -232,9 +242,9 @@ int main(int argc, char** argv) {
   std::string resume_key_text;
   nlohmann::json resume_key;
   try {
-    if (!robust.empty()) throw InputError("--robust: " + robust + ": robust tuning over a scenario set is not implemented yet");
     if (!require.empty() && require != "verified") throw InputError("--require: " + require + ": the only requirement is 'verified'");
     if (seed < 0) throw InputError("--seed: " + std::to_string(seed) + ": must be >= 0");
+    if (paper_study && !app.count("--max-evals")) max_evals = 150;  // a 2-D search; the grid and sweeps come on top
     if (quick) {
       if (!app.count("--max-evals")) max_evals = 60;
       if (!app.count("--grid")) grid_n = 6;
@@ -255,6 +265,10 @@ int main(int argc, char** argv) {
       s.scenario = load_scenario(scenario_path, {{sets, "--set"}});
       s.label = sensors_label(s.scenario);
       settings.push_back(std::move(s));
+    }
+    if (!robust.empty()) {
+      if (paper_study) throw InputError("--robust: not with --paper-study (the paper tuned on the nominal scenario)");
+      for (Setting& s : settings) s.robust = load_robust_set(robust, s.scenario);
     }
     const Scenario& sc0 = settings[0].scenario;
     const int joints = static_cast<int>(sc0.robot.link_length_m.size());
@@ -336,7 +350,8 @@ int main(int argc, char** argv) {
     for (const Setting& s : settings) scen.push_back({{"name", s.scenario.name}, {"hash", hex(fnv1a(YAML::Dump(to_yaml(s.scenario))))}});
     resume_key = {{"scenarios", scen}, {"parameters", space_j}, {"objective", objective}, {"chatter_metric", chatter_metric},
                   {"seed", seed}, {"algorithm", algorithm}, {"local_algorithm", local_alg}, {"phases", phases},
-                  {"require", require}};
+                  {"require", require},
+                  {"robust", robust.empty() ? nlohmann::json(nullptr) : nlohmann::json(hex(fnv1a(settings[0].robust->text)))}};
     if (!resume_dir.empty()) {
       std::ifstream sj(resume_dir + "/summary.json"), ev(resume_dir + "/evaluations.csv");
       if (!sj || !ev) throw InputError("--resume: " + resume_dir + ": no summary.json and evaluations.csv of a tuner run there");
@@ -377,13 +392,19 @@ int main(int argc, char** argv) {
   for (Setting& s : settings) {
     TunerOptions o = base;
     o.sensors = s.label;
-    double last = -1.0;
+    double last = -1.0, stage_t0 = 0.0;
+    std::string stage_name;
     o.progress = [&, label = s.label](const Progress& p) {
+      if (p.stage != stage_name) stage_name = p.stage, stage_t0 = p.elapsed_s;
       if (p.elapsed_s - last < (tty ? 0.2 : 2.0)) return;
       last = p.elapsed_s;
-      std::fprintf(stderr, "%stuner [%s] %-18s %ld/%s evaluations (total %ld), best %.4g, %.1f s%s", tty ? "\r" : "",
+      // ETA of the stage from its own rate (stages with a budget only).
+      const double stage_t = p.elapsed_s - stage_t0, eta = p.stage_budget > 0 && p.stage_done > 0
+                                                                ? stage_t / p.stage_done * (p.stage_budget - p.stage_done) : -1.0;
+      std::fprintf(stderr, "%stuner [%s] %-18s %ld/%s evaluations (total %ld), best %.4g, %.1f s%s%s", tty ? "\r" : "",
                    label.c_str(), p.stage.c_str(), p.stage_done, p.stage_budget < 0 ? "-" : std::to_string(p.stage_budget).c_str(),
-                   p.total, p.best, p.elapsed_s, tty ? "   " : "\n");
+                   p.total, p.best, p.elapsed_s, eta >= 0 ? (", stage ETA " + std::to_string(static_cast<int>(eta + 0.5)) + " s").c_str() : "",
+                   tty ? "   " : "\n");
     };
     if (base.objective.require_verified)
       o.verdict = [sys_sc = s.scenario](const Evaluation& e, const Gains& g, EvalRecord& r) {
@@ -402,8 +423,28 @@ int main(int argc, char** argv) {
     try {
       Scenario sc = s.scenario;
       sc.simulation.integrator.kind = IntegratorKind::fast;
-      const Evaluator ev(build_system(sc), sc.simulation, initial_state(sc), sc.metrics);
-      s.run = run_tuning(ev, o);
+      {
+        // Whole reference cycles, so that the run does not end inside a leg (SPEC section 7).
+        const SystemModel sys = build_system(sc);
+        const double c = sys.reference.cycle_duration_s(), n = std::floor(sc.simulation.duration_s / c + 1e-3);
+        if (sys.reference.closed() && n >= 1.0) sc.simulation.duration_s = n * c;
+        s.eval_duration_s = sc.simulation.duration_s;
+        s.cycles = sys.reference.closed() ? n : 0.0;
+      }
+      if (s.robust) {
+        std::vector<Evaluator> evs;
+        std::vector<std::string> names;
+        for (const RobustMember& m : s.robust->members) {
+          Scenario ms = m.scenario;
+          ms.simulation.integrator.kind = IntegratorKind::fast;
+          evs.emplace_back(build_system(ms), ms.simulation, initial_state(ms), ms.metrics);
+          names.push_back(m.name);
+        }
+        s.run = run_tuning(robust_function(evs, names, s.robust->aggregate, o), o);
+      } else {
+        const Evaluator ev(build_system(sc), sc.simulation, initial_state(sc), sc.metrics);
+        s.run = run_tuning(ev, o);
+      }
     } catch (const InputError& e) {
       std::cerr << (tty ? "\n" : "") << "error: " << e.what() << "\n";
       return 2;
@@ -490,6 +531,14 @@ int main(int argc, char** argv) {
                     {"best_before", nanable(r.best_before)}, {"best_after", nanable(r.best_after)},
                     {"gain", nanable(r.best_before - r.best_after)}});
     j["stages"] = st;
+    j["evaluation"] = {{"integrator", "fast"}, {"duration_s", s.eval_duration_s}, {"whole_reference_cycles", s.cycles},
+                       {"phases", phases}, {"final_check", "accurate integrator + verifier, nominal trajectory"}};
+    if (s.robust) {
+      nlohmann::json mem = nlohmann::json::array();
+      for (const RobustMember& m : s.robust->members) mem.push_back(m.name);
+      j["robust"] = {{"file", s.robust->path}, {"aggregate", s.robust->aggregate}, {"members", mem},
+                     {"note", "metrics of every evaluation are the " + s.robust->aggregate + " over the members; the verifier checks the nominal scenario"}};
+    }
     j["recommendation"] = record_json(s.run.records[s.recommended]);
     j["recommendation"]["rule"] = s.run.recommendation_rule;
     j["recommendation"]["verifier"] = {{"verdict", s.rec_check.verdict}, {"failed_checks", s.rec_check.failed}, {"note", s.rec_check.error},

@@ -67,6 +67,8 @@ class Reference {
   }
   /// Duration of one pass along the waypoints [s].
   double cycle_duration_s() const { return leg_start_.back(); }
+  /// Whether the path repeats (last waypoint = first).
+  bool closed() const { return closed_; }
   /// Right-continuous task reference at t (at a vertex: the new leg).
   TaskReference task(double t) const;
   /// Left limit of the task reference at t.
