@@ -339,22 +339,27 @@ class LsFunctor {
  public:
   LsFunctor(Engine& E, const ParameterSpace& sp, double st, double si, std::size_t nt, std::size_t ni)
       : E_(E), sp_(sp), st_(st), si_(si), nt_(nt), ni_(ni) {}
-  bool operator()(double const* const* params, double* res) const {
+  bool operator()(double const* const* params, double* res) const {  // NOLINT: Ceres' interface
     std::vector<double> u(params[0], params[0] + sp_.dimension());
     for (double& v : u) v = std::clamp(v, 0.0, 1.0);
     Residuals r;
     const std::size_t i = E_.eval_residuals(sp_.to_gains(sp_.from_unit(u)), r);
+    if (i == Engine::npos) refused_ = true;
     if (i == Engine::npos || !E_.records()[i].ok() || r.tracking.size() != nt_ || r.torque_increments.size() != ni_) return false;
     for (std::size_t k = 0; k < nt_; ++k) res[k] = st_ * r.tracking[k];
     for (std::size_t k = 0; k < ni_; ++k) res[nt_ + k] = si_ * r.torque_increments[k];
     return true;
   }
 
+ public:
+  bool refused() const { return refused_; }
+
  private:
   Engine& E_;
   const ParameterSpace& sp_;
   double st_, si_;
   std::size_t nt_, ni_;
+  mutable bool refused_ = false;
 };
 
 }  // namespace
@@ -392,8 +397,8 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   // Its residual sizes are fixed by the scenario (the settled set comes from the reference).
   ceres::NumericDiffOptions nd;
   nd.relative_step_size = 1e-2;
-  auto* cf = new ceres::DynamicNumericDiffCostFunction<LsFunctor, ceres::CENTRAL>(
-      new LsFunctor(E, sp, st, si, r0.tracking.size(), r0.torque_increments.size()), ceres::TAKE_OWNERSHIP, nd);
+  auto* functor = new LsFunctor(E, sp, st, si, r0.tracking.size(), r0.torque_increments.size());
+  auto* cf = new ceres::DynamicNumericDiffCostFunction<LsFunctor, ceres::CENTRAL>(functor, ceres::TAKE_OWNERSHIP, nd);
   cf->AddParameterBlock(d);
   cf->SetNumResiduals(static_cast<int>(r0.tracking.size() + r0.torque_increments.size()));
   ceres::Problem problem;
@@ -412,8 +417,7 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   ceres::Solver::Summary sum;
   ceres::Solve(so, &problem, &sum);
   rep.termination = std::string(ceres::TerminationTypeToString(sum.termination_type)) +
-                    (E.stopped() || E.stage_done() >= budget ? " (budget, time limit or interrupt reached)" : "") + ": " +
-                    sum.message;
+                    (functor->refused() ? " (the engine refused further evaluations: budget, time limit or interrupt)" : "") + ": " + sum.message;
   rep.evaluations = static_cast<long>(E.records().size() - before);
   rep.best_after = best_feasible(E.records());
   return rep;
@@ -527,7 +531,10 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
 
   // Search: global -> local -> Ceres -> epsilon-constraint runs.
   const long B = opt.max_evals;
-  const long b_global = B / 2, b_local = B / 4, b_ceres = B / 10;
+  // Shares of the budget; Ceres gets at least a few central-difference Jacobians (2d + 1 evaluations each).
+  const long d = static_cast<long>(sp.dimension());
+  // Global 40 %, local 20 %, Ceres 10-20 %, the epsilon-constraint runs the rest (at least 20 %).
+  const long b_global = B * 2 / 5, b_local = B / 5, b_ceres = B > 0 ? std::min(B / 5, std::max(B / 10, 6 * (2 * d + 1))) : 0;
   const RecordFn objective = [](const EvalRecord& r) { return r.objective; };
   auto unit_of = [&](const Gains& g) { return sp.to_unit(sp.from_gains(g)); };
   // The global stage searches the whole box: its start is the box's own start point.
@@ -594,6 +601,11 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   }
   const EvalRecord& ref = E.records()[run.reference];
   run.reference_on_front = std::find(run.front.begin(), run.front.end(), run.reference) != run.front.end();
+  for (std::size_t i : run.front) {
+    const EvalRecord& r = E.records()[i];
+    if (r.track <= ref.track && (run.same_track == Engine::npos || r.chatter < E.records()[run.same_track].chatter)) run.same_track = i;
+    if (r.chatter <= ref.chatter && (run.same_chatter == Engine::npos || r.track < E.records()[run.same_chatter].track)) run.same_chatter = i;
+  }
   if (!run.front.empty() && std::isfinite(ref.track))
     run.reference_to_knee = scaled_distance(kpts, run.front, to_log({ref.track, ref.chatter}), kpts[run.knee]);
 

@@ -168,6 +168,14 @@ void print_table(const Setting& s, bool require_verified) {
   row("paper gains", ref, s.ref_check);
   std::printf("  paper gains %s the Pareto front; scaled distance to the knee %.3g\n",
               s.run.reference_on_front ? "are on" : "are not on", s.run.reference_to_knee);
+  auto front_pt = [&](const char* what, std::size_t i) {
+    if (i == Engine::npos) return;
+    const EvalRecord& r = s.run.records[i];
+    std::printf("  %s: gamma %.4g eps %.4g -> track %.4g (%+.1f %%), chatter %.4g (%+.1f %%)\n", what, r.gains.gamma, r.gains.epsilon,
+                r.track, 100.0 * (r.track / ref.track - 1.0), r.chatter, 100.0 * (r.chatter / ref.chatter - 1.0));
+  };
+  front_pt("on the front at no worse tracking, least chatter", s.run.same_track);
+  front_pt("on the front at no more chatter, best tracking  ", s.run.same_chatter);
   if (!s.run.paper_moves.empty()) {
     std::printf("  moving the paper's gains (one at a time; relative change of track / chatter):\n");
     for (const SensitivityRow& r : s.run.paper_moves)
@@ -560,6 +568,8 @@ int main(int argc, char** argv) {
     j["paper_point"]["scaled_distance_to_knee"] = s.run.reference_to_knee;
     j["knee_space"] = s.run.knee_space;
     j["paper_point"]["moves"] = rows_json(s.run.paper_moves);
+    j["paper_point"]["best_at_its_tracking"] = s.run.same_track == Engine::npos ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.same_track]);
+    j["paper_point"]["best_at_its_chatter"] = s.run.same_chatter == Engine::npos ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.same_chatter]);
     j["paper_point"]["verifier"] = {{"verdict", s.ref_check.verdict}, {"failed_checks", s.ref_check.failed}, {"note", s.ref_check.error}};
     j["sensitivity"] = rows_json(s.run.sensitivity);
     j["evaluations"] = s.run.records.size();

@@ -97,6 +97,10 @@ struct TuningRun {
   std::vector<SensitivityRow> sensitivity;   ///< at the recommendation, +/-10 %
   std::vector<SensitivityRow> paper_moves;   ///< at the reference gains: gamma and epsilon x0.5 and x2
   bool reference_on_front = false;
+  /// Front points that do at least as well as the reference gains in one term
+  /// and best in the other: at the paper's tracking, the least chatter; at its
+  /// chatter, the best tracking (npos if none).
+  std::size_t same_track = static_cast<std::size_t>(-1), same_chatter = static_cast<std::size_t>(-1);
   double reference_to_knee = 0.0;         ///< distance in the knee's scaled coordinates (front extremes = 0..1)
   bool interrupted = false, time_limited = false;
   long simulations = 0, reused = 0;       ///< evaluations simulated / taken from the resumed file
