@@ -456,10 +456,13 @@ struct TunerBadCase {
 };
 
 const std::vector<TunerBadCase> kTunerBad{
-    {"unknown_parameter", {"--tune", "gama,epsilon"}, "^error: .*gama.*did you mean 'gamma'"},
-    {"inverted_bounds", {"--bounds", "gamma=100:1"}, "^error: .*gamma.*100.*1"},
-    {"empty_bounds", {"--bounds", "gamma=5:5"}, "^error: .*gamma"},
-    {"fixed_outside_bound", {"--tune", "gamma", "--bounds", "epsilon=0.001:0.01", "--fix", "epsilon=0.5"}, "^error: .*epsilon.*0\\.5"},
+    {"unknown_parameter", {"--tune", "gama,epsilon"}, "^error: --tune: gama: unknown parameter \\(did you mean 'gamma'\\?\\)"},
+    {"unknown_fixed_parameter", {"--fix", "kdd=3"}, "^error: --fix: kdd: unknown parameter \\(did you mean 'kd'\\?\\)"},
+    {"inverted_bounds", {"--bounds", "gamma=100:1"}, "^error: --bounds: gamma=100:1: inverted range: lower > upper$"},
+    {"empty_bounds", {"--bounds", "gamma=5:5"}, "^error: --bounds: gamma=5:5: empty range \\(to fix a parameter use --fix gamma=VALUE\\)$"},
+    {"log_bound_not_positive", {"--bounds", "gamma=0:10"}, "^error: --bounds/--fix: gamma: bounds \\[0, 10\\]: log scaling needs lower > 0$"},
+    {"fixed_outside_bound", {"--tune", "gamma", "--bounds", "epsilon=0.001:0.01", "--fix", "epsilon=0.5"},
+     "^error: --fix: epsilon=0\\.5: outside the bounds \\[0\\.001, 0\\.01\\] of epsilon"},
     {"unknown_algorithm", {"--algorithm", "GN_FOO"}, "^error: --algorithm: GN_FOO: unknown global algorithm; choose one of GN_DIRECT_L, GN_CRS2_LM, GN_ISRES$"},
     {"negative_budget", {"--max-evals", "-5"}, "^error: --max-evals: -5: must be in"},
     {"negative_time_limit", {"--time-limit", "-1"}, "^error: --time-limit: -1: must be >= 0"},

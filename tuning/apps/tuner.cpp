@@ -287,26 +287,35 @@ int main(int argc, char** argv) {
     for (const auto& t : tune)
       if (t.rfind("mb", 0) == 0 && t != "mb") per_joint = true;
     ParameterSpace space = ParameterSpace::standard(ref, per_joint);
-    for (const auto& t : tune) (void)space.spec(t);  // unknown names: did-you-mean
+    // Errors of the parameter space name the option they came from.
+    auto from = [](const std::string& opt, auto&& f) {
+      try {
+        f();
+      } catch (const InputError& e) {
+        throw InputError(opt + ": " + e.what());
+      }
+    };
+    for (const auto& t : tune) from("--tune", [&] { (void)space.spec(t); });  // unknown names: did-you-mean
     for (const ParameterSpec& p : std::vector<ParameterSpec>(space.all()))
       if (std::find(tune.begin(), tune.end(), p.name) == tune.end()) space.fix(p.name, p.value);
     for (const auto& b : bounds) {
       const auto eq = b.find('='), colon = b.find(':');
       if (eq == std::string::npos || colon == std::string::npos || colon < eq)
         throw InputError("--bounds: " + b + ": expected name=lower:upper, e.g. gamma=1:100");
-      (void)space.spec(b.substr(0, eq));
+      from("--bounds", [&] { (void)space.spec(b.substr(0, eq)); });
       const double lo = parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
                    hi = parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1));
       if (!(lo < hi))
         throw InputError("--bounds: " + b + ": " + (lo == hi ? "empty range (to fix a parameter use --fix " + b.substr(0, eq) + "=VALUE)"
                                                                : std::string("inverted range: lower > upper")));
-      space.set_bounds(b.substr(0, eq), parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
-                       parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1)));
+      from("--bounds", [&] { space.set_bounds(b.substr(0, eq), lo, hi); });
     }
     for (const auto& f : fixes) {
       const auto eq = f.find('=');
       if (eq == std::string::npos) throw InputError("--fix: " + f + ": expected name=value, e.g. kd=30");
-      const ParameterSpec& ps = space.spec(f.substr(0, eq));
+      const ParameterSpec* psp = nullptr;
+      from("--fix", [&] { psp = &space.spec(f.substr(0, eq)); });
+      const ParameterSpec& ps = *psp;
       const double v = parse_double("--fix " + f.substr(0, eq), f.substr(eq + 1));
       if (!(v >= ps.lower && v <= ps.upper))
         throw InputError("--fix: " + f + ": outside the bounds [" + num(ps.lower) + ", " + num(ps.upper) + "] of " + ps.name +
@@ -314,7 +323,7 @@ int main(int argc, char** argv) {
       space.fix(f.substr(0, eq), v);
     }
     std::string why;
-    if (!space.IsValid(&why)) throw InputError(why);
+    if (!space.IsValid(&why)) throw InputError("--bounds/--fix: " + why);
     // Objective.
     ObjectiveSpec spec;
     std::string choices;
