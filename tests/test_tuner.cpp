@@ -249,23 +249,34 @@ TEST(PaperTuningTest, ResumeAfterAnInterruptGivesTheSameRecords) {
   const Evaluator ev = paper_evaluator();
   TunerOptions o = paper_options();
   const TuningRun full = run_tuning(ev, o);
-  // Interrupt after 25 evaluations (inside the global stage).
-  std::atomic<bool> stop{false};
-  TunerOptions oi = o;
-  oi.stop = &stop;
-  oi.progress = [&](const Progress& p) {
-    if (p.total >= 25) stop = true;
-  };
-  const TuningRun cut = run_tuning(ev, oi);
-  EXPECT_TRUE(cut.interrupted);
-  ASSERT_LT(cut.records.size(), full.records.size());
-  // Resume from the written file (round trip through evaluations.csv).
-  TunerOptions orr = o;
-  orr.resume = parse_records_csv(records_csv(cut.records, 2), "evaluations.csv", 2);
-  const TuningRun resumed = run_tuning(ev, orr);
-  EXPECT_EQ(records_csv(resumed.records, 2), records_csv(full.records, 2));
-  EXPECT_EQ(resumed.reused, static_cast<long>(cut.records.size()));
-  EXPECT_EQ(resumed.simulations + resumed.reused, full.simulations);
+  // Interrupt inside the grid batch, inside the global stage and inside the parallel local starts.
+  for (const std::string at : {"grid", "global", "local"}) {
+    // The stop request comes from inside the evaluations (as a SIGINT would), so it
+    // also reaches the private engines of the parallel local starts.
+    std::atomic<bool> stop{false};
+    std::atomic<long> calls{0};
+    TunerOptions oi = o;
+    oi.stop = &stop;
+    const EvalFn inner = evaluator_function(ev, oi);
+    const EvalFn counting = [&](const Gains& g, EvalRecord& r, Residuals* res) {
+      if (r.stage == at && ++calls >= 2) stop = true;  // the second simulation of that stage
+      inner(g, r, res);
+    };
+    const TuningRun cut = run_tuning(counting, oi);
+    std::string stage_at_stop;
+    for (const EvalRecord& r : cut.records) stage_at_stop = r.stage;
+    EXPECT_EQ(stage_at_stop, at) << "the last record comes from the interrupted stage";
+    EXPECT_TRUE(cut.interrupted) << at;
+    ASSERT_LT(cut.records.size(), full.records.size()) << at;
+    // Resume from the written file (round trip through evaluations.csv).
+    TunerOptions orr = o;
+    orr.resume = parse_records_csv(records_csv(cut.records, 2), "evaluations.csv", 2);
+    const TuningRun resumed = run_tuning(ev, orr);
+    EXPECT_EQ(records_csv(resumed.records, 2), records_csv(full.records, 2)) << "cut at " << at << " in " << stage_at_stop;
+    EXPECT_EQ(resumed.reused, static_cast<long>(cut.records.size())) << at;
+    EXPECT_EQ(resumed.simulations + resumed.reused, full.simulations) << at;
+  }
+
 }
 
 TEST(PaperTuningTest, RecordsRoundTripThroughTheCsvExactly) {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <set>
 #include <thread>
@@ -122,8 +123,9 @@ EvalFn evaluator_function(const Evaluator& ev, const TunerOptions& opt) {
 
 bool Engine::may_add() { return !stopped() && (stage_budget_ < 0 || stage_done_ < stage_budget_); }
 
-std::size_t Engine::add(EvalRecord r, const std::vector<double>& key) {
+std::size_t Engine::add(EvalRecord r, const std::vector<double>& key, bool simulated) {
   records_.push_back(std::move(r));
+  simulated_.push_back(simulated);
   cache_.emplace(key, records_.size() - 1);
   report();
   return records_.size() - 1;
@@ -142,9 +144,33 @@ void Engine::report() const {
   opt_.progress(p);
 }
 
+void Engine::seed_cache(const std::vector<EvalRecord>& records) {
+  for (const EvalRecord& r : records) seeded_.emplace(gains_key(r.gains), r);
+}
+
+std::size_t Engine::adopt(const EvalRecord& r, bool simulated) {
+  const std::vector<double> key = gains_key(r.gains);
+  if (auto it = cache_.find(key); it != cache_.end()) return it->second;
+  ++stage_done_;
+  if (simulated) ++sims_;
+  else ++reused_;
+  EvalRecord c = r;
+  c.stage = stage_;
+  return add(std::move(c), key, simulated);
+}
+
 std::size_t Engine::eval(const Gains& g) {
   const std::vector<double> key = gains_key(g);
   if (auto it = cache_.find(key); it != cache_.end()) return it->second;
+  if (auto it = seeded_.find(key); it != seeded_.end()) {
+    // Known to the engine this one continues from: a cache hit, stored here as a
+    // copy (index stable for the caller), not counted as an evaluation.
+    records_.push_back(it->second);
+    records_.back().stage = "(seeded)";
+    simulated_.push_back(false);
+    cache_.emplace(key, records_.size() - 1);
+    return records_.size() - 1;
+  }
   if (!may_add()) return npos;
   ++stage_done_;
   if (auto it = resumed_.find(key); it != resumed_.end()) {
@@ -152,10 +178,10 @@ std::size_t Engine::eval(const Gains& g) {
     r.stage = stage_;
     score(spec_, r);
     ++reused_;
-    return add(std::move(r), key);
+    return add(std::move(r), key, false);
   }
   ++sims_;
-  return add(simulate_one(g), key);
+  return add(simulate_one(g), key, true);
 }
 
 std::size_t Engine::eval_residuals(const Gains& g, Residuals& out) {
@@ -165,7 +191,7 @@ std::size_t Engine::eval_residuals(const Gains& g, Residuals& out) {
   EvalRecord r = simulate_one(g, &out);
   const std::vector<double> key = gains_key(g);
   if (auto it = cache_.find(key); it != cache_.end()) return it->second;
-  return add(std::move(r), key);
+  return add(std::move(r), key, true);
 }
 
 std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
@@ -216,10 +242,10 @@ std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
       r.stage = stage_;
       score(spec_, r);
       ++reused_, ++stage_done_;
-      rec_of_slot[s] = add(std::move(r), key);
+      rec_of_slot[s] = add(std::move(r), key, false);
     } else if (done[s]) {
       ++sims_, ++stage_done_;
-      rec_of_slot[s] = add(std::move(*done[s]), key);
+      rec_of_slot[s] = add(std::move(*done[s]), key, true);
     }
   }
   for (std::size_t i = 0; i < gs.size(); ++i)
@@ -543,7 +569,69 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     const std::size_t b = best_index(E.records());
     return unit_of(E.records()[b].gains);
   };
-  run.stages.push_back(nlopt_stage(E, sp, "local", opt.local_algorithm, best_u(), b_local, opt.seed + 1, objective, nullptr, 0.05));
+  {
+    // Multi-start local search: the best distinct points (at least 0.05 apart in
+    // the unit cube), one private engine each, in parallel. Each continues from a
+    // snapshot of the records; their finds are merged in start order, so the
+    // result does not depend on the number of threads.
+    std::vector<std::size_t> order(E.records().size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      const EvalRecord &x = E.records()[a], &y = E.records()[b];
+      if (x.feasible != y.feasible) return x.feasible;
+      return x.objective < y.objective;
+    });
+    std::vector<std::vector<double>> starts;
+    for (std::size_t i : order) {
+      if (static_cast<int>(starts.size()) >= std::max(1, opt.local_starts)) break;
+      const std::vector<double> u = unit_of(E.records()[i].gains);
+      bool far = true;
+      for (const auto& v : starts) {
+        double d2 = 0.0;
+        for (std::size_t k = 0; k < u.size(); ++k) d2 += (u[k] - v[k]) * (u[k] - v[k]);
+        far = far && std::sqrt(d2) > 0.05;
+      }
+      if (far) starts.push_back(u);
+    }
+    const long per = starts.empty() ? 0 : b_local / static_cast<long>(starts.size());
+    TunerOptions sub = opt;
+    sub.progress = nullptr;  // the private engines are quiet; the main one reports after the merge
+    std::vector<std::unique_ptr<Engine>> engines;
+    std::vector<StageReport> reps(starts.size());
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      engines.push_back(std::make_unique<Engine>(evaluate, sub));
+      engines.back()->set_spec(E.spec());
+      engines.back()->seed_cache(E.records());
+    }
+    std::atomic<std::size_t> next{0};
+    auto worker = [&] {
+      for (std::size_t k; (k = next.fetch_add(1)) < starts.size();)
+        reps[k] = nlopt_stage(*engines[k], sp, "local", opt.local_algorithm, starts[k], per, opt.seed + 1, objective, nullptr, 0.05);
+    };
+    const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int nt = std::max(1, std::min<int>(opt.threads > 0 ? opt.threads : hw, static_cast<int>(starts.size())));
+    std::vector<std::thread> pool;
+    for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
+    worker();
+    for (auto& th : pool) th.join();
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      StageReport rep = reps[k];
+      rep.name = "local";
+      rep.algorithm += " (start " + std::to_string(k + 1) + " of " + std::to_string(starts.size()) + ")";
+      rep.best_before = best_feasible(E.records());
+      E.begin_stage("local", -1);
+      long added = 0;
+      for (std::size_t i = 0; i < engines[k]->records().size(); ++i)
+        if (const EvalRecord& r = engines[k]->records()[i]; r.stage != "(seeded)") {
+          const std::size_t before = E.records().size();
+          E.adopt(r, engines[k]->simulated(i));
+          added += static_cast<long>(E.records().size() - before);
+        }
+      rep.evaluations = added;
+      rep.best_after = best_feasible(E.records());
+      run.stages.push_back(rep);
+    }
+  }
   if (opt.use_ceres) run.stages.push_back(ceres_stage(E, sp, opt.reference_gains, best_u(), b_ceres));
   {
     // epsilon-constraint: minimise chatter subject to mean settled RMS error <= b, for

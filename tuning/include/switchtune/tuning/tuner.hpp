@@ -47,6 +47,7 @@ struct TunerOptions {
   int threads = 0;                 ///< 0 = all cores; results do not depend on it
   int phases = 1;                  ///< reference phase offsets averaged per evaluation
   bool use_ceres = true;
+  int local_starts = 3;            ///< local runs from the best distinct points, in parallel (a fixed number: results do not depend on threads)
   int epsilon_constraint_runs = 4;
   // Trade-off studies over (gamma, epsilon), other gains at the scenario's values.
   bool studies = true;
@@ -135,6 +136,12 @@ class Engine {
   /// The record of `g` and its least-squares residuals (always simulated;
   /// counts against the stage budget); npos if not allowed.
   std::size_t eval_residuals(const Gains& g, Residuals& out);
+  /// Make these records cache hits without adding them (for a private engine
+  /// that continues from a snapshot of another one).
+  void seed_cache(const std::vector<EvalRecord>& records);
+  /// Take over a record found by a private engine (if its gains are new here);
+  /// `simulated` says whether it cost a simulation. @returns its index here.
+  std::size_t adopt(const EvalRecord& r, bool simulated);
   /// Several gain sets, simulated in parallel; same order as `gs`.
   std::vector<std::size_t> eval_batch(const std::vector<Gains>& gs);
   bool stopped() const;                    ///< stop request or time limit
@@ -144,6 +151,8 @@ class Engine {
   const ObjectiveSpec& spec() const { return spec_; }
   void set_spec(const ObjectiveSpec& s);
   long simulations() const { return sims_; }
+  /// Whether record i was simulated by this engine (not resumed, seeded or adopted from a resume).
+  bool simulated(std::size_t i) const { return i < simulated_.size() && simulated_[i]; }
   long reused() const { return reused_; }
   bool time_limited() const { return time_limited_; }
   bool interrupted() const;
@@ -152,13 +161,15 @@ class Engine {
  private:
   EvalRecord simulate_one(const Gains& g, Residuals* residuals = nullptr) const;
   bool may_add();
-  std::size_t add(EvalRecord r, const std::vector<double>& key);
+  std::size_t add(EvalRecord r, const std::vector<double>& key, bool simulated);
   void report() const;
   EvalFn fn_;
   const TunerOptions& opt_;
   ObjectiveSpec spec_;
   std::vector<EvalRecord> records_;
   std::map<std::vector<double>, std::size_t> cache_;
+  std::map<std::vector<double>, EvalRecord> seeded_;
+  std::vector<bool> simulated_;
   std::map<std::vector<double>, const EvalRecord*> resumed_;
   std::string stage_;
   long stage_budget_ = -1, stage_done_ = 0, sims_ = 0, reused_ = 0;
