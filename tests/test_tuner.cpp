@@ -198,6 +198,46 @@ TEST(SyntheticPipelineTest, KneeOfASymmetricTradeOff) {
   EXPECT_GT(run.front.size(), 10u);
 }
 
+TEST(SyntheticPipelineTest, FailedCandidatesAreInfeasibleRecordsNeverCrashes) {
+  TunerOptions o = two_d_options();
+  o.user_weights = true;
+  o.max_evals = 120;
+  o.studies = true;
+  o.grid_n = 6;
+  // Every gamma above 20 "fails to simulate"; the unconstrained optimum (30) is out of reach.
+  const EvalFn base = bowl();
+  const EvalFn fn = [base](const Gains& g, EvalRecord& r, Residuals* res) {
+    if (g.gamma > 20.0) {
+      r.status = "integrator_failure";
+      r.reason = "synthetic failure at gamma " + num(g.gamma);
+      return;
+    }
+    if (g.gamma > 19.0) throw InputError("gamma: " + num(g.gamma) + ": synthetic invalid gain");
+    base(g, r, res);
+  };
+  const TuningRun run = run_tuning(fn, o);
+  long failed = 0, invalid = 0;
+  for (const EvalRecord& r : run.records) {
+    if (r.status == "integrator_failure") {
+      ++failed;
+      EXPECT_FALSE(r.feasible);
+      EXPECT_EQ(r.objective, 1e6);
+      EXPECT_NE(r.reason.find("synthetic failure"), std::string::npos) << r.reason;
+    }
+    if (r.status == "invalid") {
+      ++invalid;
+      EXPECT_FALSE(r.feasible);
+      EXPECT_NE(r.reason.find("synthetic invalid gain"), std::string::npos) << r.reason;
+    }
+  }
+  EXPECT_GT(failed, 0);
+  EXPECT_GT(invalid, 0);
+  const EvalRecord& rec = run.records[run.recommended];
+  EXPECT_TRUE(rec.feasible);
+  EXPECT_LE(rec.gains.gamma, 19.0);
+  EXPECT_GT(rec.gains.gamma, 15.0) << "the best feasible gamma lies just below the failing region";
+}
+
 // ---------------------------------------------------------------------------
 // The paper scenario (small budgets)
 // ---------------------------------------------------------------------------
@@ -458,6 +498,34 @@ TEST(TunerCliTest, RobustSetBadInput) {
     EXPECT_TRUE(matches(r.err, re)) << text;
     EXPECT_FALSE(fs::exists(tmp / "o"));
   }
+}
+
+TEST(TunerCliTest, TimeLimitStopsTheSearchAndSaysSo) {
+  TempDir tmp;
+  const auto t0 = std::chrono::steady_clock::now();
+  const CliResult r = run_command(kTuner, tmp, {"--max-evals", "100000", "--grid", "2", "--sweep", "2", "--time-limit", "2",
+                                                "--no-plots", "--out", (tmp / "t").string()});
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
+  EXPECT_EQ(s["settings"][0]["time_limited"], true);
+  EXPECT_LT(s["timing"]["evaluations"].get<long>(), 1000);
+  EXPECT_LT(wall, 60.0) << "a 2 s limit plus the final verification";
+  bool forced = false;
+  for (const auto& st : s["settings"][0]["stages"]) forced |= st["termination"].get<std::string>().find("time limit") != std::string::npos;
+  EXPECT_TRUE(forced) << s["settings"][0]["stages"].dump();
+}
+
+TEST(TunerCliTest, SameSeedByteIdenticalFilesOnOneAndTwoThreads) {
+  TempDir tmp;
+  for (const char* t : {"1", "2"}) {
+    const CliResult r = run_command(kTuner, tmp, {"--quick", "--no-plots", "--threads", t, "--out", (tmp / t).string()});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
+                        "recommended_gains.yaml"})
+    EXPECT_EQ(read_text(tmp / "1" / f), read_text(tmp / "2" / f)) << f;
+  EXPECT_EQ(summary_without_timing(tmp / "1/summary.json"), summary_without_timing(tmp / "2/summary.json"));
 }
 
 struct TunerBadCase {
