@@ -31,10 +31,12 @@ find_package(Threads REQUIRED)
 add_subdirectory(src)
 add_subdirectory(verification)
 add_subdirectory(tuning)
+add_subdirectory(reproduce)
 
 if(SWITCHTUNE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
+  find_package(ZLIB REQUIRED)  # the reproduce tests decode the PNG figures
   add_subdirectory(tests)
 endif()
 if(SWITCHTUNE_BUILD_BENCH)

@@ -6,12 +6,13 @@ if(NOT SWITCHTUNE_TEST_SOURCES)
 endif()
 add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES})
 target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(switchtune_tests PRIVATE switchtune_core switchtune_io switchtune_verification switchtune_tuning GTest::gtest_main GTest::gmock)
+target_link_libraries(switchtune_tests PRIVATE switchtune_core switchtune_io switchtune_verification switchtune_tuning GTest::gtest_main GTest::gmock ZLIB::ZLIB)
 target_compile_definitions(switchtune_tests PRIVATE
   SWITCHTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SWITCHTUNE_SIMULATE_EXE="$<TARGET_FILE:simulate>"
   SWITCHTUNE_VERIFIER_EXE="$<TARGET_FILE:verifier>"
-  SWITCHTUNE_TUNER_EXE="$<TARGET_FILE:tuner>")
-add_dependencies(switchtune_tests simulate verifier tuner)
+  SWITCHTUNE_TUNER_EXE="$<TARGET_FILE:tuner>"
+  SWITCHTUNE_REPRODUCE_EXE="$<TARGET_FILE:reproduce>")
+add_dependencies(switchtune_tests simulate verifier tuner reproduce)
 include(GoogleTest)
 gtest_discover_tests(switchtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

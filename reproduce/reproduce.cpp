@@ -1,0 +1,465 @@
+// reproduce: one command regenerates the paper's simulation, its figures, the
+// verifier's findings, the paper's gamma-epsilon tuning and a report.
+// It runs the sibling programs (simulate, verifier, tuner) into DIR, draws the
+// figures with gnuplot from their CSV files, and writes report.md and a
+// self-contained report.html whose every number is read from those files.
+// Exit codes: 0 done; 2 bad input; 4 DIR cannot be written (before any work);
+// 5 a sub-run failed (the report says which and why; the rest is produced);
+// 6 gnuplot is missing (data files and the report are written, figures not).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "figures.hpp"
+#include "switchtune/output.hpp"
+#include "switchtune/scenario.hpp"
+
+using namespace switchtune;
+using namespace switchtune::reproduce;
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+std::string q(const std::string& s) {
+  std::string o = "'";
+  for (char c : s) o += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return o + "'";
+}
+
+std::string fmt(double v, int digits = 4) {
+  if (!std::isfinite(v)) return "n/a";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*g", digits, v);
+  return b;
+}
+std::string fmt_json(const json& j, int digits = 4) { return j.is_number() ? fmt(j.get<double>(), digits) : std::string("n/a"); }
+std::string pair(const json& a, int digits = 4) {
+  if (!a.is_array()) return fmt_json(a, digits);
+  std::string s = "(";
+  for (std::size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + fmt_json(a[i], digits);
+  return s + ")";
+}
+
+struct SubRun {
+  std::string what, command;
+  int rc = -1;
+  bool ok = false;
+  std::string error;  // last stderr line on failure
+  double wall_s = 0.0;
+};
+
+SubRun run(const std::string& what, const std::string& cmd, const std::string& log, const std::vector<int>& ok_codes) {
+  SubRun r;
+  r.what = what;
+  r.command = cmd;
+  std::fprintf(stderr, "reproduce: %s ...\n", what.c_str());
+  const auto t0 = std::chrono::steady_clock::now();
+  const int st = std::system((cmd + " >" + q(log + ".out") + " 2>" + q(log + ".err")).c_str());
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  r.ok = std::find(ok_codes.begin(), ok_codes.end(), r.rc) != ok_codes.end();
+  if (!r.ok) {
+    std::ifstream in(log + ".err");
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty()) r.error = line;
+    std::fprintf(stderr, "reproduce: %s FAILED (exit %d): %s\n", what.c_str(), r.rc, r.error.c_str());
+  }
+  return r;
+}
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8) | static_cast<unsigned char>(in[i + 2]);
+    out += t[(v >> 18) & 63], out += t[(v >> 12) & 63], out += t[(v >> 6) & 63], out += t[v & 63];
+  }
+  if (i + 1 == in.size()) {
+    const unsigned v = static_cast<unsigned char>(in[i]) << 16;
+    out += t[(v >> 18) & 63], out += t[(v >> 12) & 63], out += "==";
+  } else if (i + 2 == in.size()) {
+    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) | (static_cast<unsigned char>(in[i + 1]) << 8);
+    out += t[(v >> 18) & 63], out += t[(v >> 12) & 63], out += t[(v >> 6) & 63], out += '=';
+  }
+  return out;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else if (c == '&') o += "&amp;";
+    else o += c;
+  }
+  return o;
+}
+
+/// The report, built once and rendered as markdown and as HTML.
+class Report {
+ public:
+  void h(int level, const std::string& t) {
+    md_ += std::string(level, '#') + " " + t + "\n\n";
+    html_ += "<h" + std::to_string(level) + ">" + html_escape(t) + "</h" + std::to_string(level) + ">\n";
+  }
+  void p(const std::string& t) {
+    md_ += t + "\n\n";
+    html_ += "<p>" + inline_html(t) + "</p>\n";
+  }
+  void code(const std::string& t) {
+    md_ += "```\n" + t + "\n```\n\n";
+    html_ += "<pre>" + html_escape(t) + "</pre>\n";
+  }
+  void table(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
+    md_ += "|";
+    for (const auto& c : head) md_ += " " + c + " |";
+    md_ += "\n|";
+    for (std::size_t k = 0; k < head.size(); ++k) md_ += "---|";
+    md_ += "\n";
+    html_ += "<table><tr>";
+    for (const auto& c : head) html_ += "<th>" + inline_html(c) + "</th>";
+    html_ += "</tr>\n";
+    for (const auto& r : rows) {
+      md_ += "|";
+      html_ += "<tr>";
+      for (const auto& c : r) md_ += " " + c + " |", html_ += "<td>" + inline_html(c) + "</td>";
+      md_ += "\n";
+      html_ += "</tr>\n";
+    }
+    md_ += "\n";
+    html_ += "</table>\n";
+  }
+  /// A figure: `rel` relative to the report; `abs` its path, for embedding.
+  void figure(const std::string& rel, const std::string& abs, const std::string& caption) {
+    md_ += "![" + caption + "](" + rel + ")\n\n*" + caption + "*\n\n";
+    std::string data;
+    try {
+      data = read_file(abs);
+    } catch (const std::exception&) {
+      html_ += "<p><em>missing figure " + html_escape(rel) + "</em></p>\n";
+      return;
+    }
+    html_ += "<figure><img alt=\"" + html_escape(caption) + "\" src=\"data:image/png;base64," + base64(data) + "\"><figcaption>" +
+             html_escape(caption) + "</figcaption></figure>\n";
+  }
+  std::string markdown() const { return md_; }
+  std::string html(const std::string& title) const {
+    return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + html_escape(title) +
+           "</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
+           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:left}"
+           "img{max-width:100%}pre{background:#f4f4f4;padding:8px;overflow-x:auto}figure{margin:1.5em 0}</style>\n"
+           "<script>window.addEventListener('load',function(){document.querySelectorAll('img').forEach(function(i){"
+           "i.setAttribute('data-natural-width',i.naturalWidth);i.setAttribute('data-natural-height',i.naturalHeight);});"
+           "document.body.setAttribute('data-loaded','1');});</script>\n</head><body>\n" +
+           html_ + "</body></html>\n";
+  }
+
+ private:
+  static std::string inline_html(const std::string& t) {
+    // `code` and **bold** only.
+    std::string o, s = html_escape(t);
+    bool code = false, bold = false;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (s[i] == '\\' && i + 1 < s.size() && s[i + 1] == '|') {  // markdown's escaped table bar
+        o += '|';
+        ++i;
+      } else if (s[i] == '`') {
+        o += code ? "</code>" : "<code>";
+        code = !code;
+      } else if (!code && s.compare(i, 2, "**") == 0) {
+        o += bold ? "</b>" : "<b>";
+        bold = !bold;
+        ++i;
+      } else {
+        o += s[i];
+      }
+    }
+    return o;
+  }
+  std::string md_, html_;
+};
+
+json load_json(const std::string& path) {
+  try {
+    return json::parse(read_file(path));
+  } catch (const std::exception&) {
+    return json();
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Reproduce the paper's simulation, figures, verification and gamma-epsilon tuning, with a report"};
+  std::string out = "results/reproduce";
+  bool quick = false;
+  int threads = 0;
+  app.add_option("--out", out, "Output folder");
+  app.add_flag("--quick", quick, "Coarse grid and small budgets (under 30 s)");
+  app.add_option("--threads", threads, "Worker threads for the verifier and the tuner (0 = all cores)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  if (threads < 0 || threads > 1024) {
+    std::cerr << "error: --threads: " << threads << ": must be in [0, 1024]\n";
+    return 2;
+  }
+  // The folder must be writable before any work.
+  {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    std::ofstream probe(out + "/.reproduce-write-test");
+    if (ec || !probe) {
+      std::cerr << "error: --out: " << out << ": cannot write there\n";
+      return 4;
+    }
+    probe.close();
+    fs::remove(out + "/.reproduce-write-test", ec);
+  }
+  const auto wall0 = std::chrono::steady_clock::now();
+  const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
+  const std::string simulate = (bin / "simulate").string(), verifier = (bin / "verifier").string(), tuner = (bin / "tuner").string();
+  const bool have_gnuplot = std::system("command -v gnuplot >/dev/null 2>&1") == 0;
+  const std::string th = std::to_string(threads);
+  std::vector<SubRun> runs;
+  fs::create_directories(out + "/logs");
+  fs::create_directories(out + "/scenarios");
+  const std::vector<std::string> names{"paper", "paper-encoder", "paper-smoothed"};
+  for (const std::string& n : names) {
+    write_files_atomically(out + "/scenarios", {{n + ".yaml", embedded_scenario_yaml(n)}});
+    const std::string sc = out + "/scenarios/" + n + ".yaml";
+    runs.push_back(run("simulate " + n, q(simulate) + " " + q(sc) + " --out " + q(out + "/" + n + "/simulation"), out + "/logs/simulate-" + n, {0}));
+    runs.push_back(run("verifier " + n,
+                       q(verifier) + " --scenario " + q(sc) + " --trajectories " + (quick ? "0" : "8") + " --threads " + th + " --quiet --out " +
+                           q(out + "/" + n + "/verification"),
+                       out + "/logs/verifier-" + n, {0, 1, 5}));
+  }
+  runs.push_back(run("tuner --paper-study", q(tuner) + " --paper-study" + (quick ? " --quick" : "") + " --threads " + th + " --out " + q(out + "/tuning") +
+                                                (have_gnuplot ? "" : " --no-plots"),
+                     out + "/logs/tuner", {0, 1}));
+
+  // ----- figures -----
+  std::vector<std::string> figure_errors;
+  const std::string figs = out + "/figures";
+  fs::create_directories(figs);
+  struct Fig {
+    std::string name, caption;
+  };
+  std::vector<Fig> drawn;
+  auto try_csv = [&](const std::string& path) -> std::optional<Csv> {
+    try {
+      return read_csv(path);
+    } catch (const std::exception& e) {
+      figure_errors.push_back(e.what());
+      return std::nullopt;
+    }
+  };
+  const auto trace = try_csv(out + "/paper/simulation/trace.csv");
+  const auto events = try_csv(out + "/paper/simulation/events.csv");
+  const auto trace_s = try_csv(out + "/paper-smoothed/simulation/trace.csv");
+  const auto events_s = try_csv(out + "/paper-smoothed/simulation/events.csv");
+  const auto sw = try_csv(out + "/paper/verification/switches.csv");
+  std::vector<std::pair<std::string, std::string>> fig_csv;
+  auto figure = [&](const std::string& name, const std::string& caption, const std::vector<Panel>& panels, const std::vector<Marker>& m,
+                    const std::vector<Label>& labels = {}) {
+    if (!have_gnuplot) return;
+    std::string msg;
+    if (draw(figs, name, timeseries_script(name + ".csv", panels, m, labels), 1000, 330 * static_cast<int>(panels.size()) + 60, &msg))
+      drawn.push_back({name, caption});
+    else
+      figure_errors.push_back(msg);
+  };
+  if (trace && events) {
+    const std::vector<Marker> m = markers_of(*events);
+    auto csv = [&](const std::string& name, const std::vector<std::string>& cols) {
+      write_files_atomically(figs, {{name + ".csv", extract(*trace, cols)}});
+    };
+    for (int j = 1; j <= 2; ++j) {
+      const std::string J = std::to_string(j), name = "fig" + std::to_string(j + 1) + "_link" + J;
+      csv(name, {"t", "q" + J, "qd" + J, "dq" + J, "dqd" + J});
+      figure(name, "Fig. " + std::to_string(j + 1) + ": link " + J + " desired vs actual position and velocity (paper scenario, paper gains)",
+             {{"Link " + J + " position", "q" + J + " [rad]", {{"qd" + J, "desired", true}, {"q" + J, "actual"}}},
+              {"Link " + J + " velocity", "dq" + J + " [rad/s]", {{"dqd" + J, "desired", true}, {"dq" + J, "actual"}}}},
+             m);
+    }
+    csv("fig4_joint_errors", {"t", "e1", "e2"});
+    figure("fig4_joint_errors", "Fig. 4: joint position errors q~ = q - qd", {{"Joint position errors", "q~ [rad]", {{"e1", "joint 1"}, {"e2", "joint 2"}}}}, m);
+    {
+      // End-effector errors x - xd, y - yd, computed from the trace's columns.
+      std::string c = "t,ex,ey\n";
+      for (std::size_t i = 0; i < trace->rows.size(); ++i)
+        c += trace->text(i, "t") + "," + fmt(trace->num(i, "x") - trace->num(i, "xd"), 17) + "," + fmt(trace->num(i, "y") - trace->num(i, "yd"), 17) + "\n";
+      write_files_atomically(figs, {{"fig5_ee_errors.csv", c}});
+      figure("fig5_ee_errors", "Fig. 5: end-effector errors x - xd and y - yd", {{"End-effector errors", "[m]", {{"ex", "x - xd"}, {"ey", "y - yd"}}}}, m);
+    }
+    csv("fig6_se", {"t", "se1", "se2"});
+    figure("fig6_se", "Fig. 6: modified filtered errors s_eps = s - eps sat(s/eps)", {{"Modified filtered errors", "s_eps [rad/s]", {{"se1", "joint 1"}, {"se2", "joint 2"}}}}, m);
+    csv("fig7_bhat", {"t", "Bhat1", "Bhat2"});
+    figure("fig7_bhat", "Fig. 7: adaptive bound estimates B^ per link (projected onto [0, MB])", {{"Adaptive bounds", "B^ [N m]", {{"Bhat1", "link 1"}, {"Bhat2", "link 2"}}}}, m);
+    csv("fig8_torques", {"t", "tau1", "tau2"});
+    figure("fig8_torques", "Fig. 8: joint torques", {{"Torques", "tau [N m]", {{"tau1", "joint 1"}, {"tau2", "joint 2"}}}}, m);
+    // V(t) with every switch's Delta V (impact and reference shares) from the verifier.
+    csv("V_paper", {"t", "V"});
+    std::vector<Label> labels;
+    if (sw)
+      for (std::size_t i = 0; i < sw->rows.size(); ++i)
+        if (sw->text(i, "trajectory") == "0")
+          labels.push_back({sw->num(i, "t") + 0.06, 0.05,
+                            "dV " + fmt(sw->num(i, "dV"), 2) + " (imp " + fmt(sw->num(i, "dV_impact"), 2) + ", ref " + fmt(sw->num(i, "dV_reference"), 2) + ")"});
+    figure("V_paper", "Lyapunov function V(t), paper reference; red lines: switches with their Delta V (impact and reference shares)",
+           {{"V(t), paper reference", "V [J]", {{"V", "V"}}}}, m, labels);
+    if (trace_s && events_s) {
+      write_files_atomically(figs, {{"V_smoothed.csv", extract(*trace_s, {"t", "V"})}});
+      Panel a{"V(t), paper reference (velocity jumps at the vertices)", "V [J]", {{"V", "paper", false, "V_paper.csv"}}, m};
+      Panel b{"V(t), smoothed reference (paper-smoothed.yaml)", "V [J]", {{"V", "smoothed", false, "V_smoothed.csv"}}, markers_of(*events_s)};
+      figure("V_smoothed_vs_paper", "V(t) with the smoothed reference beside the paper reference", {a, b}, m);
+    }
+  }
+
+  // ----- the report: every number read from the files -----
+  Report R;
+  const json tsum = load_json(out + "/tuning/summary.json");
+  R.h(1, "switchtune: reproduction of Jasim & Plapper, robust adaptive control with switched constraints");
+  R.p("Generated by `reproduce" + std::string(quick ? " --quick" : "") + "` (switchtune " + SWITCHTUNE_VERSION +
+      "). Seed 1 throughout (verifier draws, tuner). Every number below is read from the result files in this folder.");
+  R.h(2, "What was run");
+  {
+    std::string cmds;
+    for (const SubRun& r : runs) cmds += r.command + "\n";
+    R.code(cmds);
+    std::vector<std::vector<std::string>> rows;
+    for (const SubRun& r : runs) rows.push_back({r.what, r.ok ? "ok" : "**FAILED**", std::to_string(r.rc), fmt(r.wall_s, 3) + " s", r.error});
+    R.table({"run", "result", "exit code", "wall time", "error"}, rows);
+  }
+  R.h(2, "The paper's simulation (T3: gamma = 10, eps = 0.01, kd = 30, eta = 1, MB = 0.2)");
+  {
+    std::vector<std::vector<std::string>> rows;
+    for (const std::string& n : names) {
+      const json s = load_json(out + "/" + n + "/simulation/summary.json");
+      if (s.is_null()) {
+        rows.push_back({n, "n/a", "n/a", "n/a", "n/a", "n/a", "n/a"});
+        continue;
+      }
+      const json& m = s["metrics"];
+      rows.push_back({n, pair(m["e_rms_settled"]), pair(m["e_max"]), pair(m["tv_tau"]), pair(m["switch_rate"]), pair(m["tau_max"]), pair(m["f_max"])});
+    }
+    R.table({"scenario", "settled e_rms [rad]", "e_max [rad]", "tv_tau [N m/s]", "sgn(s_eps) switch rate [1/s]", "max \\|tau\\| [N m]", "B = max \\|f\\| [N m]"}, rows);
+  }
+  R.h(2, "The verifier (SPEC section 6)");
+  for (const std::string& n : names) {
+    const json v = load_json(out + "/" + n + "/verification/report.json");
+    if (v.is_null()) {
+      R.p("**" + n + "**: no verifier report (see the run table).");
+      continue;
+    }
+    std::string checks;
+    for (const auto& c : v["violated_checks"]) checks += (checks.empty() ? "" : ", ") + c.get<std::string>();
+    R.p("**" + n + "**: " + v["verdict"].get<std::string>() + (checks.empty() ? "" : " (failed: " + checks + ")") + ". MB = " +
+        pair(v["assumptions"]["mb_ge_bound"]["mb"]) + " N m against the largest bound B = " + pair(v["assumptions"]["mb_ge_bound"]["bound_max"]) +
+        " N m.");
+  }
+  if (sw) {
+    std::vector<std::vector<std::string>> rows;
+    for (std::size_t i = 0; i < sw->rows.size(); ++i)
+      if (sw->text(i, "trajectory") == "0")
+        rows.push_back({fmt(sw->num(i, "t"), 6), sw->text(i, "sigma_from") + " -> " + sw->text(i, "sigma_to"), fmt(sw->num(i, "V_minus"), 7),
+                        fmt(sw->num(i, "V_plus"), 7), fmt(sw->num(i, "dV"), 3), fmt(sw->num(i, "dV_impact"), 3), fmt(sw->num(i, "dV_reference"), 3),
+                        sw->text(i, "violated") == "1" ? "**rises**" : "ok"});
+    R.p("Switches of the paper scenario's nominal trajectory (from `paper/verification/switches.csv`):");
+    R.table({"t [s]", "sigma", "V- [J]", "V+ [J]", "dV [J]", "dV impact", "dV reference", "check"}, rows);
+  }
+  R.h(2, "The paper's tuning: where (gamma, eps) = (10, 0.01) lies");
+  if (tsum.is_null()) {
+    R.p("No tuner summary (see the run table).");
+  } else {
+    for (const json& st : tsum["settings"]) {
+      const json &pp = st["paper_point"], &rec = st["recommendation"];
+      const std::string label = st["sensors"].get<std::string>() == "ideal" ? "ideal sensors" : "20-bit encoders, differenced velocity";
+      R.h(3, label + " (" + st["scenario"]["name"].get<std::string>() + ")");
+      R.table({"gains", "gamma", "eps", "settled e_rms [rad]", "tv_tau [N m/s]", "track", "chatter", "verifier"},
+              {{"paper", fmt_json(pp["gains"]["gamma"]), fmt_json(pp["gains"]["epsilon"]), pair(pp["e_rms_settled"]), pair(pp["tv_tau"]),
+                fmt_json(pp["track"]), fmt_json(pp["chatter"]), pp["verifier"]["verdict"].get<std::string>()},
+               {"recommended (" + rec["rule"].get<std::string>() + ")", fmt_json(rec["gains"]["gamma"]), fmt_json(rec["gains"]["epsilon"]),
+                pair(rec["e_rms_settled"]), pair(rec["tv_tau"]), fmt_json(rec["track"]), fmt_json(rec["chatter"]),
+                rec["verifier"]["verdict"].get<std::string>()}});
+      std::string where = std::string("The paper's point is ") + (pp["on_pareto_front"].get<bool>() ? "on" : "not on") +
+                          " the Pareto front; its scaled distance to the knee is " + fmt_json(pp["scaled_distance_to_knee"], 3) + ".";
+      if (!pp["best_at_its_tracking"].is_null())
+        where += " At no worse tracking the front reaches chatter " + fmt_json(pp["best_at_its_tracking"]["chatter"]) + " (gamma " +
+                 fmt_json(pp["best_at_its_tracking"]["gains"]["gamma"]) + ", eps " + fmt_json(pp["best_at_its_tracking"]["gains"]["epsilon"]) + ");";
+      if (!pp["best_at_its_chatter"].is_null())
+        where += " at no more chatter it reaches track " + fmt_json(pp["best_at_its_chatter"]["track"]) + " (gamma " +
+                 fmt_json(pp["best_at_its_chatter"]["gains"]["gamma"]) + ", eps " + fmt_json(pp["best_at_its_chatter"]["gains"]["epsilon"]) + ").";
+      R.p(where);
+      std::vector<std::vector<std::string>> rows;
+      for (const json& mv : pp["moves"])
+        rows.push_back({mv["parameter"].get<std::string>() + " x" + fmt_json(mv["factor"]), fmt_json(mv["value"]),
+                        fmt(100.0 * mv["d_track"].get<double>(), 3) + " %", fmt(100.0 * mv["d_chatter"].get<double>(), 3) + " %"});
+      R.table({"move", "value", "track change", "chatter change"}, rows);
+    }
+  }
+  R.h(2, "Figures");
+  for (const Fig& f : drawn) R.figure("figures/" + f.name + ".png", figs + "/" + f.name + ".png", f.caption);
+  for (const auto& [f, cap] : std::vector<std::pair<std::string, std::string>>{
+           {"pareto", "Tracking vs chattering: every evaluation, the Pareto front, the knee (= the recommendation) and the paper's gains; left ideal sensors, right 20-bit encoders"},
+           {"tradeoff_gamma", "Tracking (solid) and chattering (dashed) against gamma at several eps"},
+           {"tradeoff_epsilon", "Tracking (solid) and chattering (dashed) against eps at several gamma"},
+           {"grid_track", "The gamma-eps grid: tracking term"},
+           {"grid_chatter", "The gamma-eps grid: chattering term"}})
+    if (fs::exists(out + "/tuning/" + f + ".png")) R.figure("tuning/" + f + ".png", out + "/tuning/" + f + ".png", cap);
+  R.h(2, "Where this differs from the paper's text");
+  {
+    const json v = load_json(out + "/paper/verification/report.json");
+    std::string rises;
+    if (sw)
+      for (std::size_t i = 0; i < sw->rows.size(); ++i)
+        if (sw->text(i, "trajectory") == "0" && sw->num(i, "dV") > 0 && sw->text(i, "sigma_from") == "2")
+          rises += (rises.empty() ? "" : ", ") + fmt(sw->num(i, "dV"), 3) + " J at t = " + fmt(sw->num(i, "t"), 5) + " s";
+    R.p("The common Lyapunov function **rises at the 2 -> 1 switches** (" + (rises.empty() ? std::string("none found") : rises) +
+        "): the plastic impact removes the velocity the reference still asks for.");
+    if (!v.is_null())
+      R.p(std::string(v["assumptions"]["mb_ge_bound"]["holds"].get<bool>() ? "MB >= B holds" : "**MB >= B does not hold**") + ": MB = " +
+          pair(v["assumptions"]["mb_ge_bound"]["mb"]) + " N m, while the run's constraint-torque bound is B = " +
+          pair(v["assumptions"]["mb_ge_bound"]["bound_max"]) + " N m (just after the impacts). The verdict is " + v["verdict"].get<std::string>() + ".");
+    const json vs = load_json(out + "/paper-smoothed/verification/report.json");
+    if (!vs.is_null()) {
+      std::string checks;
+      for (const auto& c : vs["violated_checks"]) checks += (checks.empty() ? "" : ", ") + c.get<std::string>();
+      R.p("With the smoothed reference (no velocity jumps) the verdict is " + vs["verdict"].get<std::string>() +
+          (checks.empty() ? "" : " (failed: " + checks + ")") + "; see README for the gains with which it verifies.");
+    }
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  R.p("Total wall time " + fmt(wall, 3) + " s.");
+  if (!figure_errors.empty()) {
+    std::string e;
+    for (const auto& x : figure_errors) e += x + "\n";
+    R.h(2, "Figure problems");
+    R.code(e);
+  }
+  if (!have_gnuplot) R.p("**gnuplot was not found** (install the Debian package gnuplot-nox): no figures; the data files are written.");
+  write_files_atomically(out, {{"report.md", R.markdown()}, {"report.html", R.html("switchtune reproduction")}});
+  std::printf("wrote %s/report.md and %s/report.html (%.1f s)\n", out.c_str(), out.c_str(), wall);
+  bool failed = false;
+  for (const SubRun& r : runs) failed |= !r.ok;
+  if (!have_gnuplot) {
+    std::cerr << "error: gnuplot not found: install the Debian package gnuplot-nox (data files and the report are written, no figures)\n";
+    return 6;
+  }
+  if (failed || !figure_errors.empty()) return 5;
+  return 0;
+}
