@@ -427,10 +427,14 @@ int main(int argc, char** argv) {
     std::string rises;
     if (sw)
       for (std::size_t i = 0; i < sw->rows.size(); ++i)
-        if (sw->text(i, "trajectory") == "0" && sw->num(i, "dV") > 0 && sw->text(i, "sigma_from") == "2")
-          rises += (rises.empty() ? "" : ", ") + fmt(sw->num(i, "dV"), 3) + " J at t = " + fmt(sw->num(i, "t"), 5) + " s";
-    R.p("The common Lyapunov function **rises at the 2 -> 1 switches** (" + (rises.empty() ? std::string("none found") : rises) +
-        "): the plastic impact removes the velocity the reference still asks for.");
+        if (sw->text(i, "trajectory") == "0" && sw->text(i, "violated") == "1")
+          rises += std::string(rises.empty() ? "" : "; ") + sw->text(i, "sigma_from") + " -> " + sw->text(i, "sigma_to") + " at t = " +
+                   fmt(sw->num(i, "t"), 5) + " s: dV = " + fmt(sw->num(i, "dV"), 3) + " J (impact " + fmt(sw->num(i, "dV_impact"), 3) +
+                   ", reference jump " + fmt(sw->num(i, "dV_reference"), 3) + ")";
+    R.p("The paper claims the common Lyapunov function does not increase across switches. On the nominal trajectory it **rises** at " +
+        (rises.empty() ? std::string("no switch") : rises) +
+        ". At the 2 -> 1 switches the plastic impact itself raises V (it removes the velocity the reference still asks for); at the "
+        "1 -> 2 switches the impact lowers V and the reference's velocity jump at the corner raises it more.");
     if (!v.is_null())
       R.p(std::string(v["assumptions"]["mb_ge_bound"]["holds"].get<bool>() ? "MB >= B holds" : "**MB >= B does not hold**") + ": MB = " +
           pair(v["assumptions"]["mb_ge_bound"]["mb"]) + " N m, while the run's constraint-torque bound is B = " +

@@ -36,6 +36,7 @@ std::string figure(const std::string& name, const PlotSpec& p) {
         << "with points pt 7 ps 0.3 lc rgb '#b0b0b0' title 'evaluations', "
         << "'pareto.csv' using (" << sel << " ? column('track') : NaN):'chatter' with linespoints pt 7 ps 0.6 lc rgb '#1f77b4' title 'Pareto front', "
         << "'pareto.csv' using (" << sel << " && column('knee')==1 ? column('track') : NaN):'chatter' with points pt 9 ps 2 lc rgb '#d62728' title 'knee', "
+        << "'pareto.csv' using (" << sel << " && column('recommended')==1 ? column('track') : NaN):'chatter' with points pt 6 ps 3 lw 2 lc rgb '#ff7f0e' title 'recommended', "
         << "'evaluations.csv' using (" << sel << " && strcol('stage') eq 'reference' ? column('track') : NaN):'chatter' "
         << "with points pt 5 ps 1.5 lc rgb '#2ca02c' title 'paper gains (10, 0.01)'\n";
     } else if (name == "tradeoff_gamma" || name == "tradeoff_epsilon") {
