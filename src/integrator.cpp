@@ -1,5 +1,6 @@
 #include "switchtune/integrator.hpp"
 
+#include <cstdlib>
 #include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -9,6 +10,16 @@
 #include <cmath>
 
 namespace switchtune {
+
+namespace {
+/// SUNDIALS' *GetReturnFlagName returns a malloc'd string the caller must free.
+std::string take_flag_name(char* name) {
+  std::string s = name ? name : "unknown flag";
+  std::free(name);
+  return s;
+}
+}  // namespace
+
 namespace {
 
 int rhs(sunrealtype /*t*/, N_Vector y, N_Vector ydot, void* user) {
@@ -184,7 +195,7 @@ class CvodeIntegrator final : public SundialsBase {
     return CVode(mem_, t_stop, y_, t, CV_NORMAL);
   }
   void root_info(int* roots) override { CVodeGetRootInfo(mem_, roots); }
-  std::string flag_name(int flag) override { return CVodeGetReturnFlagName(flag); }
+  std::string flag_name(int flag) override { return take_flag_name(CVodeGetReturnFlagName(flag)); }
   int root_return() const override { return CV_ROOT_RETURN; }
   void* mem_ = nullptr;
   SUNNonlinearSolver nls_ = nullptr;
@@ -226,7 +237,7 @@ class ErkIntegrator final : public SundialsBase {
     return ERKStepEvolve(mem_, t_stop, y_, t, ARK_NORMAL);
   }
   void root_info(int* roots) override { ERKStepGetRootInfo(mem_, roots); }
-  std::string flag_name(int flag) override { return ERKStepGetReturnFlagName(flag); }
+  std::string flag_name(int flag) override { return take_flag_name(ERKStepGetReturnFlagName(flag)); }
   int root_return() const override { return ARK_ROOT_RETURN; }
   void* mem_ = nullptr;
 };

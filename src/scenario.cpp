@@ -1,8 +1,10 @@
 #include "switchtune/scenario.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <limits>
 #include <type_traits>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
@@ -224,8 +226,17 @@ struct Field {
 
 const std::vector<Field>& fields() {
   static const std::vector<Field> t{
-      Field{{"name", "", "string", "–", "", "any scalar", "Run name. The default output folder is `results/<name>/`."},
-            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { sc.name = rd.text(n, f); },
+      Field{{"name", "", "string", "–", "", "1–64 of `A-Za-z0-9-_.`, not starting with `.`", "Run name. The default output folder is `results/<name>/`."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              sc.name = rd.text(n, f);
+              // The default output folder is results/<name>/: the name must stay inside it.
+              const bool bad_char = std::any_of(sc.name.begin(), sc.name.end(), [](unsigned char c) {
+                return !(std::isalnum(c) || c == '-' || c == '_' || c == '.');
+              });
+              if (sc.name.empty() || sc.name.size() > 64 || bad_char || sc.name.front() == '.')
+                rd.fail(f, n, "must be 1-64 characters of letters, digits, '-', '_' and '.', not starting with '.' "
+                              "(it names the folder results/<name>/)");
+            },
             nullptr, [](const Scenario& sc) { return emit(sc.name); }},
       // robot
       Field{{"robot", "link_lengths_m", "list", "m", "",
@@ -325,7 +336,7 @@ const std::vector<Field>& fields() {
                 "step `fast_step_s`. Both find switches by root finding."),
       ST_FIELD("simulation", "control_rate_hz", simulation.control_rate_hz, "number", "Hz", "> 0",
                "Controller sample rate (zero-order hold). T_s = 1/rate."),
-      ST_FIELD("simulation", "duration_s", simulation.duration_s, "number", "s", "> 0, and duration × rate ≤ 1e8",
+      ST_FIELD("simulation", "duration_s", simulation.duration_s, "number", "s", "> 0, and duration × rate in [1, 4e6] (a trace costs about 2.2 kB per sample)",
                "Simulated time: K = round(duration × rate) samples, trace rows 0..K. The default is two cycles of the "
                "`paper` reference."),
       ST_FIELD("simulation", "rtol", simulation.integrator.rtol, "number", "–", "[1e-14, 1)",
@@ -435,6 +446,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
       overridden.emplace_back(ov.substr(0, ov.find('=')), g.label);
     }
   const Reader rd(source, overridden);
+  check_yaml_keys(root, source);
   check_unknown(root, rd);
 
   Scenario sc;
@@ -487,21 +499,32 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   return sc;
 }
 
+std::string read_input_file(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st)) throw InputError(path + ": cannot open the " + what);
+  if (!std::filesystem::is_regular_file(st))
+    throw InputError(path + ": not a regular file (a " + what + " must be a file, not a directory or a device)");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) throw InputError(path + ": cannot open the " + what + ": " + ec.message());
+  if (size > kMaxInputFileBytes)
+    throw InputError(path + ": " + std::to_string(size) + " bytes: larger than the limit of " + std::to_string(kMaxInputFileBytes) +
+                     " bytes for a " + what);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the " + what);
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  return text;
+}
+
 Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open the scenario file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_scenario(ss.str(), path, overrides);
+  return parse_scenario(read_input_file(path, "scenario file"), path, overrides);
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<OverrideGroup>& groups) {
   if (path.empty()) return parse_scenario(embedded_paper_scenario_yaml(), "<embedded paper.yaml>", groups);
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open the scenario file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_scenario(ss.str(), path, groups);
+  return parse_scenario(read_input_file(path, "scenario file"), path, groups);
 }
 
 Scenario load_default_scenario(const std::vector<std::string>& overrides) {
@@ -603,6 +626,23 @@ std::string splice_scenario_field_tables(const std::string& doc) {
       throw InputError("docs: marker names an unknown section: " + name);
   }
   return out;
+}
+
+void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path) {
+  if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) check_yaml_keys(node[i], where, path + "[" + std::to_string(i) + "]");
+    return;
+  }
+  if (!node.IsMap()) return;
+  std::set<std::string> seen;
+  for (const auto& kv : node) {
+    if (!kv.first.IsScalar())
+      throw InputError(where + ": " + (path.empty() ? std::string("") : path + ": ") + "a key must be a plain string, not " + scalar_text(kv.first));
+    const std::string key = kv.first.Scalar();
+    const std::string full = path.empty() ? key : path + "." + key;
+    if (!seen.insert(key).second) throw InputError(where + ": " + full + ": duplicate key (each key may appear once)");
+    check_yaml_keys(kv.second, where, full);
+  }
 }
 
 nlohmann::json yaml_to_json(const YAML::Node& n) {

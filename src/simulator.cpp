@@ -32,10 +32,21 @@ bool SimulationOptions::IsValid(std::string* why) const {
   };
   if (!(control_rate_hz > 0.0) || !std::isfinite(control_rate_hz)) return bad("control_rate_hz", control_rate_hz, "must be > 0");
   if (!(duration_s > 0.0) || !std::isfinite(duration_s)) return bad("duration_s", duration_s, "must be > 0");
-  if (duration_s * control_rate_hz > 1e8) return bad("duration_s", duration_s, "too many control samples (> 1e8)");
+  if (std::lround(duration_s * control_rate_hz) < 1)
+    return bad("duration_s", duration_s, "gives no control sample (duration_s x control_rate_hz must round to >= 1)");
+  if (duration_s * control_rate_hz > static_cast<double>(kMaxControlSamples)) {
+    // The recorded trace costs about kTraceBytesPerSample per sample (simulate keeps it in memory).
+    std::ostringstream r;
+    r << "too many control samples: " << duration_s * control_rate_hz << " would need about "
+      << duration_s * control_rate_hz * kTraceBytesPerSample / 1e9 << " GB for the trace; the limit is " << kMaxControlSamples
+      << " samples (duration_s x control_rate_hz)";
+    if (why) *why = "simulation.duration_s: " + std::to_string(duration_s) + ": " + r.str();
+    return false;
+  }
   if (!(integrator.rtol >= 1e-14 && integrator.rtol < 1.0)) return bad("rtol", integrator.rtol, "must be in [1e-14, 1)");
-  if (!(integrator.atol > 0.0)) return bad("atol", integrator.atol, "must be > 0");
-  if (!(integrator.fast_step_s > 0.0)) return bad("fast_step_s", integrator.fast_step_s, "must be > 0");
+  if (!(integrator.atol > 0.0) || !std::isfinite(integrator.atol)) return bad("atol", integrator.atol, "must be > 0 and finite");
+  if (!(integrator.fast_step_s > 0.0) || !std::isfinite(integrator.fast_step_s))
+    return bad("fast_step_s", integrator.fast_step_s, "must be > 0 and finite");
   if (integrator.fast_order < 2 || integrator.fast_order > 8) return bad("fast_order", integrator.fast_order, "must be in [2, 8]");
   if (max_events_per_instant < 2) return bad("max_events_per_instant", max_events_per_instant, "must be >= 2");
   return true;

@@ -131,6 +131,17 @@ const BadCase kBadCases[] = {
     // Issue 6, defect 6: e > 0 on the bilateral guide is not physical.
     {"restitution_half_on_bilateral_guide", "  restitution: 0.0\n", "  restitution: 0.5\n",
      "bad\\.yaml: environment\\.restitution: 0\\.5: must be 0 on the bilateral guide \\(e > 0 needs a unilateral contact model", false},
+    // Issue 10 (first part): duplicate keys, names that leave results/, no control sample, memory limit, non-finite tolerances.
+    {"duplicate_key", "  gamma: 10\n", "  gamma: 10\n  gamma: 20\n", "bad\\.yaml: controller\\.gamma: duplicate key", false},
+    {"duplicate_section", "controller:\n", "controller:\n  kd: 30\ncontroller:\n", "bad\\.yaml: controller: duplicate key", false},
+    {"name_leaves_results", "name: paper\n", "name: ../../x\n", "bad\\.yaml: name: \\.\\./\\.\\./x: must be 1-64 characters", false},
+    {"name_with_slash", "name: paper\n", "name: a/b\n", "bad\\.yaml: name: a/b: must be 1-64 characters", false},
+    {"no_control_sample", "  duration_s: 8.3333\n", "  duration_s: 0.0001\n",
+     "bad\\.yaml: simulation\\.duration_s: 0\\.0001: gives no control sample", false},
+    {"too_many_samples", "  duration_s: 8.3333\n", "  duration_s: 1e6\n",
+     "bad\\.yaml: simulation\\.duration_s: .*too many control samples: 1e\\+09 would need about 2200 GB", false},
+    {"encoder_bits_wraps", "  encoder_bits: 0\n", "  encoder_bits: 4294967300\n",
+     "bad\\.yaml: sensors\\.encoder_bits: 4294967300: out of the range of the integer type", false},
     {"unknown_controller_type", "  type: robust_adaptive\n", "  type: pid\n",
      "bad\\.yaml: controller\\.type: pid: unknown value.*robust_adaptive", false},
     {"waypoint_out_of_reach", "  waypoints_m: [[0.3, 1.2], [0.5, 1.2], [0.5, 1.5], [0.5, 1.2], [0.3, 1.2]]\n",

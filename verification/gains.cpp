@@ -5,23 +5,22 @@
 #include <fstream>
 #include <sstream>
 
+#include "switchtune/scenario.hpp"
 #include "switchtune/types.hpp"
 
 namespace switchtune {
 
 GainsFile load_gains_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open the gains file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = read_input_file(path, "gains file");
   YAML::Node root;
   try {
-    root = YAML::Load(ss.str());
+    root = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
     throw InputError(path + ": line " + std::to_string(e.mark.line + 1) + ", column " + std::to_string(e.mark.column + 1) +
                      ": malformed YAML: " + e.msg);
   }
   if (!root.IsMap()) throw InputError(path + ": a gains file is a YAML map with a 'controller' section");
+  check_yaml_keys(root, path);
   GainsFile g;
   g.path = path;
   for (const auto& kv : root) {

@@ -14,12 +14,11 @@ namespace switchtune::tuning {
 RobustSet load_robust_set(const std::string& path, const Scenario& base) {
   RobustSet rs;
   rs.path = path;
-  std::ifstream in(path, std::ios::binary);
-  if (!in || std::filesystem::is_directory(path)) throw InputError("--robust: " + path + ": cannot open the scenario-set file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  rs.text = ss.str();
-  if (rs.text.size() > (1u << 20)) throw InputError("--robust: " + path + ": larger than 1 MiB");
+  try {
+    rs.text = read_input_file(path, "scenario-set file");
+  } catch (const InputError& e) {
+    throw InputError(std::string("--robust: ") + e.what());
+  }
   YAML::Node root;
   try {
     root = YAML::Load(rs.text);
@@ -28,6 +27,7 @@ RobustSet load_robust_set(const std::string& path, const Scenario& base) {
   }
   const std::string where = "--robust: " + path + ": ";
   if (!root.IsMap()) throw InputError(where + "expected a map with 'aggregate' and 'members'");
+  check_yaml_keys(root, "--robust: " + path);
   for (const auto& kv : root) {
     const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : "?";
     if (k != "aggregate" && k != "members") throw InputError(where + k + ": unknown field (a set has 'aggregate' and 'members')");

@@ -94,6 +94,17 @@ std::string scenario_fields_markdown(const std::string& section);
 /// section has no marker pair or a marker names an unknown section.
 std::string splice_scenario_field_tables(const std::string& doc);
 
+/// Largest input file (scenario, gains, scenario set) read [bytes].
+inline constexpr std::size_t kMaxInputFileBytes = 4u << 20;
+/// The text of an input file: it must be a readable regular file of at most
+/// kMaxInputFileBytes (so not a directory, a device or a FIFO). `what` names
+/// it in messages ("scenario file"). @throws InputError.
+std::string read_input_file(const std::string& path, const std::string& what);
+
+/// Reject any map (at any depth) that holds a key twice, or a key that is not a
+/// plain scalar. `where` prefixes the message ("file.yaml"). @throws InputError.
+void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path = "");
+
 /// Generic YAML -> JSON conversion (numbers, booleans, strings, lists, maps).
 nlohmann::json yaml_to_json(const YAML::Node& node);
 

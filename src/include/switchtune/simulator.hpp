@@ -20,6 +20,12 @@
 
 namespace switchtune {
 
+/// Most control samples of one run, and the approximate memory a recorded
+/// trace needs per sample (what the limit is derived from: 4e6 samples, about
+/// 9 GB of trace, on a 24 GB machine).
+inline constexpr long kMaxControlSamples = 4'000'000;
+inline constexpr double kTraceBytesPerSample = 2200.0;
+
 struct SimulationOptions {
   double control_rate_hz = 1000.0;  ///< controller sample rate [Hz], > 0
   double duration_s = 8.3333;       ///< simulated time [s], > 0
