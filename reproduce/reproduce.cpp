@@ -201,6 +201,7 @@ json load_json(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
   CLI::App app{"Reproduce the paper's simulation, figures, verification and gamma-epsilon tuning, with a report"};
   std::string out = "results/reproduce";
   bool quick = false;

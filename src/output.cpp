@@ -6,6 +6,13 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstring>
 
 namespace switchtune {
 namespace {
@@ -137,34 +144,84 @@ nlohmann::json summary_json(const Scenario& sc, const SimulationResult& res, con
   return j;
 }
 
+namespace {
+// Temporary files being written, so that a SIGINT/SIGTERM handler can remove them.
+constexpr int kMaxTemps = 256;
+char g_temps[kMaxTemps][4096];
+std::atomic<int> g_temp_count{0};
+
+void register_temp(const std::string& path) {
+  const int k = g_temp_count.load();
+  if (k >= kMaxTemps || path.size() >= sizeof g_temps[0]) return;
+  std::memcpy(g_temps[k], path.c_str(), path.size() + 1);
+  g_temp_count.store(k + 1);
+}
+void clear_temps() { g_temp_count.store(0); }
+
+extern "C" void remove_temps_and_exit(int sig) {
+  const int n = g_temp_count.load();
+  for (int k = 0; k < n; ++k) ::unlink(g_temps[k]);  // async-signal-safe
+  _exit(128 + sig);
+}
+}  // namespace
+
+void install_termination_cleanup() {
+  struct sigaction sa {};
+  sa.sa_handler = remove_temps_and_exit;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
 void write_files_atomically(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files) {
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(dir + ": cannot create the output folder: " + ec.message());
-  std::vector<std::pair<fs::path, fs::path>> staged;
+  std::vector<std::pair<std::string, fs::path>> staged;
   auto cleanup = [&] {
-    for (auto& [tmp, fin] : staged) fs::remove(tmp, ec);
+    std::error_code ignored;  // never overwrite the reason of the failure
+    for (auto& [tmp, fin] : staged) fs::remove(tmp, ignored);
+    clear_temps();
   };
   for (const auto& [name, content] : files) {
     const fs::path fin = fs::path(dir) / name;
-    const fs::path tmp = fs::path(dir) / ("." + name + ".tmp");
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << content;
-    out.close();
-    staged.emplace_back(tmp, fin);
-    if (!out) {
+    // A fresh, unique temporary (mkstemp opens it O_CREAT|O_EXCL: a planted file or link is never followed).
+    std::string tmpl = (fs::path(dir) / ("." + name + ".XXXXXX")).string();
+    const int fd = ::mkstemp(tmpl.data());
+    if (fd < 0) {
+      const std::string why = std::strerror(errno);
       cleanup();
-      throw std::runtime_error(fin.string() + ": write failed");
+      throw std::runtime_error(fin.string() + ": cannot create a temporary file: " + why);
+    }
+    register_temp(tmpl);
+    staged.emplace_back(tmpl, fin);
+    std::size_t done = 0;
+    while (done < content.size()) {
+      const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) {
+        const std::string why = std::strerror(w < 0 ? errno : EIO);
+        ::close(fd);
+        cleanup();
+        throw std::runtime_error(fin.string() + ": write failed: " + why);
+      }
+      done += static_cast<std::size_t>(w);
+    }
+    if (::fchmod(fd, 0644) != 0 || ::fsync(fd) != 0 || ::close(fd) != 0) {
+      const std::string why = std::strerror(errno);
+      cleanup();
+      throw std::runtime_error(fin.string() + ": write failed: " + why);
     }
   }
   for (auto& [tmp, fin] : staged) {
-    fs::rename(tmp, fin, ec);
-    if (ec) {
+    if (::rename(tmp.c_str(), fin.c_str()) != 0) {
+      const std::string why = std::strerror(errno);
       cleanup();
-      throw std::runtime_error(fin.string() + ": rename failed: " + ec.message());
+      throw std::runtime_error(fin.string() + ": rename failed: " + why);
     }
   }
+  clear_temps();
 }
 
 }  // namespace switchtune

@@ -7,6 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <thread>
+#include <chrono>
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
@@ -19,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 #include "cli_support.hpp"
@@ -568,5 +573,79 @@ const FailCase kFailCases[] = {
 
 INSTANTIATE_TEST_SUITE_P(CliTest, CliSimulationFailureTest, testing::ValuesIn(kFailCases),
                          [](const testing::TestParamInfo<FailCase>& i) { return std::string(i.param.name); });
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Issue 10 (first part): write failures give the OS's reason; SIGTERM while
+// writing leaves no temporary file and exits 143.
+// ---------------------------------------------------------------------------
+namespace {
+
+TEST(AtomicWriteTest, RenameFailureNamesTheReasonAndLeavesNoTemporary) {
+  TempDir tmp;
+  fs::create_directories(tmp / "out/trace.csv/inside");  // a non-empty folder where the file should go
+  std::string msg;
+  try {
+    switchtune::write_files_atomically((tmp / "out").string(), {{"summary.json", "{}"}, {"trace.csv", "t\n0\n"}});
+  } catch (const std::runtime_error& e) {
+    msg = e.what();
+  }
+  EXPECT_TRUE(matches(msg, "trace\\.csv: rename failed: (Is a directory|Directory not empty)$")) << msg;
+  EXPECT_EQ(msg.find("Success"), std::string::npos);
+  for (const auto& e : fs::directory_iterator(tmp / "out"))
+    EXPECT_NE(e.path().filename().string().rfind(".", 0), 0u) << "temporary left: " << e.path();
+  std::string msg2;
+  try {
+    switchtune::write_files_atomically((tmp / "out/summary.json/x").string(), {{"a", "b"}});
+  } catch (const std::runtime_error& e) {
+    msg2 = e.what();
+  }
+  EXPECT_TRUE(matches(msg2, "cannot create the output folder: Not a directory")) << msg2;
+}
+
+TEST(SignalTest, SigtermWhileWritingLeavesNoTemporaryAndExits143) {
+  TempDir tmp;
+  bool caught = false;
+  for (int attempt = 0; attempt < 4 && !caught; ++attempt) {
+    const fs::path out = tmp / ("o" + std::to_string(attempt));
+    const std::string dur = std::to_string(150 * (attempt + 1));
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      const int devnull = ::open("/dev/null", O_WRONLY);
+      dup2(devnull, 1), dup2(devnull, 2);
+      execl(kSimulate.c_str(), kSimulate.c_str(), "--set", "simulation.integrator=fast", "--set", ("simulation.duration_s=" + dur).c_str(),
+            "--out", out.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    // Wait for the first temporary file of the write phase, then SIGTERM.
+    bool sent = false;
+    for (int k = 0; k < 60000 && !sent; ++k) {
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) == pid) break;  // finished before we saw it: try a longer run
+      std::error_code ec;
+      if (fs::exists(out, ec))
+        for (const auto& e : fs::directory_iterator(out, ec))
+          if (e.path().filename().string().rfind(".trace.csv.", 0) == 0) {
+            kill(pid, SIGTERM);
+            sent = true;
+            int st2 = 0;
+            waitpid(pid, &st2, 0);
+            ASSERT_TRUE(WIFEXITED(st2));
+            EXPECT_EQ(WEXITSTATUS(st2), 143);
+            for (const auto& f : fs::directory_iterator(out)) ADD_FAILURE() << "left behind: " << f.path();
+            caught = true;
+            break;
+          }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    if (!sent) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+  EXPECT_TRUE(caught) << "never caught the write phase";
+}
 
 }  // namespace

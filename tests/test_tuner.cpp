@@ -112,6 +112,8 @@ struct StageCase {
   double tol_log10;  // accepted distance from the optimum in log10 units
 };
 
+void PrintTo(const StageCase& c, std::ostream* os) { *os << c.algorithm; }
+
 class SyntheticStageTest : public testing::TestWithParam<StageCase> {};
 
 TEST_P(SyntheticStageTest, FindsTheKnownOptimum) {
@@ -551,6 +553,8 @@ const std::vector<TunerBadCase> kTunerBad{
     {"missing_scenario", {"/nonexistent/s.yaml"}, "^error: /nonexistent/s\\.yaml: cannot open the scenario file"},
     {"resume_missing", {"--resume", "/nonexistent/dir"}, "^error: --resume: /nonexistent/dir: no summary.json"},
 };
+
+void PrintTo(const TunerBadCase& c, std::ostream* os) { *os << c.name; }
 
 class TunerBadInputTest : public testing::TestWithParam<TunerBadCase> {};
 

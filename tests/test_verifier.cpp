@@ -365,6 +365,8 @@ struct VerifierBadCase {
   const char* error_regex;
 };
 
+void PrintTo(const VerifierBadCase& c, std::ostream* os) { *os << c.name; }
+
 class VerifierBadInputTest : public testing::TestWithParam<VerifierBadCase> {};
 
 TEST_P(VerifierBadInputTest, ExitCode2ClearMessageNoOutput) {

@@ -15,6 +15,7 @@
 using namespace switchtune;
 
 int main(int argc, char** argv) {
+  install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
   CLI::App app{"Simulate the switched-constraint manipulator of a scenario file"};
   std::string scenario_path, out_dir;
   std::vector<std::string> sets;

@@ -30,7 +30,11 @@ namespace fs = std::filesystem;
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_sigint(int) { g_stop.store(true); }
+std::atomic<int> g_signal{0};
+extern "C" void on_sigint(int sig) {
+  g_signal.store(sig);
+  g_stop.store(true);
+}
 
 std::uint64_t fnv1a(const std::string& s) {
   std::uint64_t h = 1469598103934665603ULL;
@@ -403,6 +407,7 @@ int main(int argc, char** argv) {
   }
 
   std::signal(SIGINT, on_sigint);
+  std::signal(SIGTERM, on_sigint);
   const bool tty = isatty(fileno(stderr));
   const auto wall0 = std::chrono::steady_clock::now();
   int rc = 0;
@@ -631,7 +636,7 @@ int main(int argc, char** argv) {
               out_dir.c_str(), no_plots ? "" : " and figures");
   if (g_stop.load()) {
     std::fprintf(stderr, "tuner: interrupted; everything found so far is written (summary.json: interrupted = true)\n");
-    return 130;
+    return 128 + (g_signal.load() ? g_signal.load() : SIGINT);  // 130 for SIGINT, 143 for SIGTERM
   }
   return rc;
 }

@@ -53,6 +53,7 @@ int worst_for(const VerificationReport& r, const std::string& check) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
   CLI::App app{"Verify the paper's common Lyapunov function across constraint switches for a gain set"};
   std::string scenario_path, gains_path, out_dir;
   std::vector<std::string> sets;

@@ -27,6 +27,11 @@ nlohmann::json summary_json(const Scenario& sc, const SimulationResult& res, con
 /// Write several files so that either all of them appear or none: each goes
 /// to a temporary name first; only when all are written are they renamed.
 /// Creates `dir` if needed. @throws std::runtime_error naming the path on I/O failure.
+/// Each file gets a fresh temporary name (mkstemp), is fsync'ed, then renamed;
+/// failures name the file and the operating system's reason.
 void write_files_atomically(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files);
+/// SIGINT/SIGTERM: remove the temporary files being written and exit 130/143
+/// (for programs with no search to save; the tuner stops its search instead).
+void install_termination_cleanup();
 
 }  // namespace switchtune
