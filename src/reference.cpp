@@ -223,8 +223,15 @@ std::vector<ReferenceEvent> Reference::events(double t_end) const {
   const int n = leg_count();
   const double T = cycle_duration_s();
   const double off = p_.time_offset_s;
-  for (int leg = 0;; ++leg) {
-    const int cycle = leg / n, k = leg % n;
+  // Start at the cycle the offset reaches (a large offset must not loop over skipped cycles),
+  // and bound the count: every event costs a restart of the integrator.
+  long first = 0;
+  if (closed_ && T > 0.0 && off > T) first = static_cast<long>(std::floor(off / T) - 1.0) * n;
+  for (long leg = std::max(0L, first);; ++leg) {
+    if (out.size() >= kMaxReferenceEvents)
+      throw InputError("reference.speed_m_per_s: " + (std::ostringstream() << p_.speed_m_per_s).str() + ": the run would hold more than " +
+                       std::to_string(kMaxReferenceEvents) + " reference vertex events (lower the speed or simulation.duration_s)");
+    const long cycle = leg / n, k = leg % n;
     const double t = cycle * T + leg_start_[k + 1];  // end of this leg, on the path's own clock
     if (t - off > t_end + 1e-9) break;
     if (t - off <= kSnap_s) {  // passed before the simulation clock starts

@@ -604,6 +604,16 @@ TEST(AtomicWriteTest, RenameFailureNamesTheReasonAndLeavesNoTemporary) {
   EXPECT_TRUE(matches(msg2, "cannot create the output folder: Not a directory")) << msg2;
 }
 
+TEST(ResourceLimitTest, AbsurdReferenceSpeedIsRefusedBeforeRunning) {
+  TempDir tmp;
+  const CliResult r = run_command(kSimulate, tmp, {"--set", "reference.speed_m_per_s=1e6", "--set", "simulation.integrator=fast", "--out",
+                                                   (tmp / "o").string()});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_TRUE(matches(r.err, "^error: --set: reference\\.speed_m_per_s: 1e\\+06: the run would hold more than 1000000 reference vertex events"))
+      << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "o"));
+}
+
 TEST(SignalTest, SigtermWhileWritingLeavesNoTemporaryAndExits143) {
   TempDir tmp;
   bool caught = false;

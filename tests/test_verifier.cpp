@@ -395,7 +395,8 @@ const VerifierBadCase kVerifierBad[] = {
     {"unknown_controller_type", {"--gains", "{tmp}/g.yaml"}, "controller:\n  type: pid\n",
      "^error: .*g\\.yaml: controller\\.type: pid: unknown value; choose one of"},
     {"negative_tolerance", {"--tol", "-1"}, nullptr, "^error: --tol: -1: must be >= 0"},
-    {"negative_trajectories", {"--trajectories", "-3"}, nullptr, "^error: --trajectories: -3: must be >= 0"},
+    {"negative_trajectories", {"--trajectories", "-3"}, nullptr, "^error: --trajectories: -3: must be in \\[0, 100000\\]"},
+    {"absurd_trajectories", {"--trajectories", "2000000000"}, nullptr, "^error: --trajectories: 2000000000: must be in \\[0, 100000\\]"},
     {"bound_wrong_size", {"--bound", "1,2,3"}, nullptr, "^error: --bound: needs 2 entries"},
 };
 

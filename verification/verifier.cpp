@@ -27,7 +27,7 @@ std::string_view to_string(Verdict v) {
 
 bool VerifierOptions::IsValid(std::string* why) const {
   std::ostringstream s;
-  if (trajectories < 0) s << "--trajectories: " << trajectories << ": must be >= 0";
+  if (trajectories < 0 || trajectories > 100000) s << "--trajectories: " << trajectories << ": must be in [0, 100000]";
   else if (!(tol_abs >= 0.0) || !std::isfinite(tol_abs)) s << "--tol: " << tol_abs << ": must be >= 0";
   else if (!(tol_rel >= 0.0) || !std::isfinite(tol_rel)) s << "--tol-rel: " << tol_rel << ": must be >= 0";
   else if (!(box_position_m >= 0.0)) s << "--box-position: " << box_position_m << ": must be >= 0";

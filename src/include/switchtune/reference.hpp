@@ -76,7 +76,9 @@ class Reference {
   JointReference joint(double t) const;
   JointReference joint_left(double t) const;
   /// Vertices reached in (0, t_end] with their joint velocity jumps.
+  /// @throws InputError if there would be more than kMaxReferenceEvents.
   std::vector<ReferenceEvent> events(double t_end) const;
+  static constexpr std::size_t kMaxReferenceEvents = 1'000'000;
   /// Joint-space image of a task reference.
   JointReference to_joint(const TaskReference& tr) const;
 
