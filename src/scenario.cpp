@@ -24,12 +24,20 @@ std::string did_you_mean(const std::string& key, const std::vector<std::string>&
   return "";
 }
 
+/// A value as it appears in a message: flow YAML, cut after 80 characters.
 std::string scalar_text(const YAML::Node& n) {
-  if (!n.IsDefined() || n.IsNull()) return "null";
-  if (n.IsScalar()) return n.Scalar();
-  YAML::Emitter e;
-  e << YAML::Flow << n;
-  return e.c_str();
+  std::string t;
+  if (!n.IsDefined() || n.IsNull()) {
+    t = "null";
+  } else if (n.IsScalar()) {
+    t = n.Scalar();
+  } else {
+    YAML::Emitter e;
+    e << YAML::Flow << n;
+    t = e.c_str();
+  }
+  if (t.size() > 80) t = t.substr(0, 77) + "... (" + std::to_string(t.size()) + " characters)";
+  return t;
 }
 
 class Reader {
@@ -44,9 +52,11 @@ class Reader {
   std::string label(const std::string& field) const { return label_of(field, overridden_, source_); }
   static std::string label_of(const std::string& field, const std::vector<std::pair<std::string, std::string>>& ov,
                               const std::string& source) {
+    // A list element ("controller.mb[1]") belongs to its field.
+    const std::string f = field.substr(0, field.find('['));
     for (auto it = ov.rbegin(); it != ov.rend(); ++it) {
       const std::string& k = it->first;
-      if (k == field || k.rfind(field + ".", 0) == 0 || field.rfind(k + ".", 0) == 0) return it->second;
+      if (k == f || k.rfind(f + ".", 0) == 0 || f.rfind(k + ".", 0) == 0) return it->second;
     }
     return source;
   }
@@ -142,7 +152,8 @@ void apply_override(YAML::Node& root, const std::string& ov) {
   } catch (const YAML::Exception& e) {
     throw InputError("--set: " + key + ": " + value + ": malformed value: " + e.msg);
   }
-  if (parts.empty() || parts.size() > 2) throw InputError("--set: " + key + ": expected section.field (or section=map, or name=...)");
+  if (parts.empty() || parts.size() > 2 || key.back() == '.' || std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); }))
+    throw InputError("--set: " + key + ": expected section.field (or section=map, or name=...)");
   if (parts.size() == 1) {
     root[parts[0]] = parsed;
     return;

@@ -604,6 +604,19 @@ TEST(AtomicWriteTest, RenameFailureNamesTheReasonAndLeavesNoTemporary) {
   EXPECT_TRUE(matches(msg2, "cannot create the output folder: Not a directory")) << msg2;
 }
 
+TEST(MessageTest, TrueSourceOfAListElementAnEmptyFieldAndALongValue) {
+  // An error in a --set list element is --set's, not the file's.
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"controller.mb=[0.2,abc]"}); }),
+                      "^--set: controller\\.mb\\[1\\]: abc: expected a number$"));
+  EXPECT_TRUE(matches(input_error_of([] { (void)load_default_scenario({"controller.=1"}); }),
+                      "^--set: controller\\.: expected section\\.field"));
+  // A huge bad value is cut in the message.
+  const std::string big(1 << 20, 'x');
+  const std::string msg = input_error_of([&] { (void)parse_scenario("controller:\n  gamma: " + big + "\n", "b.yaml"); });
+  EXPECT_LT(msg.size(), 300u) << msg.size();
+  EXPECT_TRUE(matches(msg, "^b\\.yaml: controller\\.gamma: x{77}\\.\\.\\. \\(1048576 characters\\): expected a number$")) << msg.substr(0, 200);
+}
+
 TEST(ResourceLimitTest, AbsurdReferenceSpeedIsRefusedBeforeRunning) {
   TempDir tmp;
   const CliResult r = run_command(kSimulate, tmp, {"--set", "reference.speed_m_per_s=1e6", "--set", "simulation.integrator=fast", "--out",
