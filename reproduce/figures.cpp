@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "switchtune/tuning/objective.hpp"
+
 namespace switchtune::reproduce {
 
 namespace fs = std::filesystem;
@@ -19,35 +21,16 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-namespace {
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> f;
-  std::string cur;
-  bool q = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (q) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') cur += '"', ++i;
-      else if (c == '"') q = false;
-      else cur += c;
-    } else if (c == '"') q = true;
-    else if (c == ',') f.push_back(cur), cur.clear();
-    else cur += c;
-  }
-  f.push_back(cur);
-  return f;
-}
-}  // namespace
 
 Csv read_csv(const std::string& path) {
   Csv c;
   std::stringstream ss(read_file(path));
   std::string line;
   if (!std::getline(ss, line)) throw std::runtime_error(path + ": empty CSV");
-  c.header = split(line);
+  c.header = tuning::split_csv_line(line);
   for (int ln = 2; std::getline(ss, line); ++ln) {
     if (line.empty()) continue;
-    c.rows.push_back(split(line));
+    c.rows.push_back(tuning::split_csv_line(line));
     if (c.rows.back().size() != c.header.size())
       throw std::runtime_error(path + ": line " + std::to_string(ln) + ": " + std::to_string(c.rows.back().size()) + " fields, header has " +
                                std::to_string(c.header.size()));

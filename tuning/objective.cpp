@@ -198,6 +198,8 @@ std::vector<Column> columns(int joints) {
   return c;
 }
 
+}  // namespace
+
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> f;
   std::string cur;
@@ -219,8 +221,6 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   f.push_back(cur);
   return f;
 }
-
-}  // namespace
 
 std::string records_csv(const std::vector<EvalRecord>& records, int joints, const std::vector<std::string>& extra_columns,
                         const std::vector<std::vector<std::string>>& extra_values) {

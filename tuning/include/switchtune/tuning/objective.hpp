@@ -79,6 +79,9 @@ std::string records_csv(const std::vector<EvalRecord>& records, int joints,
 /// line and column on a malformed file.
 std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);
 
+/// The fields of one CSV line (RFC 4180 quoting: "a,b" and "" inside quotes).
+std::vector<std::string> split_csv_line(const std::string& line);
+
 /// Shortest round-trip decimal text of a double ("nan", "inf", "-inf" for non-finite).
 std::string num(double v);
 
