@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "switchtune/tuning/objective.hpp"
+#include "switchtune/tuning/plots.hpp"
 
 namespace switchtune::reproduce {
 
@@ -120,40 +121,7 @@ std::string timeseries_script(const std::string& csv, const std::vector<Panel>& 
 }
 
 bool draw(const std::string& dir, const std::string& name, const std::string& script, int w, int h, std::string* message) {
-  auto q = [](const std::string& s) {
-    std::string o = "'";
-    for (char c : s) o += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return o + "'";
-  };
-  for (const std::string ext : {"png", "svg"}) {
-    const std::string tmp = ".tmp-" + name + "." + ext, gp = ".tmp-" + name + "-" + ext + ".gp", log = ".tmp-" + name + "-" + ext + ".log";
-    {
-      std::ofstream f(dir + "/" + gp);
-      f << "set terminal " << (ext == "png" ? "pngcairo" : "svg") << " size " << w << "," << h << " font '" << (ext == "png" ? "" : "sans")
-        << ",10'\nset output '" << tmp << "'\n" << script << "unset output\n";
-      if (!f) {
-        if (message) *message = dir + "/" + gp + ": cannot write";
-        return false;
-      }
-    }
-    const int rc = std::system(("cd " + q(dir) + " && gnuplot " + q(gp) + " 2>" + q(log)).c_str());
-    std::error_code ec;
-    if (rc != 0) {
-      std::ifstream lf(dir + "/" + log);
-      std::string first;
-      std::getline(lf, first);
-      if (message) *message = "gnuplot failed on " + name + "." + ext + ": " + first;
-      fs::remove(dir + "/" + tmp, ec), fs::remove(dir + "/" + gp, ec), fs::remove(dir + "/" + log, ec);
-      return false;
-    }
-    fs::rename(dir + "/" + tmp, dir + "/" + name + "." + ext, ec);
-    fs::remove(dir + "/" + gp, ec), fs::remove(dir + "/" + log, ec);
-    if (ec) {
-      if (message) *message = dir + "/" + name + "." + ext + ": " + ec.message();
-      return false;
-    }
-  }
-  return true;
+  return tuning::draw_gnuplot_figure(dir, name, script, w, h, message);
 }
 
 }  // namespace switchtune::reproduce

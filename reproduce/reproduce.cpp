@@ -21,6 +21,7 @@
 #include "figures.hpp"
 #include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
+#include "switchtune/tuning/plots.hpp"
 
 using namespace switchtune;
 using namespace switchtune::reproduce;
@@ -29,11 +30,7 @@ using json = nlohmann::json;
 
 namespace {
 
-std::string q(const std::string& s) {
-  std::string o = "'";
-  for (char c : s) o += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return o + "'";
-}
+std::string q(const std::string& s) { return tuning::shell_quote(s); }
 
 std::string fmt(double v, int digits = 4) {
   if (!std::isfinite(v)) return "n/a";
@@ -234,7 +231,7 @@ int main(int argc, char** argv) {
   const auto wall0 = std::chrono::steady_clock::now();
   const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
   const std::string simulate = (bin / "simulate").string(), verifier = (bin / "verifier").string(), tuner = (bin / "tuner").string();
-  const bool have_gnuplot = std::system("command -v gnuplot >/dev/null 2>&1") == 0;
+  const bool have_gnuplot = tuning::gnuplot_available();
   const std::string th = std::to_string(threads);
   std::vector<SubRun> runs;
   fs::create_directories(out + "/logs");

@@ -12,13 +12,51 @@ namespace switchtune::tuning {
 
 namespace fs = std::filesystem;
 
-namespace {
-
 std::string shell_quote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
 }
+
+bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+
+bool draw_gnuplot_figure(const std::string& dir, const std::string& name, const std::string& commands, int width, int height,
+                         std::string* message) {
+  for (const std::string ext : {"png", "svg"}) {
+    const std::string tmp = ".tmp-" + name + "." + ext, gp = ".tmp-" + name + "-" + ext + ".gp", log = ".tmp-" + name + "-" + ext + ".log";
+    std::error_code ec;
+    auto clean = [&] { fs::remove(dir + "/" + tmp, ec), fs::remove(dir + "/" + gp, ec), fs::remove(dir + "/" + log, ec); };
+    {
+      std::ofstream f(dir + "/" + gp);
+      f << "set terminal " << (ext == "png" ? "pngcairo" : "svg") << " size " << width << "," << height << " font '"
+        << (ext == "png" ? "" : "sans") << ",10'\nset output '" << tmp << "'\n" << commands << "unset output\n";
+      if (!f) {
+        if (message) *message = dir + ": cannot write the gnuplot script " + gp;
+        clean();
+        return false;
+      }
+    }
+    const int rc = std::system(("cd " + shell_quote(dir) + " && gnuplot " + shell_quote(gp) + " 2>" + shell_quote(log)).c_str());
+    if (rc != 0) {
+      std::ifstream lf(dir + "/" + log);
+      std::string first;
+      std::getline(lf, first);
+      if (message) *message = "gnuplot failed on " + name + "." + ext + ": " + first;
+      clean();
+      return false;
+    }
+    fs::rename(dir + "/" + tmp, dir + "/" + name + "." + ext, ec);
+    const std::error_code rename_ec = ec;
+    clean();
+    if (rename_ec) {
+      if (message) *message = dir + "/" + name + "." + ext + ": " + rename_ec.message();
+      return false;
+    }
+  }
+  return true;
+}
+
+namespace {
 
 /// The gnuplot commands of one figure, for one terminal and output file.
 std::string figure(const std::string& name, const PlotSpec& p) {
@@ -75,47 +113,13 @@ std::string figure(const std::string& name, const PlotSpec& p) {
 }  // namespace
 
 bool draw_tuning_plots(const std::string& dir, const PlotSpec& spec, std::string* message) {
-  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+  if (!gnuplot_available()) {
     if (message) *message = "gnuplot not found (install the Debian package gnuplot-nox): figures skipped, the CSV files are written";
     return false;
   }
   const int w = 640 * static_cast<int>(spec.sensors.size());
-  for (const std::string name : {"pareto", "tradeoff_gamma", "tradeoff_epsilon", "grid_track", "grid_chatter"}) {
-    for (const std::string ext : {"png", "svg"}) {
-      const std::string tmp = ".tmp-" + name + "." + ext, script = dir + "/.tmp-" + name + "-" + ext + ".gp";
-      {
-        std::ofstream f(script);
-        f << "set terminal " << (ext == "png" ? "pngcairo" : "svg") << " size " << w << ",480"
-          << (ext == "png" ? " font ',10'" : " font 'sans,10'") << "\nset output '" << tmp << "'\n"
-          << figure(name, spec) << "unset output\n";
-        if (!f) {
-          if (message) *message = dir + ": cannot write the gnuplot script " + script;
-          return false;
-        }
-      }
-      const std::string cmd = "cd " + shell_quote(dir) + " && gnuplot " + shell_quote(".tmp-" + name + "-" + ext + ".gp") + " 2>" +
-                              shell_quote(".tmp-" + name + "-" + ext + ".log");
-      const int rc = std::system(cmd.c_str());
-      std::error_code ec;
-      if (rc != 0) {
-        std::ifstream lf(dir + "/.tmp-" + name + "-" + ext + ".log");
-        std::string first;
-        std::getline(lf, first);
-        if (message) *message = "gnuplot failed on " + name + "." + ext + ": " + first;
-        fs::remove(dir + "/" + tmp, ec);
-        fs::remove(script, ec);
-        fs::remove(dir + "/.tmp-" + name + "-" + ext + ".log", ec);
-        return false;
-      }
-      fs::rename(dir + "/" + tmp, dir + "/" + name + "." + ext, ec);
-      fs::remove(script, ec);
-      fs::remove(dir + "/.tmp-" + name + "-" + ext + ".log", ec);
-      if (ec) {
-        if (message) *message = dir + "/" + name + "." + ext + ": " + ec.message();
-        return false;
-      }
-    }
-  }
+  for (const std::string name : {"pareto", "tradeoff_gamma", "tradeoff_epsilon", "grid_track", "grid_chatter"})
+    if (!draw_gnuplot_figure(dir, name, figure(name, spec), w, 480, message)) return false;
   return true;
 }
 
