@@ -156,6 +156,23 @@ TEST(SyntheticStageTest, BudgetIsEnforcedEvenWhenTheAlgorithmWouldOverrun) {
   EXPECT_EQ(rep.termination, "forced_stop (evaluation budget)");
 }
 
+TEST(SyntheticStageTest, ProgressReportsTheBestObjectiveSoFar) {
+  TunerOptions o = two_d_options();
+  std::vector<std::pair<long, double>> seen;  // (records so far, best reported)
+  o.progress = [&](const Progress& p) { seen.emplace_back(p.total, p.best); };
+  Engine E(bowl(), o);
+  const RecordFn f = [](const EvalRecord& r) { return r.objective; };
+  nlopt_stage(E, o.space, "s", "GN_DIRECT_L", o.space.to_unit(o.space.start()), 60, 1, f);
+  ASSERT_EQ(seen.size(), E.records().size());
+  double best = INFINITY;
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    best = std::min(best, E.records()[i].objective);
+    EXPECT_EQ(seen[i].first, static_cast<long>(i + 1));
+    EXPECT_EQ(seen[i].second, best) << "after record " << i;
+  }
+  EXPECT_LT(best, E.records().front().objective) << "the search improved on its first point";
+}
+
 TEST(SyntheticPipelineTest, WholePipelineFindsTheOptimumAndRecommendsIt) {
   TunerOptions o = two_d_options();
   o.user_weights = true;  // recommend the best objective

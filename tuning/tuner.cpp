@@ -83,7 +83,11 @@ void Engine::begin_stage(const std::string& name, long budget) {
 
 void Engine::set_spec(const ObjectiveSpec& s) {
   spec_ = s;
-  for (EvalRecord& r : records_) score(spec_, r);
+  best_ = INFINITY;
+  for (EvalRecord& r : records_) {
+    score(spec_, r);
+    best_ = std::min(best_, r.objective);
+  }
 }
 
 EvalRecord Engine::simulate_one(const Gains& g, Residuals* residuals) const {
@@ -124,6 +128,7 @@ EvalFn evaluator_function(const Evaluator& ev, const TunerOptions& opt) {
 bool Engine::may_add() { return !stopped() && (stage_budget_ < 0 || stage_done_ < stage_budget_); }
 
 std::size_t Engine::add(EvalRecord r, const std::vector<double>& key, bool simulated) {
+  best_ = std::min(best_, r.objective);  // a running best: report() must not rescan every record
   records_.push_back(std::move(r));
   simulated_.push_back(simulated);
   cache_.emplace(key, records_.size() - 1);
@@ -138,8 +143,7 @@ void Engine::report() const {
   p.stage_done = stage_done_;
   p.stage_budget = stage_budget_;
   p.total = static_cast<long>(records_.size());
-  p.best = INFINITY;
-  for (const EvalRecord& r : records_) p.best = std::min(p.best, r.objective);
+  p.best = best_;
   p.elapsed_s = elapsed_s();
   opt_.progress(p);
 }

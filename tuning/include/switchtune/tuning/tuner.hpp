@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -173,6 +174,7 @@ class Engine {
   std::map<std::vector<double>, const EvalRecord*> resumed_;
   std::string stage_;
   long stage_budget_ = -1, stage_done_ = 0, sims_ = 0, reused_ = 0;
+  double best_ = INFINITY;  ///< smallest objective of records_ (for progress)
   mutable bool time_limited_ = false;
   std::chrono::steady_clock::time_point t0_;
 };
