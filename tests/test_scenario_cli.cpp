@@ -615,6 +615,12 @@ TEST(MessageTest, TrueSourceOfAListElementAnEmptyFieldAndALongValue) {
   const std::string msg = input_error_of([&] { (void)parse_scenario("controller:\n  gamma: " + big + "\n", "b.yaml"); });
   EXPECT_LT(msg.size(), 300u) << msg.size();
   EXPECT_TRUE(matches(msg, "^b\\.yaml: controller\\.gamma: x{77}\\.\\.\\. \\(1048576 characters\\): expected a number$")) << msg.substr(0, 200);
+  // The cut is at 80 characters: 80 stay whole, 81 are cut.
+  const auto bad_value = [](std::size_t n) {
+    return input_error_of([n] { (void)parse_scenario("controller:\n  gamma: " + std::string(n, 'y') + "\n", "b.yaml"); });
+  };
+  EXPECT_EQ(bad_value(80), "b.yaml: controller.gamma: " + std::string(80, 'y') + ": expected a number");
+  EXPECT_EQ(bad_value(81), "b.yaml: controller.gamma: " + std::string(77, 'y') + "... (81 characters): expected a number");
 }
 
 TEST(ResourceLimitTest, AbsurdReferenceSpeedIsRefusedBeforeRunning) {
