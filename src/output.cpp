@@ -9,9 +9,11 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <sys/syscall.h>
 #include <atomic>
 #include <cerrno>
 #include <csignal>
+#include <cstdint>
 #include <cstring>
 
 namespace switchtune {
@@ -145,10 +147,14 @@ nlohmann::json summary_json(const Scenario& sc, const SimulationResult& res, con
 }
 
 namespace {
-// Temporary files being written, so that a SIGINT/SIGTERM handler can remove them.
+// Temporary files and unfinished results folders being written, so that a
+// SIGINT/SIGTERM handler can remove them (fixed arrays: the handler may not allocate).
 constexpr int kMaxTemps = 256;
 char g_temps[kMaxTemps][4096];
 std::atomic<int> g_temp_count{0};
+constexpr int kMaxStaging = 8;
+char g_staging[kMaxStaging][4096];
+std::atomic<bool> g_staging_used[kMaxStaging];
 
 void register_temp(const std::string& path) {
   const int k = g_temp_count.load();
@@ -158,11 +164,145 @@ void register_temp(const std::string& path) {
 }
 void clear_temps() { g_temp_count.store(0); }
 
+int register_staging(const std::string& path) {
+  if (path.size() >= sizeof g_staging[0]) return -1;
+  for (int k = 0; k < kMaxStaging; ++k)
+    if (!g_staging_used[k].load()) {
+      std::memcpy(g_staging[k], path.c_str(), path.size() + 1);
+      g_staging_used[k].store(true);
+      return k;
+    }
+  return -1;
+}
+void unregister_staging(int k) {
+  if (k >= 0) g_staging_used[k].store(false);
+}
+
+// The Linux getdents64 record (not declared by glibc).
+struct LinuxDirent64 {
+  std::uint64_t d_ino;
+  std::int64_t d_off;
+  unsigned short d_reclen;
+  unsigned char d_type;
+  char d_name[1];
+};
+
+// Removes everything inside the open folder `fd` without following links;
+// async-signal-safe (system calls only, no allocation). Passes repeat until one
+// removes nothing, as removing while reading may skip entries.
+void remove_contents_signal_safe(int fd, int depth) {
+  if (depth > 32) return;
+  for (int pass = 0; pass < 64; ++pass) {
+    bool removed = false;
+    ::lseek(fd, 0, SEEK_SET);
+    alignas(8) char buf[4096];
+    for (;;) {
+      const long n = ::syscall(SYS_getdents64, fd, buf, sizeof buf);
+      if (n <= 0) break;
+      for (long off = 0; off < n;) {
+        const auto* d = reinterpret_cast<const LinuxDirent64*>(buf + off);
+        off += d->d_reclen;
+        const char* name = d->d_name;
+        if (name[0] == '.' && (name[1] == 0 || (name[1] == '.' && name[2] == 0))) continue;
+        if (::unlinkat(fd, name, 0) == 0) {
+          removed = true;
+          continue;
+        }
+        const int sub = ::openat(fd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        if (sub >= 0) {
+          remove_contents_signal_safe(sub, depth + 1);
+          ::close(sub);
+          if (::unlinkat(fd, name, AT_REMOVEDIR) == 0) removed = true;
+        }
+      }
+    }
+    if (!removed) return;
+  }
+}
+
+void remove_tree_signal_safe(const char* path) {
+  const int fd = ::open(path, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) return;
+  remove_contents_signal_safe(fd, 0);
+  ::close(fd);
+  ::rmdir(path);
+}
+
 extern "C" void remove_temps_and_exit(int sig) {
   const int n = g_temp_count.load();
   for (int k = 0; k < n; ++k) ::unlink(g_temps[k]);  // async-signal-safe
+  for (int k = 0; k < kMaxStaging; ++k)
+    if (g_staging_used[k].load()) remove_tree_signal_safe(g_staging[k]);
   _exit(128 + sig);
 }
+
+std::string os_reason() { return std::strerror(errno); }
+
+// Writes all of `content` to a new file `name` in the folder `dirfd` (O_EXCL,
+// O_NOFOLLOW), fsync'ed. Returns an empty string or the failure's reason.
+std::string write_new_file_at(int dirfd, const std::string& name, const std::string& content) {
+  const int fd = ::openat(dirfd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) return os_reason();
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      const std::string why = std::strerror(w < 0 ? errno : EIO);
+      ::close(fd);
+      return why;
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) {
+    const std::string why = os_reason();
+    ::close(fd);
+    return why;
+  }
+  if (::close(fd) != 0) return os_reason();
+  return {};
+}
+
+// fsync every regular file and folder of a tree (files written by other
+// programs into the staging folder too), links not followed.
+void fsync_tree(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (it->is_symlink(ec)) continue;
+    const int fd = ::open(it->path().c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd >= 0) ::fsync(fd), ::close(fd);
+  }
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd >= 0) ::fsync(fd), ::close(fd);
+}
+
+std::filesystem::path parent_of(const std::filesystem::path& dir) {
+  const std::filesystem::path p = dir.lexically_normal();
+  std::filesystem::path parent = (p.has_filename() ? p : p.parent_path()).parent_path();
+  return parent.empty() ? std::filesystem::path(".") : parent;
+}
+
+// "" when `dir` may be replaced; otherwise why not. Never creates anything.
+std::string replaceable(const std::filesystem::path& dir) {
+  struct stat st {};
+  if (::lstat(dir.c_str(), &st) != 0) {
+    if (errno != ENOENT) return "cannot inspect the output folder: " + os_reason();
+    return {};
+  }
+  if (S_ISLNK(st.st_mode)) return "the output folder is a symbolic link; results are never written through links (give the folder it points to)";
+  if (!S_ISDIR(st.st_mode)) return "exists and is not a folder";
+  std::error_code ec;
+  auto it = std::filesystem::directory_iterator(dir, ec);
+  if (ec) return "cannot read the output folder: " + ec.message();
+  if (it == std::filesystem::directory_iterator()) return {};  // empty
+  struct stat ms {};
+  if (::lstat((dir / kResultsMarker).c_str(), &ms) == 0 && S_ISREG(ms.st_mode)) return {};
+  return std::string("the output folder exists and holds files that switchtune did not write (no ") + kResultsMarker +
+         "); a run replaces its results folder as a whole, so give a new or empty folder, or remove this one";
+}
+
+const char* const kMarkerText = "This folder was written by switchtune as a whole; a later run may replace it as a whole.\n";
 }  // namespace
 
 void install_termination_cleanup() {
@@ -171,6 +311,95 @@ void install_termination_cleanup() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+}
+
+void check_results_folder(const std::string& dir) {
+  namespace fs = std::filesystem;
+  if (dir.empty()) throw std::runtime_error("the output folder name is empty");
+  const fs::path d(dir);
+  if (const std::string why = replaceable(d); !why.empty()) throw std::runtime_error(dir + ": " + why);
+  // The nearest existing ancestor must be a folder we may create entries in.
+  fs::path a = parent_of(d);
+  std::error_code ec;
+  while (!fs::exists(a, ec) && a.has_parent_path() && a.parent_path() != a) a = a.parent_path();
+  if (!fs::is_directory(a, ec)) throw std::runtime_error(dir + ": cannot create the output folder: " + a.string() + " is not a folder");
+  if (::access(a.c_str(), W_OK | X_OK) != 0) throw std::runtime_error(dir + ": cannot create the output folder in " + a.string() + ": " + os_reason());
+}
+
+ResultsFolder::ResultsFolder(std::string dir) : dir_(std::move(dir)) {
+  namespace fs = std::filesystem;
+  check_results_folder(dir_);
+  const fs::path parent = parent_of(dir_);
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (ec) throw std::runtime_error(dir_ + ": cannot create the output folder: " + ec.message());
+  const fs::path p = fs::path(dir_).lexically_normal();
+  const std::string base = (p.has_filename() ? p : p.parent_path()).filename().string();
+  std::string tmpl = (parent / ("." + base + ".new.XXXXXX")).string();
+  if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error(dir_ + ": cannot create a staging folder beside it: " + os_reason());
+  staging_ = tmpl;
+  slot_ = register_staging(staging_);
+}
+
+ResultsFolder::~ResultsFolder() { discard(); }
+
+void ResultsFolder::discard() {
+  if (done_) return;
+  done_ = true;
+  std::error_code ec;
+  std::filesystem::remove_all(staging_, ec);  // does not follow links
+  unregister_staging(slot_);
+}
+
+void ResultsFolder::write(const std::string& name, const std::string& content) {
+  if (done_) throw std::runtime_error(dir_ + "/" + name + ": the results folder is already committed");
+  if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos)
+    throw std::runtime_error(dir_ + ": " + name + ": not a plain file name");
+  const int dfd = ::open(staging_.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (dfd < 0) throw std::runtime_error(dir_ + "/" + name + ": cannot open the staging folder: " + os_reason());
+  const std::string why = write_new_file_at(dfd, name, content);
+  ::close(dfd);
+  if (!why.empty()) throw std::runtime_error(dir_ + "/" + name + ": write failed: " + why);
+}
+
+void ResultsFolder::commit() {
+  namespace fs = std::filesystem;
+  write(kResultsMarker, kMarkerText);
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  if (::chmod(staging_.c_str(), 0777 & ~mask) != 0) throw std::runtime_error(dir_ + ": cannot set the folder's mode: " + os_reason());
+  fsync_tree(staging_);
+  // The target may have changed since the check (another writer): check again.
+  if (const std::string why = replaceable(dir_); !why.empty()) throw std::runtime_error(dir_ + ": " + why);
+  bool swapped = false;
+  if (::rename(staging_.c_str(), dir_.c_str()) != 0) {
+    if (errno != EEXIST && errno != ENOTEMPTY) throw std::runtime_error(dir_ + ": cannot move the results into place: " + os_reason());
+    // An earlier results folder is there: swap it out in one step, then remove it.
+    if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, dir_.c_str(), RENAME_EXCHANGE) != 0) {
+      if (errno != EINVAL && errno != ENOSYS)
+        throw std::runtime_error(dir_ + ": cannot replace the results folder: " + os_reason());
+      // No RENAME_EXCHANGE on this file system: move the old folder aside first
+      // (a reader may briefly find no folder, never a mixed one).
+      std::string aside = staging_ + ".old";
+      if (::rename(dir_.c_str(), aside.c_str()) != 0 || ::rename(staging_.c_str(), dir_.c_str()) != 0)
+        throw std::runtime_error(dir_ + ": cannot replace the results folder: " + os_reason());
+      std::error_code ec;
+      fs::remove_all(aside, ec);
+    }
+    swapped = true;
+  }
+  done_ = true;
+  std::error_code ec;
+  if (swapped) fs::remove_all(staging_, ec);  // now the old folder
+  unregister_staging(slot_);
+  const int pfd = ::open(parent_of(dir_).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (pfd >= 0) ::fsync(pfd), ::close(pfd);
+}
+
+void write_results_folder(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files) {
+  ResultsFolder f(dir);
+  for (const auto& [name, content] : files) f.write(name, content);
+  f.commit();
 }
 
 void write_files_atomically(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files) {

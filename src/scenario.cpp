@@ -237,7 +237,7 @@ struct Field {
 
 const std::vector<Field>& fields() {
   static const std::vector<Field> t{
-      Field{{"name", "", "string", "–", "", "1–64 of `A-Za-z0-9-_.`, not starting with `.`", "Run name. The default output folder is `results/<name>/`."},
+      Field{{"name", "", "string", "–", "", "1–64 of `A-Za-z0-9-_.`, not starting with `.`", "Run name. The default output folders are `results/<name>/simulation`, `…/verification` and `…/tuning`."},
             [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
               sc.name = rd.text(n, f);
               // The default output folder is results/<name>/: the name must stay inside it.

@@ -406,9 +406,12 @@ TEST(CliTest, OutputFilesHaveDocumentedColumnsAndSummary) {
   EXPECT_TRUE(r.out.empty()) << "--quiet prints nothing: " << r.out;
   EXPECT_TRUE(r.err.empty()) << r.err;
   for (const char* f : {"trace.csv", "events.csv", "summary.json"}) EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
-  // No temporary files left behind by the atomic write.
+  // No temporary files left behind by the atomic write: only the results-folder marker is hidden,
+  // and no staging folder is left beside the results folder.
   for (const auto& e : fs::directory_iterator(out))
-    EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
+    if (e.path().filename() != switchtune::kResultsMarker) EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
+  EXPECT_TRUE(fs::is_regular_file(out / switchtune::kResultsMarker));
+  for (const auto& e : fs::directory_iterator(tmp.path())) EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
 
   // trace.csv
   const auto trace = lines_of(read_text(out / "trace.csv"));
@@ -648,25 +651,27 @@ TEST(SignalTest, SigtermWhileWritingLeavesNoTemporaryAndExits143) {
             "--out", out.c_str(), static_cast<char*>(nullptr));
       _exit(127);
     }
-    // Wait for the first temporary file of the write phase, then SIGTERM.
+    // Wait for the staging folder of the write phase (beside the results folder), then SIGTERM.
     bool sent = false;
+    const std::string staging_prefix = ".o" + std::to_string(attempt) + ".new.";
     for (int k = 0; k < 60000 && !sent; ++k) {
       int st = 0;
       if (waitpid(pid, &st, WNOHANG) == pid) break;  // finished before we saw it: try a longer run
       std::error_code ec;
-      if (fs::exists(out, ec))
-        for (const auto& e : fs::directory_iterator(out, ec))
-          if (e.path().filename().string().rfind(".trace.csv.", 0) == 0) {
-            kill(pid, SIGTERM);
-            sent = true;
-            int st2 = 0;
-            waitpid(pid, &st2, 0);
-            ASSERT_TRUE(WIFEXITED(st2));
-            EXPECT_EQ(WEXITSTATUS(st2), 143);
-            for (const auto& f : fs::directory_iterator(out)) ADD_FAILURE() << "left behind: " << f.path();
-            caught = true;
-            break;
-          }
+      for (const auto& e : fs::directory_iterator(tmp.path(), ec))
+        if (e.path().filename().string().rfind(staging_prefix, 0) == 0 && fs::exists(e.path() / "trace.csv", ec)) {
+          kill(pid, SIGTERM);
+          sent = true;
+          int st2 = 0;
+          waitpid(pid, &st2, 0);
+          ASSERT_TRUE(WIFEXITED(st2));
+          EXPECT_EQ(WEXITSTATUS(st2), 143);
+          EXPECT_FALSE(fs::exists(out)) << "a results folder appeared";
+          for (const auto& f : fs::directory_iterator(tmp.path()))
+            if (f.path().filename().string().rfind(staging_prefix, 0) == 0) ADD_FAILURE() << "left behind: " << f.path();
+          caught = true;
+          break;
+        }
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
     if (!sent) {

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_option("scenario", scenario_path, "Scenario YAML (default: the embedded paper scenario)");
   app.add_option("--set", sets, "Override a field: --set controller.gamma=20 (repeatable)");
-  app.add_option("--out", out_dir, "Output folder (default results/<scenario name>/)");
+  app.add_option("--out", out_dir, "Results folder, replaced as a whole (default results/<scenario name>/simulation)");
   app.add_flag("--quiet", quiet, "Print nothing but errors");
   try {
     app.parse(argc, argv);
@@ -37,7 +37,13 @@ int main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;
   }
-  if (out_dir.empty()) out_dir = "results/" + sc.name;
+  if (out_dir.empty()) out_dir = "results/" + sc.name + "/simulation";
+  try {
+    check_results_folder(out_dir);  // before any work
+  } catch (const std::exception& e) {
+    std::cerr << "error: --out: " << e.what() << "\n";
+    return 4;
+  }
   SimulationResult res;
   SystemModel sys = [&]() -> SystemModel {
     try {
@@ -71,9 +77,9 @@ int main(int argc, char** argv) {
   };
   summary["model_check"] = {{"plant", check_json(plant_check)}, {"controller_model", check_json(model_check)}};
   try {
-    write_files_atomically(out_dir, {{"trace.csv", trace_csv(res.trace)},
-                                     {"events.csv", events_csv(res.trace)},
-                                     {"summary.json", summary.dump(2) + "\n"}});
+    write_results_folder(out_dir, {{"trace.csv", trace_csv(res.trace)},
+                                   {"events.csv", events_csv(res.trace)},
+                                   {"summary.json", summary.dump(2) + "\n"}});
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;

@@ -390,17 +390,13 @@ int main(int argc, char** argv) {
       ss << ev.rdbuf();
       base.resume = parse_records_csv(ss.str(), resume_dir + "/evaluations.csv", joints);
     }
-    // Can the folder be written? Check before any work.
-    std::error_code ec;
-    fs::create_directories(out_dir, ec);
-    const std::string probe = out_dir + "/.tuner-write-test";
-    std::ofstream pf(probe);
-    if (ec || !pf) {
-      std::cerr << "error: --out: " << out_dir << ": cannot write there\n";
+    // Can the folder be written (and replaced as a whole)? Check before any work.
+    try {
+      check_results_folder(out_dir);
+    } catch (const std::exception& e) {
+      std::cerr << "error: --out: " << e.what() << "\n";
       return 4;
     }
-    pf.close();
-    fs::remove(probe, ec);
   } catch (const InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;
@@ -614,21 +610,25 @@ int main(int argc, char** argv) {
       {"grid_gamma_epsilon.csv", records_csv(grid_rows, joints)},
       {"recommended_gains.yaml", yaml_out},
       {"summary.json", summary.dump(2) + "\n"}};
+  // The data, then the figures drawn from it, into a private folder that then
+  // replaces the results folder as a whole.
   try {
-    write_files_atomically(out_dir, files);
+    ResultsFolder folder(out_dir);
+    for (const auto& [name, content] : files) folder.write(name, content);
+    if (!no_plots) {
+      std::string msg;
+      PlotSpec ps;
+      ps.sensors.clear();
+      for (const Setting& s : settings)
+        if (!s.run.records.empty()) ps.sensors.push_back(s.label);
+      ps.sweep_epsilons = base.sweep_epsilons;
+      ps.sweep_gammas = base.sweep_gammas;
+      if (!draw_tuning_plots(folder.staging(), ps, &msg)) std::cerr << "warning: " << msg << "\n";
+    }
+    folder.commit();
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
-  }
-  if (!no_plots) {
-    std::string msg;
-    PlotSpec ps;
-    ps.sensors.clear();
-    for (const Setting& s : settings)
-      if (!s.run.records.empty()) ps.sensors.push_back(s.label);
-    ps.sweep_epsilons = base.sweep_epsilons;
-    ps.sweep_gammas = base.sweep_gammas;
-    if (!draw_tuning_plots(out_dir, ps, &msg)) std::cerr << "warning: " << msg << "\n";
   }
   for (const Setting& s : settings)
     if (!s.run.records.empty()) print_table(s, base.objective.require_verified);

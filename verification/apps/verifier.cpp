@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   app.add_option("--box-position", vo.box_position_m, "Initial-state box: +/- offset along the start segment [m]")->default_val(0.02);
   app.add_option("--box-velocity", vo.box_velocity_m_per_s, "Initial-state box: +/- speed along the start segment [m/s]")->default_val(0.05);
   app.add_option("--threads", vo.threads, "Worker threads (0 = all cores); results do not depend on it")->default_val(0);
-  app.add_option("--out", out_dir, "Output folder (default results/<scenario name>/verification)");
+  app.add_option("--out", out_dir, "Results folder, replaced as a whole (default results/<scenario name>/verification)");
   bool brief = false;
   app.add_flag("--brief", brief, "Print only the nominal trajectory's table (report.json has all)");
   app.add_flag("--quiet", quiet, "Print only the verdict line");
@@ -114,6 +114,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (out_dir.empty()) out_dir = "results/" + sc.name + "/verification";
+  try {
+    check_results_folder(out_dir);  // before any work
+  } catch (const std::exception& e) {
+    std::cerr << "error: --out: " << e.what() << "\n";
+    return 4;
+  }
   VerificationReport rep;
   if (!quiet)
     std::fprintf(stderr, "verifier: %d trajectories of %s (accurate integrator, %s threads)...\n", vo.trajectories + 1,
@@ -175,7 +181,7 @@ int main(int argc, char** argv) {
   files.emplace_back("report.json", j.dump(2) + "\n");
   files.emplace_back("switches.csv", switches_csv(rep));
   try {
-    write_files_atomically(out_dir, files);
+    write_results_folder(out_dir, files);
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
