@@ -228,7 +228,15 @@ void remove_tree_signal_safe(const char* path) {
   ::rmdir(path);
 }
 
+std::atomic<std::atomic<bool>*> g_defer_flag{nullptr};
+std::atomic<std::atomic<int>*> g_defer_signal{nullptr};
+
 extern "C" void remove_temps_and_exit(int sig) {
+  if (std::atomic<bool>* f = g_defer_flag.load()) {  // a search stops at its next safe point instead
+    if (std::atomic<int>* s = g_defer_signal.load()) s->store(sig);
+    f->store(true);
+    return;
+  }
   const int n = g_temp_count.load();
   for (int k = 0; k < n; ++k) ::unlink(g_temps[k]);  // async-signal-safe
   for (int k = 0; k < kMaxStaging; ++k)
@@ -311,6 +319,11 @@ void install_termination_cleanup() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+}
+
+void defer_termination(std::atomic<bool>* flag, std::atomic<int>* signal) {
+  g_defer_signal.store(signal);
+  g_defer_flag.store(flag);
 }
 
 void check_results_folder(const std::string& dir) {

@@ -409,7 +409,9 @@ TEST(CliTest, OutputFilesHaveDocumentedColumnsAndSummary) {
   // No temporary files left behind by the atomic write: only the results-folder marker is hidden,
   // and no staging folder is left beside the results folder.
   for (const auto& e : fs::directory_iterator(out))
-    if (e.path().filename() != switchtune::kResultsMarker) EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
+    if (e.path().filename() != switchtune::kResultsMarker) {
+      EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
+    }
   EXPECT_TRUE(fs::is_regular_file(out / switchtune::kResultsMarker));
   for (const auto& e : fs::directory_iterator(tmp.path())) EXPECT_NE(e.path().filename().string().front(), '.') << "left over: " << e.path();
 

@@ -5,7 +5,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <csignal>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -402,5 +410,66 @@ const VerifierBadCase kVerifierBad[] = {
 
 INSTANTIATE_TEST_SUITE_P(VerifierCliTest, VerifierBadInputTest, testing::ValuesIn(kVerifierBad),
                          [](const testing::TestParamInfo<VerifierBadCase>& i) { return std::string(i.param.name); });
+
+// Issue 10, class 5: an interrupted falsification keeps what it found.
+TEST(FalsifyInterruptTest, StopFlagEndsTheSearchWithWhatWasFound) {
+  const Scenario sc = planted();
+  const VerifierOptions o = planted_box();
+  std::atomic<bool> stop{false};
+  FalsifyOptions fo;
+  fo.evaluations = 200;
+  fo.seed = 3;
+  fo.stop = &stop;
+  fo.progress = [&](long done, long, double) {
+    if (done == 12) stop = true;
+  };
+  const FalsifyResult fr = falsify(sc, o, fo);
+  EXPECT_TRUE(fr.interrupted);
+  EXPECT_EQ(fr.simulations, 12) << "stops at the next simulation";
+  EXPECT_NE(fr.termination.find("interrupted"), std::string::npos) << fr.termination;
+  // What was found is there and replays.
+  ASSERT_TRUE(fr.worst_scenario.initial_q_rad.has_value());
+  const InitialCondition ic{*fr.worst_scenario.initial_q_rad, fr.worst_scenario.initial_dq_rad_per_s, fr.worst_scenario.controller.bhat0};
+  EXPECT_EQ(check_trajectory(fr.worst_scenario, ic, 0, o).violation_score(), fr.worst_score);
+  // Without the flag the same search runs its whole budget.
+  fo.stop = nullptr;
+  fo.evaluations = 20;
+  EXPECT_FALSE(falsify(sc, o, fo).interrupted);
+}
+
+TEST(FalsifyInterruptTest, SigintDuringFalsificationWritesWhatWasFoundAndExits130) {
+  TempDir tmp;
+  const fs::path out = tmp / "v", err = tmp / "err.txt";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(devnull, 1), dup2(e, 2);
+    execl(kVerifier.c_str(), kVerifier.c_str(), "--trajectories", "0", "--falsify", "5000", "--set", "simulation.duration_s=1", "--threads",
+          "1", "--out", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  bool sent = false;
+  for (int k = 0; k < 3000 && !sent; ++k) {  // up to 60 s
+    if (read_text(err).find("falsify: ") != std::string::npos) {
+      kill(pid, SIGINT);
+      sent = true;
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  int st = 0;
+  if (!sent) kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(sent) << "never saw the falsification's progress: " << read_text(err);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 130) << read_text(err);
+  const nlohmann::json j = nlohmann::json::parse(read_text(out / "report.json"));
+  EXPECT_TRUE(j["falsification"]["interrupted"].get<bool>());
+  EXPECT_LT(j["falsification"]["simulations"].get<long>(), 5000);
+  EXPECT_GT(j["falsification"]["simulations"].get<long>(), 0);
+  EXPECT_NO_THROW((void)load_scenario_file((out / "falsified.yaml").string())) << "what was found replays";
+  EXPECT_TRUE(matches(read_text(err), "verifier: interrupted; the falsification's findings so far are written")) << read_text(err);
+}
 
 }  // namespace

@@ -38,6 +38,7 @@ struct Problem {
   double best = -std::numeric_limits<double>::infinity();
   std::vector<double> best_x;
   TrajectoryReport best_report;
+  bool interrupted = false;
 
   int dim() const { return 2 + n + (fopt->mismatch > 0.0 ? 1 : 0) + (vary_noise ? 1 : 0); }
 
@@ -95,6 +96,10 @@ double objective(unsigned, const double* x, double*, void* data) {
   // The budget is the number of simulations, whatever the algorithm's own
   // bookkeeping (CRS2 may evaluate past maxeval while seeding its population).
   if (p->evals >= p->budget) throw nlopt::forced_stop();
+  if (p->fopt->stop && p->fopt->stop->load()) {
+    p->interrupted = true;
+    throw nlopt::forced_stop();
+  }
   return p->eval(std::vector<double>(x, x + p->dim()));
 }
 
@@ -131,12 +136,12 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
     const nlopt::result rg = g.optimize(x, f);
     res.termination = "global: " + std::to_string(static_cast<int>(rg));
   } catch (const nlopt::forced_stop&) {
-    res.termination = "global: budget used";
+    res.termination = pb.interrupted ? "global: interrupted" : "global: budget used";
   } catch (const std::exception& e) {
     res.termination = std::string("global stopped: ") + e.what();
   }
   const long remaining = pb.budget - pb.evals;
-  if (remaining >= static_cast<long>(dim) + 2 && local_budget > 0 && !pb.best_x.empty() && pb.best < kFailureScore) {
+  if (!pb.interrupted && remaining >= static_cast<long>(dim) + 2 && local_budget > 0 && !pb.best_x.empty() && pb.best < kFailureScore) {
     try {
       nlopt::opt l(nlopt::LN_BOBYQA, dim);
       l.set_lower_bounds(std::vector<double>(dim, 0.0));
@@ -149,11 +154,12 @@ FalsifyResult falsify(const Scenario& sc_in, const VerifierOptions& vopt, const 
       const nlopt::result rl = l.optimize(x, f);
       res.termination += ", local: " + std::to_string(static_cast<int>(rl));
     } catch (const nlopt::forced_stop&) {
-      res.termination += ", local: budget used";
+      res.termination += pb.interrupted ? ", local: interrupted" : ", local: budget used";
     } catch (const std::exception& e) {
       res.termination += std::string(", local stopped: ") + e.what();
     }
   }
+  res.interrupted = pb.interrupted;
   res.simulations = pb.evals;
   res.simulation_failures = pb.failures;
   res.worst_score = pb.best;

@@ -3,6 +3,7 @@
 // 4 cannot write results, 5 INCONCLUSIVE.
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 
@@ -145,9 +146,15 @@ int main(int argc, char** argv) {
   int rc = rep.verdict == Verdict::verified ? 0 : (rep.verdict == Verdict::violated ? 1 : 5);
   if (rep.simulation_failed) rc = 3;
   std::string falsify_text;
+  std::atomic<bool> falsify_stop{false};
+  std::atomic<int> falsify_signal{0};
   if (falsify_evals > 0) {
     try {
+      // SIGINT/SIGTERM during the search: stop it, write what was found (marked interrupted), exit 130/143.
+      fo.stop = &falsify_stop;
+      defer_termination(&falsify_stop, &falsify_signal);
       const FalsifyResult fr = falsify(sc, vo, fo);
+      defer_termination(nullptr, nullptr);
       const bool found = fr.worst_score > 0.0;  // excess over the verifier's own tolerance
       j["falsification"] = {{"simulations", fr.simulations},
                             {"simulation_failures", fr.simulation_failures},
@@ -161,15 +168,16 @@ int main(int argc, char** argv) {
                             {"termination", fr.termination},
                             {"seed", fo.seed},
                             {"wall_time_s", fr.wall_time_s},
+                            {"interrupted", fr.interrupted},
                             {"file", "falsified.yaml"}};
       files.emplace_back("falsified.yaml", replay_yaml(fr.worst_scenario, "worst case found by verifier --falsify " +
                                                                               std::to_string(falsify_evals) + " (score " +
                                                                               std::to_string(fr.worst_score) + " J over tolerance)", vo));
       char b[512];
       std::snprintf(b, sizeof b,
-                    "falsification: %ld simulations (%d failed), worst excess over tolerance %.4g J (nominal %.4g J) -> %s; written to "
+                    "falsification%s: %ld simulations (%d failed), worst excess over tolerance %.4g J (nominal %.4g J) -> %s; written to "
                     "falsified.yaml\n",
-                    fr.simulations, fr.simulation_failures, fr.worst_score, fr.score_nominal,
+                    fr.interrupted ? " (interrupted)" : "", fr.simulations, fr.simulation_failures, fr.worst_score, fr.score_nominal,
                     found ? "VIOLATION FOUND" : "no violation above tolerance");
       falsify_text = b;
       if (found && rc == 0) rc = 1;
@@ -193,6 +201,10 @@ int main(int argc, char** argv) {
   if (rep.simulation_failed) {
     const TrajectoryReport& t = rep.trajectories[rep.failed_trajectory];
     std::cerr << "error: trajectory " << t.index << " failed: " << t.message << "\n";
+  }
+  if (falsify_stop.load()) {
+    std::cerr << "verifier: interrupted; the falsification's findings so far are written (report.json: falsification.interrupted = true)\n";
+    return 128 + (falsify_signal.load() ? falsify_signal.load() : SIGINT);
   }
   return rc;
 }

@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
+
 #include <string>
 #include <utility>
 #include <vector>
@@ -34,6 +36,10 @@ void write_files_atomically(const std::string& dir, const std::vector<std::pair<
 /// folder being written and exit 130/143 (for programs with no search to
 /// save; the tuner and the falsification stop their search instead).
 void install_termination_cleanup();
+/// While `flag` is non-null, SIGINT/SIGTERM set *flag and *signal instead of
+/// exiting (for a search that stops at its next safe point and writes what it
+/// found); null restores the clean-up-and-exit behaviour.
+void defer_termination(std::atomic<bool>* flag, std::atomic<int>* signal);
 
 /// The file every results folder holds: it marks a folder that a later run may
 /// replace as a whole (see ResultsFolder).

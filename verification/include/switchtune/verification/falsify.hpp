@@ -7,6 +7,7 @@
 /// Lyapunov checks (Delta V at a switch, rise between switches, Vdot excess,
 /// rise along the switching sequence).
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -22,6 +23,9 @@ struct FalsifyOptions {
   double local_share = 0.3;    ///< share of the budget for the local refinement
   /// Called after every simulation with (done, budget, worst score so far); may be empty.
   std::function<void(long, long, double)> progress;
+  /// Set (by a signal handler) to stop the search at the next simulation; the
+  /// result then holds what was found so far, marked interrupted. May be null.
+  const std::atomic<bool>* stop = nullptr;
   bool IsValid(std::string* why) const;
 };
 
@@ -39,6 +43,7 @@ struct FalsifyResult {
   double score_nominal = 0.0;  ///< the nominal trajectory's score (usually < 0: its margin), for comparison
   std::string global_algorithm, local_algorithm, termination;
   double wall_time_s = 0.0;
+  bool interrupted = false;    ///< stopped by FalsifyOptions::stop before the budget was used
 };
 
 /// @throws InputError on invalid options or scenario. Numerical failures of a
