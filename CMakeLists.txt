@@ -3,6 +3,7 @@ project(switchtune VERSION 0.1.0 LANGUAGES CXX)
 
 option(SWITCHTUNE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SWITCHTUNE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(SWITCHTUNE_FUZZ "Build the libFuzzer targets in fuzz/ (clang; see scripts/fuzz.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -42,6 +43,9 @@ endif()
 if(SWITCHTUNE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(SWITCHTUNE_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # --- package config so other projects can find_package(switchtune) ---

@@ -639,21 +639,44 @@ std::string splice_scenario_field_tables(const std::string& doc) {
   return out;
 }
 
-void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path) {
+namespace {
+// yaml-cpp resolves an alias to the very node of its anchor: `a: &x [*x]` is a
+// list that holds itself, and ten aliases of ten aliases of ... are 10^k nodes
+// to walk. Depth and node count are bounded here, before any other traversal.
+void check_yaml_keys_at(const YAML::Node& node, const std::string& where, const std::string& path, int depth,
+                        std::size_t& nodes) {
+  auto here = [&] {  // a path of a cycle is long: cut like a value
+    return where + ": " + (path.empty() ? std::string("") : (path.size() > 80 ? path.substr(0, 77) + "..." : path) + ": ");
+  };
+  if (++nodes > kMaxYamlNodes)
+    throw InputError(here() + "more than " + std::to_string(kMaxYamlNodes) +
+                     " lists, maps and values (aliases *name count with all they repeat)");
+  if (!node.IsSequence() && !node.IsMap()) return;
+  if (depth >= kMaxYamlDepth)
+    throw InputError(here() + "nested deeper than " + std::to_string(kMaxYamlDepth) +
+                     " levels (or an alias *name inside the node it names)");
   if (node.IsSequence()) {
-    for (std::size_t i = 0; i < node.size(); ++i) check_yaml_keys(node[i], where, path + "[" + std::to_string(i) + "]");
+    for (std::size_t i = 0; i < node.size(); ++i)
+      check_yaml_keys_at(node[i], where, path + "[" + std::to_string(i) + "]", depth + 1, nodes);
     return;
   }
-  if (!node.IsMap()) return;
   std::set<std::string> seen;
   for (const auto& kv : node) {
-    if (!kv.first.IsScalar())
-      throw InputError(where + ": " + (path.empty() ? std::string("") : path + ": ") + "a key must be a plain string, not " + scalar_text(kv.first));
+    if (!kv.first.IsScalar()) {
+      check_yaml_keys_at(kv.first, where, path, depth + 1, nodes);  // bounded before it is shown
+      throw InputError(here() + "a key must be a plain string, not " + scalar_text(kv.first));
+    }
     const std::string key = kv.first.Scalar();
     const std::string full = path.empty() ? key : path + "." + key;
     if (!seen.insert(key).second) throw InputError(where + ": " + full + ": duplicate key (each key may appear once)");
-    check_yaml_keys(kv.second, where, full);
+    check_yaml_keys_at(kv.second, where, full, depth + 1, nodes);
   }
+}
+}  // namespace
+
+void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path) {
+  std::size_t nodes = 0;
+  check_yaml_keys_at(node, where, path, 0, nodes);
 }
 
 nlohmann::json yaml_to_json(const YAML::Node& n) {

@@ -4,7 +4,9 @@ if(NOT SWITCHTUNE_TEST_SOURCES)
   message(WARNING "no tests/test_*.cpp found")
   return()
 endif()
-add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES})
+# test_fuzz_corpus.cpp runs the fuzz corpora through the fuzz entries (fuzz/).
+add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES} ${PROJECT_SOURCE_DIR}/fuzz/fuzz_entries.cpp)
+target_include_directories(switchtune_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
 target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(switchtune_tests PRIVATE switchtune_core switchtune_io switchtune_verification switchtune_tuning GTest::gtest_main GTest::gmock ZLIB::ZLIB)
 target_compile_definitions(switchtune_tests PRIVATE

@@ -56,7 +56,9 @@ TEST_F(ReproduceTest, QuickRunProducesEveryListedFile) {
   for (const char* f : {"report.md", "report.html"}) EXPECT_TRUE(fs::exists(d / f)) << f;
   for (const std::string& f : kFigures) {
     for (const char* ext : {".png", ".svg"}) EXPECT_TRUE(fs::exists(d / "figures" / (f + ext))) << f << ext;
-    if (f != "V_smoothed_vs_paper") EXPECT_TRUE(fs::exists(d / "figures" / (f + ".csv"))) << f;
+    if (f != "V_smoothed_vs_paper") {
+      EXPECT_TRUE(fs::exists(d / "figures" / (f + ".csv"))) << f;
+    }
   }
   for (const char* n : {"paper", "paper-encoder", "paper-smoothed"}) {
     for (const char* f : {"simulation/trace.csv", "simulation/events.csv", "simulation/summary.json", "verification/report.json",

@@ -10,8 +10,9 @@
 
 namespace switchtune {
 
-GainsFile load_gains_file(const std::string& path) {
-  const std::string text = read_input_file(path, "gains file");
+GainsFile load_gains_file(const std::string& path) { return parse_gains(read_input_file(path, "gains file"), path); }
+
+GainsFile parse_gains(const std::string& text, const std::string& path) {
   YAML::Node root;
   try {
     root = YAML::Load(text);

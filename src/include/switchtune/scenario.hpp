@@ -101,8 +101,17 @@ inline constexpr std::size_t kMaxInputFileBytes = 4u << 20;
 /// it in messages ("scenario file"). @throws InputError.
 std::string read_input_file(const std::string& path, const std::string& what);
 
+/// Deepest nesting of lists and maps in an input file (a scenario needs 4).
+inline constexpr int kMaxYamlDepth = 64;
+/// Most lists, maps and values in an input file, each alias (*name) counted
+/// with everything it repeats (so a few aliases cannot expand exponentially).
+inline constexpr std::size_t kMaxYamlNodes = 100'000;
+
 /// Reject any map (at any depth) that holds a key twice, or a key that is not a
-/// plain scalar. `where` prefixes the message ("file.yaml"). @throws InputError.
+/// plain scalar; reject nesting deeper than kMaxYamlDepth (also an alias inside
+/// the node it names, a cycle) and more than kMaxYamlNodes nodes. Every other
+/// traversal of an input's YAML comes after this check. `where` prefixes the
+/// message ("file.yaml"). @throws InputError.
 void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path = "");
 
 /// Generic YAML -> JSON conversion (numbers, booleans, strings, lists, maps).

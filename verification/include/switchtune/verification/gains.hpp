@@ -25,6 +25,9 @@ struct GainsFile {
 /// Read a gains file. @throws InputError naming the file and field
 /// (missing file, malformed YAML, unknown field, wrong type).
 GainsFile load_gains_file(const std::string& path);
+/// Parse the text of a gains file; `path` names it in messages (and in the
+/// result). load_gains_file reads the file and calls this. @throws InputError.
+GainsFile parse_gains(const std::string& yaml_text, const std::string& path);
 
 /// Write a gains file (atomically) from a resolved controller section.
 std::string gains_yaml(const std::string& type, double gamma, double epsilon, double kd, double eta,

@@ -1,0 +1,4 @@
+controller:
+  kd: 30
+source: [a, b]
+extra: 1

@@ -1,0 +1,3 @@
+controller:
+  type: none
+  mb: [0, 0]

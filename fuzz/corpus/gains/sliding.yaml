@@ -1,0 +1,4 @@
+controller:
+  type: sliding_mode
+  mb: [20, 20]
+  kd: -30

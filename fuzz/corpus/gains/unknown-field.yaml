@@ -1,0 +1,2 @@
+controller:
+  gama: 3

@@ -1,0 +1,5 @@
+controller:
+  kd: 30
+controller:
+  gamma: 10
+  gamma: 20

@@ -1,0 +1,2 @@
+simulation:
+  duration_s: 1e6

@@ -1,0 +1,3 @@
+sensors:
+  encoder_bits: 4294967300
+  seed: 9223372036854775807

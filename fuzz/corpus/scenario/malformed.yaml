@@ -1,0 +1,2 @@
+controller:
+  eta: 1: 2

@@ -1,0 +1,2 @@
+controler:
+  kd: 30

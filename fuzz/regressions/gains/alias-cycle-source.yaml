@@ -1,0 +1,3 @@
+source: &s [*s]
+controller:
+  kd: 1

@@ -1,0 +1,2 @@
+controller:
+  mb: &m [*m]

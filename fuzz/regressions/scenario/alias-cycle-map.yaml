@@ -1,0 +1,2 @@
+controller: &c
+  kd: *c
