@@ -8,9 +8,15 @@
 // 6 gnuplot is missing (data files and the report are written, figures not).
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <cerrno>
 #include <chrono>
+#include <csignal>
+#include <memory>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -54,15 +60,48 @@ struct SubRun {
   double wall_s = 0.0;
 };
 
-SubRun run(const std::string& what, const std::string& cmd, const std::string& log, const std::vector<int>& ok_codes) {
+// SIGINT/SIGTERM: set by the handler (install_termination_cleanup + defer_termination);
+// the run stops at the next safe point, ends the sub-run in progress and leaves
+// the results folder as it was.
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_signal{0};
+
+/// Runs `sh -c 'exec CMD >LOG.out 2>LOG.err'` and waits; on a stop request the
+/// sub-run is sent SIGTERM and waited for.
+int run_shell(const std::string& cmd) {
+  const std::string line = "exec " + cmd;
+  const char* argv[] = {"/bin/sh", "-c", line.c_str(), nullptr};
+  pid_t pid = 0;
+  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0) return -1;
+  bool killed = false;
+  for (;;) {
+    int st = 0;
+    const pid_t w = waitpid(pid, &st, 0);
+    if (w == pid) return st;
+    if (w < 0 && errno != EINTR) return -1;
+    if (g_stop.load() && !killed) {
+      kill(pid, SIGTERM);
+      killed = true;
+    }
+  }
+}
+
+SubRun run(const std::string& what, const std::string& cmd, const std::string& log, const std::vector<int>& ok_codes,
+           const std::string& shown) {
   SubRun r;
   r.what = what;
-  r.command = cmd;
+  r.command = shown;
+  if (g_stop.load()) return r;
   std::fprintf(stderr, "reproduce: %s ...\n", what.c_str());
   const auto t0 = std::chrono::steady_clock::now();
-  const int st = std::system((cmd + " >" + q(log + ".out") + " 2>" + q(log + ".err")).c_str());
+  const int st = run_shell(cmd + " >" + q(log + ".out") + " 2>" + q(log + ".err"));
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  r.rc = st >= 0 && WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (st >= 0 && WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+  if (r.rc == 130 || r.rc == 143) {
+    // Interrupted with the terminal's Ctrl-C (the sub-run got it too) or by us.
+    if (!g_stop.load()) g_signal.store(r.rc - 128);
+    g_stop.store(true);
+  }
   r.ok = std::find(ok_codes.begin(), ok_codes.end(), r.rc) != ok_codes.end();
   if (!r.ok) {
     std::ifstream in(log + ".err");
@@ -198,7 +237,8 @@ json load_json(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
+  install_termination_cleanup();
+  defer_termination(&g_stop, &g_signal);  // stop at the next safe point, leave the results folder as it was
   CLI::App app{"Reproduce the paper's simulation, figures, verification and gamma-epsilon tuning, with a report"};
   std::string out = "results/reproduce";
   bool quick = false;
@@ -216,18 +256,27 @@ int main(int argc, char** argv) {
     std::cerr << "error: --threads: " << threads << ": must be in [0, 1024]\n";
     return 2;
   }
-  // The folder must be writable before any work.
-  {
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    std::ofstream probe(out + "/.reproduce-write-test");
-    if (ec || !probe) {
-      std::cerr << "error: --out: " << out << ": cannot write there\n";
-      return 4;
-    }
-    probe.close();
-    fs::remove(out + "/.reproduce-write-test", ec);
+  // Everything goes into a private folder beside the target, which then
+  // replaces the target as a whole. It must be writable before any work.
+  const std::string target = out;
+  std::unique_ptr<ResultsFolder> folder;
+  try {
+    folder = std::make_unique<ResultsFolder>(target);
+  } catch (const std::exception& e) {
+    std::cerr << "error: --out: " << e.what() << "\n";
+    return 4;
   }
+  out = folder->staging();
+  // Commands as the report shows them: with the final folder's name.
+  auto shown = [&](std::string c) {
+    for (std::size_t k; (k = c.find(out)) != std::string::npos;) c.replace(k, out.size(), target);
+    return c;
+  };
+  auto interrupted = [&] {
+    folder->discard();
+    std::fprintf(stderr, "reproduce: interrupted; %s is left as it was\n", target.c_str());
+    return 128 + (g_signal.load() ? g_signal.load() : SIGINT);
+  };
   const auto wall0 = std::chrono::steady_clock::now();
   const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
   const std::string simulate = (bin / "simulate").string(), verifier = (bin / "verifier").string(), tuner = (bin / "tuner").string();
@@ -240,15 +289,16 @@ int main(int argc, char** argv) {
   for (const std::string& n : names) {
     write_files_atomically(out + "/scenarios", {{n + ".yaml", embedded_scenario_yaml(n)}});
     const std::string sc = out + "/scenarios/" + n + ".yaml";
-    runs.push_back(run("simulate " + n, q(simulate) + " " + q(sc) + " --out " + q(out + "/" + n + "/simulation"), out + "/logs/simulate-" + n, {0}));
-    runs.push_back(run("verifier " + n,
-                       q(verifier) + " --scenario " + q(sc) + " --trajectories " + (quick ? "0" : "8") + " --threads " + th + " --quiet --out " +
-                           q(out + "/" + n + "/verification"),
-                       out + "/logs/verifier-" + n, {0, 1, 5}));
+    const std::string sim_cmd = q(simulate) + " " + q(sc) + " --out " + q(out + "/" + n + "/simulation");
+    runs.push_back(run("simulate " + n, sim_cmd, out + "/logs/simulate-" + n, {0}, shown(sim_cmd)));
+    const std::string ver_cmd = q(verifier) + " --scenario " + q(sc) + " --trajectories " + (quick ? "0" : "8") + " --threads " + th +
+                                " --quiet --out " + q(out + "/" + n + "/verification");
+    runs.push_back(run("verifier " + n, ver_cmd, out + "/logs/verifier-" + n, {0, 1, 5}, shown(ver_cmd)));
   }
-  runs.push_back(run("tuner --paper-study", q(tuner) + " --paper-study" + (quick ? " --quick" : "") + " --threads " + th + " --out " + q(out + "/tuning") +
-                                                (have_gnuplot ? "" : " --no-plots"),
-                     out + "/logs/tuner", {0, 1}));
+  const std::string tun_cmd = q(tuner) + " --paper-study" + (quick ? " --quick" : "") + " --threads " + th + " --out " + q(out + "/tuning") +
+                              (have_gnuplot ? "" : " --no-plots");
+  runs.push_back(run("tuner --paper-study", tun_cmd, out + "/logs/tuner", {0, 1}, shown(tun_cmd)));
+  if (g_stop.load()) return interrupted();
 
   // ----- figures -----
   std::vector<std::string> figure_errors;
@@ -479,8 +529,16 @@ int main(int argc, char** argv) {
     R.code(e);
   }
   if (!have_gnuplot) R.p("**gnuplot was not found** (install the Debian package gnuplot-nox): no figures; the data files are written.");
-  write_files_atomically(out, {{"report.md", R.markdown()}, {"report.html", R.html("switchtune reproduction")}});
-  std::printf("wrote %s/report.md and %s/report.html (%.1f s)\n", out.c_str(), out.c_str(), wall);
+  if (g_stop.load()) return interrupted();
+  try {
+    folder->write("report.md", R.markdown());
+    folder->write("report.html", R.html("switchtune reproduction"));
+    folder->commit();
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 4;
+  }
+  std::printf("wrote %s/report.md and %s/report.html (%.1f s)\n", target.c_str(), target.c_str(), wall);
   bool failed = false;
   for (const SubRun& r : runs) failed |= !r.ok;
   if (!have_gnuplot) {

@@ -295,8 +295,8 @@ std::filesystem::path parent_of(const std::filesystem::path& dir) {
 std::string replaceable(const std::filesystem::path& dir) {
   struct stat st {};
   if (::lstat(dir.c_str(), &st) != 0) {
-    if (errno != ENOENT) return "cannot inspect the output folder: " + os_reason();
-    return {};
+    if (errno != ENOENT && errno != ENOTDIR) return "cannot inspect the output folder: " + os_reason();
+    return {};  // absent (an ancestor that is not a folder is reported by the caller)
   }
   if (S_ISLNK(st.st_mode)) return "the output folder is a symbolic link; results are never written through links (give the folder it points to)";
   if (!S_ISDIR(st.st_mode)) return "exists and is not a folder";

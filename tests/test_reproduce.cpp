@@ -8,7 +8,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <cmath>
+#include <csignal>
+#include <thread>
 #include <cstdio>
 #include <cstring>
 #include <regex>
@@ -251,17 +258,25 @@ TEST(ReproduceCliTest, UnwritableOutputExits4BeforeAnyWork) {
   write_text(tmp / "file", "x");
   const CliResult r = run_command(kReproduce, tmp, {"--quick", "--out", (tmp / "file" / "sub").string()});
   EXPECT_EQ(r.rc, 4);
-  EXPECT_TRUE(matches(r.err, "^error: --out: .*: cannot write there\n$")) << r.err;
+  EXPECT_TRUE(matches(r.err, "^error: --out: .*file/sub: cannot create the output folder: .*file is not a folder\n$")) << r.err;
+  EXPECT_EQ(read_text(tmp / "file"), "x");
 }
 
 TEST(ReproduceCliTest, MissingGnuplotAndAFailedSubRunAreReportedAndTheRestIsWritten) {
   TempDir tmp;
   const fs::path out = tmp / "r";
-  fs::create_directories(out);
-  write_text(out / "tuning", "not a folder");  // the tuner cannot write there: a failed sub-run
+  // reproduce runs the programs beside it: a copy of it beside the real simulate
+  // and verifier and a tuner that fails, as a sub-run can.
+  fs::create_directories(tmp / "bin");
+  fs::copy_file(kReproduce, tmp / "bin" / "reproduce");
+  const fs::path real_bin = fs::path(kReproduce).parent_path();
+  fs::create_symlink(real_bin / "simulate", tmp / "bin" / "simulate");
+  fs::create_symlink(real_bin / "verifier", tmp / "bin" / "verifier");
+  write_text(tmp / "bin" / "tuner", "#!/bin/sh\necho 'error: --out: planted failure' >&2\nexit 4\n");
+  fs::permissions(tmp / "bin" / "tuner", fs::perms::owner_all);
   // No gnuplot on PATH (the sub-programs are called by absolute path).
-  const std::string cmd = "PATH=/nonexistent '" + kReproduce + "' --quick --out '" + out.string() + "' >'" + (tmp / "o").string() +
-                          "' 2>'" + (tmp / "e").string() + "'";
+  const std::string cmd = "PATH=/nonexistent '" + (tmp / "bin" / "reproduce").string() + "' --quick --out '" + out.string() + "' >'" +
+                          (tmp / "o").string() + "' 2>'" + (tmp / "e").string() + "'";
   const int st = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 6);
@@ -272,8 +287,41 @@ TEST(ReproduceCliTest, MissingGnuplotAndAFailedSubRunAreReportedAndTheRestIsWrit
   EXPECT_TRUE(fs::exists(out / "report.md"));
   EXPECT_FALSE(fs::exists(out / "figures/fig2_link1.png"));
   const std::string md = read_text(out / "report.md");
-  EXPECT_TRUE(matches(md, "\\| tuner --paper-study \\| \\*\\*FAILED\\*\\* \\| 4 \\|")) << md.substr(0, 3000);
+  EXPECT_TRUE(matches(md, "\\| tuner --paper-study \\| \\*\\*FAILED\\*\\* \\| 4 \\| [0-9.]+ s \\| error: --out: planted failure")) << md.substr(0, 3000);
+  EXPECT_EQ(md.find(".r.new."), std::string::npos) << "the report names the results folder, not the staging folder";
   EXPECT_NE(md.find("gnuplot was not found"), std::string::npos);
+}
+
+TEST(ReproduceCliTest, SigtermStopsTheRunAndLeavesTheResultsFolderAsItWas) {
+  TempDir tmp;
+  const fs::path out = tmp / "r", err = tmp / "err.txt";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(devnull, 1), dup2(e, 2);
+    execl(kReproduce.c_str(), kReproduce.c_str(), "--quick", "--out", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  bool sent = false;
+  for (int k = 0; k < 3000 && !sent; ++k) {  // up to 60 s: wait until the second sub-run is under way
+    if (read_text(err).find("reproduce: verifier paper ...") != std::string::npos) {
+      kill(pid, SIGTERM);
+      sent = true;
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  int st = 0;
+  if (!sent) kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(sent) << read_text(err);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 143) << read_text(err);
+  EXPECT_NE(read_text(err).find("reproduce: interrupted;"), std::string::npos) << read_text(err);
+  EXPECT_FALSE(fs::exists(out)) << "no results folder from an interrupted run";
+  for (const auto& e : fs::directory_iterator(tmp.path()))
+    EXPECT_NE(e.path().filename().string().front(), '.') << "left behind: " << e.path();
 }
 
 }  // namespace
