@@ -19,14 +19,14 @@ bool ArmParameters::IsValid(std::string* why) const {
     return fail("robot.masses_kg: needs " + std::to_string(n) + " entries (one per link), got " +
                 std::to_string(mass_kg.size()));
   for (std::size_t i = 0; i < n; ++i) {
-    if (!(link_length_m[i] > 0.0) || !std::isfinite(link_length_m[i])) {
+    if (!(link_length_m[i] > 0.0 && link_length_m[i] <= kMaxLinkLength_m)) {
       std::ostringstream s;
-      s << "robot.link_lengths_m[" << i << "]: " << link_length_m[i] << ": must be > 0";
+      s << "robot.link_lengths_m[" << i << "]: " << link_length_m[i] << ": must be in (0, " << kMaxLinkLength_m << "] m";
       return fail(s.str());
     }
-    if (!(mass_kg[i] >= 0.0) || !std::isfinite(mass_kg[i])) {
+    if (!(mass_kg[i] >= 0.0 && mass_kg[i] <= kMaxMass_kg)) {
       std::ostringstream s;
-      s << "robot.masses_kg[" << i << "]: " << mass_kg[i] << ": must be >= 0";
+      s << "robot.masses_kg[" << i << "]: " << mass_kg[i] << ": must be in [0, " << kMaxMass_kg << "] kg";
       return fail(s.str());
     }
   }
@@ -35,7 +35,12 @@ bool ArmParameters::IsValid(std::string* why) const {
     s << "robot.masses_kg[" << n - 1 << "]: " << mass_kg[n - 1] << ": the tip mass must be > 0 (else M is singular)";
     return fail(s.str());
   }
-  if (!std::isfinite(gravity_m_per_s2)) return fail("robot.gravity_m_per_s2: must be finite");
+  if (!(std::abs(gravity_m_per_s2) <= kMaxGravity_m_per_s2)) {
+    std::ostringstream s;
+    s << "robot.gravity_m_per_s2: " << gravity_m_per_s2 << ": must be in [-" << kMaxGravity_m_per_s2 << ", " << kMaxGravity_m_per_s2
+      << "] m/s^2 (about 100 g)";
+    return fail(s.str());
+  }
   // Zero masses are allowed (e.g. a massless first link) as long as M is
   // positive definite at a generic configuration (all links at different angles).
   std::vector<double> mu(n);

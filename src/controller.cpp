@@ -32,13 +32,16 @@ bool ControllerParameters::IsValid(int n, std::string* why) const {
     }
     return false;
   };
-  if (!(gamma > 0.0) || !std::isfinite(gamma)) return bad("gamma", gamma, "must be > 0");
-  if (!(epsilon > 0.0) || !std::isfinite(epsilon)) return bad("epsilon", epsilon, "must be > 0");
+  if (!(gamma > 0.0)) return bad("gamma", gamma, "must be > 0");
+  if (!(gamma <= kMaxGain)) return bad("gamma", gamma, "must be <= 1e9");
+  if (!(epsilon > 0.0)) return bad("epsilon", epsilon, "must be > 0");
+  if (!(epsilon <= kMaxGain)) return bad("epsilon", epsilon, "must be <= 1e9");
   // kd < 0 breaks Theorems 1-3 but is accepted: the verifier must be able to show what fails.
-  if (!std::isfinite(kd)) return bad("kd", kd, "must be finite");
-  if (!(eta > 0.0) || !std::isfinite(eta)) return bad("eta", eta, "must be > 0");
-  if (!(torque_limit_nm >= 0.0) || !std::isfinite(torque_limit_nm))
-    return bad("torque_limit_nm", torque_limit_nm, "must be >= 0 (0 = no limit)");
+  if (!(std::abs(kd) <= kMaxGain)) return bad("kd", kd, "must be in [-1e9, 1e9]");
+  if (!(eta > 0.0)) return bad("eta", eta, "must be > 0");
+  if (!(eta <= kMaxGain)) return bad("eta", eta, "must be <= 1e9");
+  if (!(torque_limit_nm >= 0.0 && torque_limit_nm <= kMaxGain))
+    return bad("torque_limit_nm", torque_limit_nm, "must be in [0, 1e9] (0 = no limit)");
   if (!(model_mass_scale > 0.0) || !std::isfinite(model_mass_scale))
     return bad("model_mass_scale", model_mass_scale, "must be > 0");
   if (!(model_length_scale > 0.0) || !std::isfinite(model_length_scale))
@@ -53,9 +56,9 @@ bool ControllerParameters::IsValid(int n, std::string* why) const {
     return false;
   }
   for (int i = 0; i < n; ++i) {
-    if (!(mb[i] >= 0.0) || !std::isfinite(mb[i])) {
+    if (!(mb[i] >= 0.0 && mb[i] <= kMaxGain)) {
       std::ostringstream s;
-      s << "controller.mb[" << i << "]: " << mb[i] << ": must be >= 0";
+      s << "controller.mb[" << i << "]: " << mb[i] << ": must be in [0, 1e9]";
       if (why) *why = s.str();
       return false;
     }

@@ -251,7 +251,7 @@ const std::vector<Field>& fields() {
             nullptr, [](const Scenario& sc) { return emit(sc.name); }},
       // robot
       Field{{"robot", "link_lengths_m", "list", "m", "",
-             "1–8 entries, each > 0 and finite. The reference's closed-form IK needs **exactly 2**.",
+             "1–8 entries, each in (0, 1000]. The reference's closed-form IK needs **exactly 2**.",
              "Link lengths l_i. Their count fixes n."},
             [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
               sc.robot.link_length_m = rd.numbers(n, f);
@@ -260,10 +260,10 @@ const std::vector<Field>& fields() {
             [](Scenario& sc, ParseState& st) { st.joints = sc.robot.link_length_m.size(); },
             [](const Scenario& sc) { return emit(sc.robot.link_length_m); }},
       ST_PER_JOINT("robot", "masses_kg", robot.mass_kg, 1.0, "kg", "1.0 per link",
-                   "n entries, each ≥ 0; the tip mass (last entry) > 0, and M must be positive definite at a generic "
+                   "n entries, each in [0, 1e6]; the tip mass (last entry) > 0, and M must be positive definite at a generic "
                    "configuration (so not too many zero masses).",
                    "Point mass at the tip of link i."),
-      ST_FIELD("robot", "gravity_m_per_s2", robot.gravity_m_per_s2, "number", "m/s²", "finite", "g, acting along −y."),
+      ST_FIELD("robot", "gravity_m_per_s2", robot.gravity_m_per_s2, "number", "m/s²", "[−1000, 1000]", "g, acting along −y."),
       ST_CHOICE("robot", "coriolis", robot.coriolis, "–",
                 "The plant's C. `paper_eq61` is eq. (61) as printed, with the wrong sign on (2,1), so it fails P2."),
       // environment
@@ -297,19 +297,19 @@ const std::vector<Field>& fields() {
       ST_CHOICE("controller", "type", controller.type, "–",
                 "`none`: τ = 0 (passive plant). `sliding_mode`: T1, which uses `mb` as the known bound B. `adaptive`: T2, "
                 "B̂ adapts on \\|s\\|. `robust_adaptive`: T3, B̂ adapts on \\|s_ε\\| (the paper's choice)."),
-      ST_FIELD("controller", "gamma", controller.gamma, "number", "1/s", "> 0", "γ."),
-      ST_FIELD("controller", "epsilon", controller.epsilon, "number", "rad/s", "> 0",
+      ST_FIELD("controller", "gamma", controller.gamma, "number", "1/s", "(0, 1e9]", "γ."),
+      ST_FIELD("controller", "epsilon", controller.epsilon, "number", "rad/s", "(0, 1e9]",
                "ε: boundary-layer width, s_ε = s − ε sat(s/ε). Used by T3 only."),
-      ST_FIELD("controller", "kd", controller.kd, "number", "N m s/rad", "finite",
+      ST_FIELD("controller", "kd", controller.kd, "number", "N m s/rad", "[−1e9, 1e9]",
                "Damping gain on s. Theorems 1–3 need kd ≥ 0; a negative kd is accepted so that `verifier` can show what "
                "breaks (its assumption check flags it)."),
-      ST_FIELD("controller", "eta", controller.eta, "number", "N m/rad", "> 0",
+      ST_FIELD("controller", "eta", controller.eta, "number", "N m/rad", "(0, 1e9]",
                "η: adaptation gain, B̂_{k+1} = min(MB, B̂_k + T_s η \\|s_ε\\|). Used by T2 and T3."),
-      ST_PER_JOINT("controller", "mb", controller.mb, 0.2, "N m", "0.2 per joint", "n entries, each ≥ 0",
+      ST_PER_JOINT("controller", "mb", controller.mb, 0.2, "N m", "0.2 per joint", "n entries, each in [0, 1e9]",
                    "MB_i: projection bound of B̂_i. For T1 it is the fixed known bound B."),
       ST_PER_JOINT("controller", "bhat0", controller.bhat0, 0.0, "N m", "0 per joint", "n entries, 0 ≤ bhat0_i ≤ mb_i",
                    "B̂_i(0) for T2 and T3. T1 starts at `mb`, and `none` uses 0."),
-      ST_FIELD("controller", "torque_limit_nm", controller.torque_limit_nm, "number", "N m", "≥ 0",
+      ST_FIELD("controller", "torque_limit_nm", controller.torque_limit_nm, "number", "N m", "[0, 1e9]",
                "Clips \\|τ_i\\| to this value. 0 = no limit."),
       ST_FIELD("controller", "model_mass_scale", controller.model_mass_scale, "number", "–", "> 0",
                "Scales the masses of the controller's own model (mismatch studies)."),

@@ -32,15 +32,23 @@ bool SimulationOptions::IsValid(std::string* why) const {
   };
   if (!(control_rate_hz > 0.0) || !std::isfinite(control_rate_hz)) return bad("control_rate_hz", control_rate_hz, "must be > 0");
   if (!(duration_s > 0.0) || !std::isfinite(duration_s)) return bad("duration_s", duration_s, "must be > 0");
-  if (std::lround(duration_s * control_rate_hz) < 1)
-    return bad("duration_s", duration_s, "gives no control sample (duration_s x control_rate_hz must round to >= 1)");
-  if (duration_s * control_rate_hz > static_cast<double>(kMaxControlSamples)) {
-    // The recorded trace costs about kTraceBytesPerSample per sample (simulate keeps it in memory).
+  // The sample count is duration_s x control_rate_hz: the message names both
+  // and blames the rate when it is above 10 kHz (far above a manipulator's
+  // usual 0.1-10 kHz), else the duration.
+  const double samples = duration_s * control_rate_hz;
+  if (std::lround(samples) < 1 || samples > static_cast<double>(kMaxControlSamples)) {
+    const bool rate = control_rate_hz > 1e4;
     std::ostringstream r;
-    r << "too many control samples: " << duration_s * control_rate_hz << " would need about "
-      << duration_s * control_rate_hz * kTraceBytesPerSample / 1e9 << " GB for the trace; the limit is " << kMaxControlSamples
-      << " samples (duration_s x control_rate_hz)";
-    if (why) *why = "simulation.duration_s: " + std::to_string(duration_s) + ": " + r.str();
+    r << "simulation." << (rate ? "control_rate_hz" : "duration_s") << ": " << (rate ? control_rate_hz : duration_s) << ": with "
+      << (rate ? "duration_s = " : "control_rate_hz = ") << (rate ? duration_s : control_rate_hz) << " that is " << samples
+      << " control samples (duration_s x control_rate_hz); ";
+    if (std::lround(samples) < 1) {
+      r << "a run needs at least 1";
+    } else {
+      // The recorded trace costs about kTraceBytesPerSample per sample (simulate keeps it in memory).
+      r << "the limit is " << kMaxControlSamples << " (the trace would need about " << samples * kTraceBytesPerSample / 1e9 << " GB)";
+    }
+    if (why) *why = r.str();
     return false;
   }
   if (!(integrator.rtol >= 1e-14 && integrator.rtol < 1.0)) return bad("rtol", integrator.rtol, "must be in [1e-14, 1)");

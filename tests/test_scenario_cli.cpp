@@ -124,7 +124,7 @@ const BadCase kBadCases[] = {
     {"epsilon_negative", "  epsilon: 0.01\n", "  epsilon: -0.01\n", "bad\\.yaml: controller\\.epsilon: -0\\.01: must be > 0",
      false},
     {"negative_mass", "  masses_kg: [1.0, 1.0]\n", "  masses_kg: [-1.0, 1.0]\n",
-     "bad\\.yaml: robot\\.masses_kg\\[0\\]: -1: must be >= 0", false},
+     "bad\\.yaml: robot\\.masses_kg\\[0\\]: -1: must be in \\[0, 1e\\+06\\] kg", false},
     {"zero_tip_mass", "  masses_kg: [1.0, 1.0]\n", "  masses_kg: [1.0, 0.0]\n",
      "bad\\.yaml: robot\\.masses_kg\\[1\\]: 0: the tip mass must be > 0", false},
     {"zero_control_rate", "  control_rate_hz: 1000\n", "  control_rate_hz: 0\n",
@@ -142,9 +142,46 @@ const BadCase kBadCases[] = {
     {"name_leaves_results", "name: paper\n", "name: ../../x\n", "bad\\.yaml: name: \\.\\./\\.\\./x: must be 1-64 characters", false},
     {"name_with_slash", "name: paper\n", "name: a/b\n", "bad\\.yaml: name: a/b: must be 1-64 characters", false},
     {"no_control_sample", "  duration_s: 8.3333\n", "  duration_s: 0.0001\n",
-     "bad\\.yaml: simulation\\.duration_s: 0\\.0001: gives no control sample", false},
+     "bad\\.yaml: simulation\\.duration_s: 0\\.0001: with control_rate_hz = 1000 that is 0\\.1 control samples .*a run needs at least 1", false},
     {"too_many_samples", "  duration_s: 8.3333\n", "  duration_s: 1e6\n",
-     "bad\\.yaml: simulation\\.duration_s: .*too many control samples: 1e\\+09 would need about 2200 GB", false},
+     "bad\\.yaml: simulation\\.duration_s: 1e\\+06: with control_rate_hz = 1000 that is 1e\\+09 control samples .*the limit is 4000000 \\(the trace would need about 2200 GB\\)", false},
+    // Issue 10, class 6: a too-high control rate is the rate's fault, not the duration's.
+    {"control_rate_too_high", "  control_rate_hz: 1000\n", "  control_rate_hz: 1e9\n",
+     "bad\\.yaml: simulation\\.control_rate_hz: 1e\\+09: with duration_s = 8\\.3333 that is 8\\.3333e\\+09 control samples .*the limit is 4000000", false},
+    // Issue 10, class 2: absurd magnitudes and non-finite values are refused, not run.
+    {"gravity_absurd", "  gravity_m_per_s2: 9.8\n", "  gravity_m_per_s2: 1e300\n",
+     "bad\\.yaml: robot\\.gravity_m_per_s2: 1e\\+300: must be in \\[-1000, 1000\\] m/s\\^2", false},
+    {"gravity_infinite", "  gravity_m_per_s2: 9.8\n", "  gravity_m_per_s2: .inf\n", "bad\\.yaml: robot\\.gravity_m_per_s2: inf: must be in", false},
+    {"mass_absurd", "  masses_kg: [1.0, 1.0]\n", "  masses_kg: [1e300, 1.0]\n", "bad\\.yaml: robot\\.masses_kg\\[0\\]: 1e\\+300: must be in \\[0, 1e\\+06\\] kg",
+     false},
+    {"link_absurd", "  link_lengths_m: [1.0, 1.0]\n", "  link_lengths_m: [1e9, 1.0]\n",
+     "bad\\.yaml: robot\\.link_lengths_m\\[0\\]: 1e\\+09: must be in \\(0, 1000\\] m", false},
+    {"kd_absurd", "  kd: 30\n", "  kd: 1e300\n", "bad\\.yaml: controller\\.kd: 1e\\+300: must be in \\[-1e9, 1e9\\]", false},
+    {"gamma_nan", "  gamma: 10\n", "  gamma: .nan\n", "bad\\.yaml: controller\\.gamma: nan: must be > 0", false},
+    {"mb_absurd", "  mb: [0.2, 0.2]\n", "  mb: [0.2, 1e20]\n", "bad\\.yaml: controller\\.mb\\[1\\]: 1e\\+20: must be in \\[0, 1e9\\]", false},
+    {"negative_seed", "  velocity: ideal\n", "  velocity: ideal\n  seed: -1\n", "bad\\.yaml: sensors\\.seed: -1: must be >= 0", false},
+    {"atol_infinite", "  integrator: accurate\n", "  integrator: accurate\n  atol: .inf\n", "bad\\.yaml: simulation\\.atol: inf: must be > 0 and finite",
+     false},
+    {"fast_order_out_of_range", "  integrator: accurate\n", "  integrator: accurate\n  fast_order: 9\n",
+     "bad\\.yaml: simulation\\.fast_order: 9: must be in \\[2, 8\\]", false},
+    {"bhat0_above_mb", "  mb: [0.2, 0.2]\n", "  mb: [0.2, 0.2]\n  bhat0: [-1, 0]\n", "bad\\.yaml: controller\\.bhat0\\[0\\]: -1: must be in \\[0, mb\\[0\\]\\]",
+     false},
+    {"name_empty", "name: paper\n", "name: ''\n", "bad\\.yaml: name: : must be 1-64 characters", false},
+    {"name_hidden", "name: paper\n", "name: .hidden\n", "bad\\.yaml: name: \\.hidden: must be 1-64 characters", false},
+    // Issue 10, class 1: valid-but-unusual YAML is an input error, never an abort.
+    {"non_string_key", "  gamma: 10\n", "  ? [a, b]\n  : 1\n  gamma: 10\n", "bad\\.yaml: controller: a key must be a plain string, not \\[a, b\\]", false},
+    {"non_string_key_top_level", "name: paper\n", "name: paper\n? {a: 1}\n: 1\n", "bad\\.yaml: a key must be a plain string, not \\{a: 1\\}", false},
+    {"alias_cycle", "  mb: [0.2, 0.2]\n", "  mb: &m [0.2, *m]\n", "bad\\.yaml: controller\\.mb.*nested deeper than 64 levels", false},
+    {"alias_blowup", "name: paper\n",
+     "name: paper\nx0: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nx1: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a, *a]\nx2: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b, *b]\n"
+     "x3: &d [*c, *c, *c, *c, *c, *c, *c, *c, *c, *c]\nx4: &e [*d, *d, *d, *d, *d, *d, *d, *d, *d, *d]\n",
+     "bad\\.yaml: x4.*: more than 100000 lists, maps and values", false},
+    {"deep_nesting", "  gamma: 10\n", "  gamma: [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]\n",
+     "bad\\.yaml: controller\\.gamma.*nested deeper than 64 levels", false},
+    // Issue 10, class 6: a huge bad value is cut in the message.
+    {"long_value", "  gamma: 10\n",
+     "  gamma: xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx\n",
+     "bad\\.yaml: controller\\.gamma: x{77}\\.\\.\\. \\(116 characters\\): expected a number$", false},
     {"encoder_bits_wraps", "  encoder_bits: 0\n", "  encoder_bits: 4294967300\n",
      "bad\\.yaml: sensors\\.encoder_bits: 4294967300: out of the range of the integer type", false},
     {"unknown_controller_type", "  type: robust_adaptive\n", "  type: pid\n",
@@ -556,15 +593,15 @@ TEST_P(CliSimulationFailureTest, ExitCode3WithTimeAndNoFiles) {
 }
 
 const FailCase kFailCases[] = {
-    // kd s overflows to inf at the first sample: the torque is not finite.
+    // kd s overflows to inf at the first sample (s ~ 1e300): the torque is not finite.
     // (Initial velocities tangent to the guide at the paper's start: J^-1 (v, 0).)
-    {"infinite_torque", {"controller.kd=1e308", "initial.dq_rad_per_s=[93.86354481796214, 62.99920028007711]"},
+    {"infinite_torque", {"controller.kd=1e9", "initial.dq_rad_per_s=[9.386354481796214e299, 6.299920028007711e299]"},
      "^error: .*simulation failed \\(nan_state\\): .*at t = 0(\\.0*)? s"},
     // C(q, dq) dq overflows in the first right-hand side evaluation.
     {"overflowing_velocity", {"initial.dq_rad_per_s=[9.386354481796214e199, 6.299920028007711e199]"},
      "^error: .*simulation failed \\(integrator_failure\\): .*at t = 0 s"},
-    // tau ~ 1e300 N m: the accelerations overflow within the first step.
-    {"absurd_gain_fast", {"controller.kd=1e300", "simulation.integrator=fast"},
+    // kd = 1e9 (the largest gain accepted): the explicit method is unstable at 1 ms and the state overflows.
+    {"absurd_gain_fast", {"controller.kd=1e9", "simulation.integrator=fast"},
      "^error: .*simulation failed \\(integrator_failure\\): .*at t = [0-9.e-]+ s"},
     // A tiny absolute tolerance is valid input; with atol = 1e-300 and rtol at its
     // lower limit CVODE still integrates, so tolerances below round-off are
@@ -573,7 +610,7 @@ const FailCase kFailCases[] = {
     {"singular_start", {"initial.q_rad=[0.927295218,0.927295218]"},
      "^error: .*simulation failed \\(singular_configuration\\): singular configuration reached at t = 0"},
     // Same with CVODE: its step size underflows to h = 0 and the state cannot advance.
-    {"absurd_gain_accurate", {"controller.kd=1e300"}, "^error: .*simulation failed \\((integrator_failure|nan_state)\\): .*at t = "},
+    {"absurd_gain_accurate", {"controller.kd=1e9"}, "^error: .*simulation failed \\((integrator_failure|nan_state)\\): .*at t = "},
 };
 
 INSTANTIATE_TEST_SUITE_P(CliTest, CliSimulationFailureTest, testing::ValuesIn(kFailCases),

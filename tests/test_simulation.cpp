@@ -487,16 +487,16 @@ TEST(SimulationTest, FastModeAgreesWithAccurateModeOnPaperRun) {
 // ---------------------------------------------------------------------------
 
 TEST(SimulationTest, StalledIntegratorIsNotReportedAsSuccess) {
-  // kd = 1e300 gives tau ~ 1e300 N m at the first sample (finite, so the
-  // torque check passes) and accelerations that no integrator can follow. A
-  // run that cannot advance the state must end with a failure status (exit
-  // code 3 in the CLI), never "ok" with a frozen plant.
-  auto run = run_scenario({"controller.kd=1e300", "simulation.duration_s=0.005"});
+  // kd = 1e9 (the largest gain a scenario accepts; 1e300 was used before the
+  // ranges of issue 10) gives accelerations that CVODE cannot follow within its
+  // step limit. A run that cannot advance the state must end with a failure
+  // status (exit code 3 in the CLI), never "ok" with a frozen plant.
+  auto run = run_scenario({"controller.kd=1e9", "simulation.duration_s=0.005"});
   const auto& s = run->res.trace.samples;
   ASSERT_FALSE(s.empty());
   ASSERT_TRUE(std::isfinite(s.front().tau.cwiseAbs().maxCoeff()));
   const bool frozen = s.size() > 1 && s.back().q == s.front().q && s.back().dq == s.front().dq;
-  std::cout << "[ measured ] kd = 1e300: status " << to_string(run->res.status) << ", " << s.size() << " samples, "
+  std::cout << "[ measured ] kd = 1e9: status " << to_string(run->res.status) << ", " << s.size() << " samples, "
             << run->res.stats.steps << " steps, state " << (frozen ? "never advanced" : "advanced") << "\n";
   EXPECT_FALSE(run->res.ok()) << "status ok although |tau| = " << s.front().tau.cwiseAbs().maxCoeff()
                               << " N m and the state " << (frozen ? "never advanced (CVODE step h = 0)" : "advanced");

@@ -382,10 +382,10 @@ TEST(IntegratorFailureTest, SundialsSetupFailureIsAStatus) {
 }
 
 TEST(IntegratorFailureTest, EvaluatorReportsFailuresAsStatus) {
-  // kd = 1e300: the integrator cannot follow; the evaluation says so.
+  // kd = 1e9 (the largest accepted): the fast integrator cannot follow; the evaluation says so.
   const Evaluator& ev = paper_evaluator();
   Gains g = Gains::of(ev.system().law.parameters());
-  g.kd = 1e300;
+  g.kd = 1e9;
   Evaluation e;
   ASSERT_NO_THROW(e = ev.evaluate(g, EvaluationOptions{1, false, false, IntegratorKind::fast}));
   EXPECT_FALSE(e.ok());

@@ -357,7 +357,7 @@ TEST(VerifierCliTest, VerifiedCaseExitsZero) {
 
 TEST(VerifierCliTest, SimulationFailureExitsThreeAndSaysWhere) {
   TempDir tmp;
-  const CliResult r = run_command(kVerifier, tmp, {"--set", "controller.kd=1e300", "--set", "simulation.duration_s=0.01",
+  const CliResult r = run_command(kVerifier, tmp, {"--set", "controller.kd=1e9", "--set", "simulation.duration_s=0.01",
                                                    "--trajectories", "1", "--quiet", "--out", (tmp / "v").string()});
   EXPECT_EQ(r.rc, 3) << r.out << r.err;
   EXPECT_TRUE(matches(r.err, "error: trajectory 0 failed: integrator failure at t = [0-9.e-]+ s: SUNDIALS flag")) << r.err;

@@ -10,6 +10,12 @@
 
 namespace switchtune {
 
+/// Physical ranges of the arm's parameters (docs/scenario.md): beyond them a
+/// run is meaningless (gravity 1e300 gives infinite torques), so they are input errors.
+inline constexpr double kMaxLinkLength_m = 1e3;
+inline constexpr double kMaxMass_kg = 1e6;
+inline constexpr double kMaxGravity_m_per_s2 = 1e3;
+
 /// Parameters of a planar chain. Plain value struct; see PlanarArm.
 struct ArmParameters {
   std::vector<double> link_length_m{1.0, 1.0};  ///< l_i [m], > 0

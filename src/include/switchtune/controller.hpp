@@ -12,6 +12,10 @@
 
 namespace switchtune {
 
+/// Largest magnitude of a gain (gamma, epsilon, kd, eta, mb, torque_limit_nm):
+/// far beyond any physical setting, below where the arithmetic overflows.
+inline constexpr double kMaxGain = 1e9;
+
 struct ControllerParameters {
   ControllerType type = ControllerType::robust_adaptive;
   double gamma = 10.0;     ///< gamma > 0 [1/s]: s = de + gamma e
