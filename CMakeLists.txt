@@ -18,6 +18,7 @@ include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # header-only Boost.Math (libboost-math-dev): TOMS 748 in the native RK stepper
 # Debian ships the C++ API (libnlopt-cxx-dev) with its own config in cmake/nlopt_cxx/.
 find_package(NLopt 2.7 REQUIRED CONFIG NAMES nlopt_cxx CONFIGS NLoptConfig.cmake)  # verification/, tuning/
 if(NOT TARGET NLopt::nlopt_cxx)

@@ -4,7 +4,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build}"
-pkgs=(build-essential cmake pkg-config libeigen3-dev libsundials-dev libnlopt-cxx-dev libceres-dev
+pkgs=(build-essential cmake pkg-config libeigen3-dev libsundials-dev libboost-math-dev libnlopt-cxx-dev libceres-dev
       libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox zlib1g-dev chromium)
 missing=()
 for p in "${pkgs[@]}"; do

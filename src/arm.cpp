@@ -3,9 +3,29 @@
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <sstream>
 
 namespace switchtune {
+
+void joint_sincos(int j, double x, double& s, double& c) {
+  struct Entry {
+    std::uint64_t bits = ~std::uint64_t{0};  // a NaN pattern std::sin never sees as a key
+    double s = 0.0, c = 0.0;
+  };
+  thread_local Entry cache[kMaxJoints];
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  Entry& e = cache[j];
+  if (e.bits != b) {
+    e.s = std::sin(x);
+    e.c = std::cos(x);
+    e.bits = b;
+  }
+  s = e.s;
+  c = e.c;
+}
 
 bool ArmParameters::IsValid(std::string* why) const {
   auto fail = [&](const std::string& m) {
@@ -78,8 +98,7 @@ void PlanarArm::trig(const Vec& q, Vec& sn, Vec& cs) const {
   sn.resize(n_);
   cs.resize(n_);
   for (int j = 0; j < n_; ++j) {
-    sn[j] = std::sin(q[j]);
-    cs[j] = std::cos(q[j]);
+    joint_sincos(j, q[j], sn[j], cs[j]);
   }
 }
 
@@ -143,8 +162,10 @@ Vec PlanarArm::gravity(const Vec& q) const {
 Vec2 PlanarArm::end_effector(const Vec& q) const {
   Vec2 p = Vec2::Zero();
   for (int j = 0; j < n_; ++j) {
-    p.x() += p_.link_length_m[j] * std::sin(q[j]);
-    p.y() += p_.link_length_m[j] * std::cos(q[j]);
+    double sj, cj;
+    joint_sincos(j, q[j], sj, cj);
+    p.x() += p_.link_length_m[j] * sj;
+    p.y() += p_.link_length_m[j] * cj;
   }
   return p;
 }
@@ -152,8 +173,10 @@ Vec2 PlanarArm::end_effector(const Vec& q) const {
 Jac PlanarArm::jacobian(const Vec& q) const {
   Jac jac(2, n_);
   for (int j = 0; j < n_; ++j) {
-    jac(0, j) = p_.link_length_m[j] * std::cos(q[j]);
-    jac(1, j) = -p_.link_length_m[j] * std::sin(q[j]);
+    double sj, cj;
+    joint_sincos(j, q[j], sj, cj);
+    jac(0, j) = p_.link_length_m[j] * cj;
+    jac(1, j) = -p_.link_length_m[j] * sj;
   }
   return jac;
 }

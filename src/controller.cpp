@@ -95,6 +95,15 @@ Vec ControlLaw::initial_bound() const {
   }
 }
 
+namespace {
+// A * x for the model's n x n matrices: fixed-size for the paper's n = 2
+// (Eigen's dynamic-size matrix-vector product costs more than the 4 products).
+Vec times(const Mat& a, const Vec& x) {
+  if (a.rows() == 2 && a.cols() == 2) return Vec(Eigen::Matrix2d(a) * Eigen::Vector2d(x));
+  return a * x;
+}
+}  // namespace
+
 ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointReference& ref, const Vec& bhat) const {
   const int n = model_.dof();
   ControlOutput o;
@@ -118,10 +127,10 @@ ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointRefere
     Vec esat(n);  // eps sat(s / eps), branch-wise: s inside the layer, eps sgn(s) outside
     for (int i = 0; i < n; ++i) esat[i] = (std::abs(o.s[i]) <= p_.epsilon) ? o.s[i] : p_.epsilon * sgn(o.s[i]);
     for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.se[i]);
-    o.tau = c * (esat + dqr) + m * ddqr + g - robust - p_.kd * o.s;  // Theorem 3, eq. (46)
+    o.tau = times(c, esat + dqr) + times(m, ddqr) + g - robust - p_.kd * o.s;  // Theorem 3, eq. (46)
   } else {
     for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.s[i]);
-    o.tau = c * dqr + g + m * ddqr - robust - p_.kd * o.s;  // eqs. (15), (31)
+    o.tau = times(c, dqr) + g + times(m, ddqr) - robust - p_.kd * o.s;  // eqs. (15), (31)
   }
   if (p_.torque_limit_nm > 0.0) o.tau = o.tau.cwiseMax(-p_.torque_limit_nm).cwiseMin(p_.torque_limit_nm);
   return o;

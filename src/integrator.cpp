@@ -27,15 +27,10 @@ int rhs(sunrealtype /*t*/, N_Vector y, N_Vector ydot, void* user) {
   const int n = ctx->arm->dof();
   const double* yy = N_VGetArrayPointer(y);
   double* yd = N_VGetArrayPointer(ydot);
-  const Vec q = Eigen::Map<const Eigen::VectorXd>(yy, n);
-  const Vec dq = Eigen::Map<const Eigen::VectorXd>(yy + n, n);
-  const ConstrainedAcceleration ca = constrained_dynamics(*ctx->arm, *ctx->guide, ctx->mode, q, dq, ctx->tau);
   ++ctx->rhs_evals;
-  for (int i = 0; i < n; ++i) {
-    yd[i] = dq[i];
-    yd[n + i] = ca.ddq[i];
-  }
-  return ca.ddq.allFinite() ? 0 : 1;  // recoverable: lets SUNDIALS cut the step
+  for (int i = 0; i < n; ++i) yd[i] = yy[n + i];
+  const bool finite = constrained_acceleration(*ctx->arm, *ctx->guide, ctx->mode, yy, yy + n, ctx->tau.data(), yd + n);
+  return finite ? 0 : 1;  // recoverable: lets SUNDIALS cut the step
 }
 
 int root_fn(sunrealtype /*t*/, N_Vector y, sunrealtype* gout, void* user) {
@@ -203,7 +198,8 @@ class CvodeIntegrator final : public SundialsBase {
 
 class ErkIntegrator final : public SundialsBase {
  public:
-  ErkIntegrator(const IntegratorOptions& opt, int n, FlowContext* ctx) : SundialsBase(n, ctx) {
+  ErkIntegrator(const IntegratorOptions& opt, int n, FlowContext* ctx)
+      : SundialsBase(n, ctx), adaptive_(opt.kind == IntegratorKind::accurate) {
     if (!ok()) return;
     mem_ = ERKStepCreate(rhs, 0.0, y_, sunctx_);
     if (!mem_) {
@@ -212,8 +208,14 @@ class ErkIntegrator final : public SundialsBase {
     }
     check(ERKStepSetErrHandlerFn(mem_, record_message, &last_message_), "ERKStepSetErrHandlerFn");
     check(ERKStepSetUserData(mem_, ctx_), "ERKStepSetUserData");
-    check(ERKStepSetOrder(mem_, opt.fast_order), "ERKStepSetOrder");
-    check(ERKStepSetFixedStep(mem_, opt.fast_step_s), "ERKStepSetFixedStep");
+    if (opt.kind == IntegratorKind::accurate) {
+      // The accurate mode: adaptive, ARKODE's order-8 table (Fehlberg 13-7-8).
+      check(ERKStepSetOrder(mem_, 8), "ERKStepSetOrder");
+      check(ERKStepSStolerances(mem_, opt.rtol, opt.atol), "ERKStepSStolerances");
+    } else {
+      check(ERKStepSetOrder(mem_, opt.fast_order), "ERKStepSetOrder");
+      check(ERKStepSetFixedStep(mem_, opt.fast_step_s), "ERKStepSetFixedStep");
+    }
     check(ERKStepSetMaxNumSteps(mem_, 200000), "ERKStepSetMaxNumSteps");
     check(ERKStepRootInit(mem_, kGuardCount, root_fn), "ERKStepRootInit");
     check(ERKStepSetRootDirection(mem_, dir_), "ERKStepSetRootDirection");
@@ -231,7 +233,16 @@ class ErkIntegrator final : public SundialsBase {
   }
   // ERKStepReset keeps the options and forces a fresh RHS evaluation (the
   // method is FSAL: without it the first stage would reuse the old torque).
-  int reinit(double t) override { return ERKStepReset(mem_, t, y_); }
+  // Adaptive (accurate mode): Reset also keeps the step size, so there is no
+  // new initial-step estimate at every sample (ReInit at every sample measured
+  // 3.4x the RHS count); a run starts at t = 0 or before the last reset, and
+  // there a full ReInit, so that no step-size or error history carries over
+  // from an earlier run in a reused workspace (bit-identical runs).
+  int reinit(double t) override {
+    const bool new_run = adaptive_ && (t <= 0.0 || t < last_reset_t_);
+    last_reset_t_ = t;
+    return new_run ? ERKStepReInit(mem_, rhs, t, y_) : ERKStepReset(mem_, t, y_);
+  }
   int evolve(double t_stop, sunrealtype* t) override {
     ERKStepSetStopTime(mem_, t_stop);
     return ERKStepEvolve(mem_, t_stop, y_, t, ARK_NORMAL);
@@ -239,13 +250,19 @@ class ErkIntegrator final : public SundialsBase {
   void root_info(int* roots) override { ERKStepGetRootInfo(mem_, roots); }
   std::string flag_name(int flag) override { return take_flag_name(ERKStepGetReturnFlagName(flag)); }
   int root_return() const override { return ARK_ROOT_RETURN; }
+  bool adaptive_;
+  double last_reset_t_ = 0.0;
   void* mem_ = nullptr;
 };
 
 }  // namespace
 
 std::unique_ptr<FlowIntegrator> make_integrator(const IntegratorOptions& opt, int n, FlowContext* ctx) {
-  if (opt.kind == IntegratorKind::accurate) return std::make_unique<CvodeIntegrator>(opt, n, ctx);
+  if (opt.kind == IntegratorKind::accurate) {
+    if (opt.accurate_backend == AccurateBackend::cvode) return std::make_unique<CvodeIntegrator>(opt, n, ctx);
+    return std::make_unique<ErkIntegrator>(opt, n, ctx);
+  }
+  if (opt.fast_backend == FastBackend::native) return make_native_rk_integrator(opt, n, ctx);
   return std::make_unique<ErkIntegrator>(opt, n, ctx);
 }
 

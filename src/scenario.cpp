@@ -343,8 +343,9 @@ const std::vector<Field>& fields() {
                "Initial segment. The corner mode (σ = k.5) cannot be chosen as the initial mode."),
       // simulation
       ST_CHOICE("simulation", "integrator", simulation.integrator.kind, "–",
-                "`accurate`: CVODE Adams (fixed-point iteration) with `rtol`/`atol`. `fast`: ARKODE ERKStep with a fixed "
-                "step `fast_step_s`. Both find switches by root finding."),
+                "`accurate`: ARKODE ERKStep, adaptive, order 8 (Fehlberg 13-7-8) with `rtol`/`atol`. `fast`: a native "
+                "explicit RK of order `fast_order` (ARKODE's table) with a fixed step `fast_step_s`. Both find switches by "
+                "root finding."),
       ST_FIELD("simulation", "control_rate_hz", simulation.control_rate_hz, "number", "Hz", "> 0",
                "Controller sample rate (zero-order hold). T_s = 1/rate."),
       ST_FIELD("simulation", "duration_s", simulation.duration_s, "number", "s", "> 0, and duration × rate in [1, 4e6] (a trace costs about 2.2 kB per sample)",
@@ -363,7 +364,7 @@ const std::vector<Field>& fields() {
             },
             nullptr, [](const Scenario& sc) { return emit(sc.simulation.integrator.fast_step_s); }},
       ST_FIELD("simulation", "fast_order", simulation.integrator.fast_order, "integer", "–", "[2, 8]",
-               "`fast` only: ERK order (SUNDIALS' default table, 3 = Bogacki–Shampine)."),
+               "`fast` only: ERK order (ARKODE's default table of the order, 3 = Bogacki–Shampine)."),
       ST_FIELD("simulation", "max_events_per_instant", simulation.max_events_per_instant, "integer", "–", "≥ 2",
                "More switches than this within 1e-9 s stops the run with status `event_storm`."),
       // metrics

@@ -75,7 +75,8 @@ void SimulationWorkspace::set_integrator_factory(IntegratorFactory f) {
 FlowIntegrator& SimulationWorkspace::integrator(const IntegratorOptions& opt, int n) {
   const bool same = integ_ && integ_n_ == n && integ_opt_.kind == opt.kind && integ_opt_.rtol == opt.rtol &&
                     integ_opt_.atol == opt.atol && integ_opt_.fast_step_s == opt.fast_step_s &&
-                    integ_opt_.fast_order == opt.fast_order;
+                    integ_opt_.fast_order == opt.fast_order && integ_opt_.fast_backend == opt.fast_backend &&
+                    integ_opt_.accurate_backend == opt.accurate_backend;
   if (!same) {
     integ_ = factory_ ? factory_(opt, n, &ctx_) : make_integrator(opt, n, &ctx_);
     integ_opt_ = opt;

@@ -1,5 +1,6 @@
-// Issue 6, item 9: the fast integrator as shipped (ARKODE ERK order 3, fixed
-// step 1 ms) against the accurate one (CVODE Adams, rtol 1e-10) over a
+// Issue 6, item 9: the fast integrator as shipped (since issue 9 the native
+// Bogacki-Shampine stepper, fixed step 1 ms) against the accurate one (since
+// issue 9 ARKODE ERKStep, adaptive, order 8, rtol 1e-10) over a
 // battery of controllers (T1, T2, T3) x scenarios (paper, 20-bit encoders,
 // smoothed) x gain sets, each agreeing to a stated tolerance:
 //   - the same switching sequence (sigma before -> after, in order: the mode

@@ -22,6 +22,7 @@ using namespace switchtune;
 TEST(IntegratorFailureTest, SetupFailureIsRecordedAtSetupAndRepeatedByEveryCall) {
   IntegratorOptions bad;
   bad.kind = IntegratorKind::accurate;
+  bad.accurate_backend = AccurateBackend::cvode;  // issue 9: the accurate default is now ARKODE's ERK 8 (NativeRkTest covers it)
   bad.atol = -1.0;  // CVodeSStolerances: CV_ILL_INPUT
   const std::unique_ptr<FlowIntegrator> integ = make_integrator(bad, 2, nullptr);
   const AdvanceResult s = integ->setup_status();
@@ -40,6 +41,7 @@ TEST(IntegratorFailureTest, SetupFailureIsRecordedAtSetupAndRepeatedByEveryCall)
   SimulationWorkspace ws;
   ws.set_integrator_factory([](const IntegratorOptions& o, int n, FlowContext* ctx) {
     IntegratorOptions b = o;
+    b.accurate_backend = AccurateBackend::cvode;
     b.atol = -1.0;
     return make_integrator(b, n, ctx);
   });

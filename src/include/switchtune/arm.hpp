@@ -16,6 +16,13 @@ inline constexpr double kMaxLinkLength_m = 1e3;
 inline constexpr double kMaxMass_kg = 1e6;
 inline constexpr double kMaxGravity_m_per_s2 = 1e3;
 
+/// sin and cos of joint angle j (0 <= j < kMaxJoints): the same values as
+/// std::sin / std::cos, remembered per thread and joint for the last angle
+/// (compared bit for bit). Within one control period the same q is needed by
+/// the guard at a step's end, the controller, the sample record and the next
+/// step's first stage: one evaluation instead of five.
+void joint_sincos(int j, double x, double& s, double& c);
+
 /// Parameters of a planar chain. Plain value struct; see PlanarArm.
 struct ArmParameters {
   std::vector<double> link_length_m{1.0, 1.0};  ///< l_i [m], > 0
@@ -79,6 +86,11 @@ class PlanarArm {
   ArmTerms terms(const Vec& q, const Vec& dq) const;
 
   ControlTerms control_terms(const Vec& q, const Vec& dq) const;
+
+  /// a_ij = l_i l_j mu_max(i,j) (M_ij = a_ij cos(q_i - q_j)) and g l_j mu_j
+  /// (G_j = -g l_j mu_j sin q_j): for fixed-size kernels of a known n.
+  double inertia_coefficient(int i, int j) const { return a_(i, j); }
+  double gravity_coefficient(int j) const { return g_coef_[j]; }
 
   /// A copy with masses and lengths scaled (controller-model mismatch studies).
   PlanarArm scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const;

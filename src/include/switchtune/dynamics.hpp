@@ -23,6 +23,14 @@ ConstraintMat constraint_rows(const PlanarArm& arm, const Guide& guide, const Mo
 ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q,
                                              const Vec& dq, const Vec& tau);
 
+/// The joint accelerations of constrained_dynamics only, on raw arrays of
+/// size n (the integrators' right-hand side): the same formulas, with a
+/// fixed-size, allocation-free kernel for the paper's case (n = 2, one active
+/// row, Christoffel C) and constrained_dynamics otherwise. Returns whether
+/// every ddq is finite.
+bool constrained_acceleration(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+                              const double* tau, double* ddq);
+
 /// Impact map of a switch into `mode`: dq+ = dq- - (1+e) M^-1 A' (A M^-1 A')^-1 A dq-.
 Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
 
