@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <pthread.h>
 #include <sys/syscall.h>
 #include <atomic>
 #include <cerrno>
@@ -349,9 +350,16 @@ ResultsFolder::ResultsFolder(std::string dir) : dir_(std::move(dir)) {
   const fs::path p = fs::path(dir_).lexically_normal();
   const std::string base = (p.has_filename() ? p : p.parent_path()).filename().string();
   std::string tmpl = (parent / ("." + base + ".new.XXXXXX")).string();
-  if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error(dir_ + ": cannot create a staging folder beside it: " + os_reason());
+  // No SIGINT/SIGTERM between creating the folder and registering it for the handler.
+  sigset_t block, old;
+  sigemptyset(&block), sigaddset(&block, SIGINT), sigaddset(&block, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &block, &old);
+  const bool made = ::mkdtemp(tmpl.data()) != nullptr;
+  const std::string why = made ? std::string() : os_reason();
+  if (made) slot_ = register_staging(tmpl);
+  pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  if (!made) throw std::runtime_error(dir_ + ": cannot create a staging folder beside it: " + why);
   staging_ = tmpl;
-  slot_ = register_staging(staging_);
 }
 
 ResultsFolder::~ResultsFolder() { discard(); }
@@ -430,13 +438,19 @@ void write_files_atomically(const std::string& dir, const std::vector<std::pair<
     const fs::path fin = fs::path(dir) / name;
     // A fresh, unique temporary (mkstemp opens it O_CREAT|O_EXCL: a planted file or link is never followed).
     std::string tmpl = (fs::path(dir) / ("." + name + ".XXXXXX")).string();
+    // No SIGINT/SIGTERM between creating the file and registering it for the handler.
+    sigset_t block, old;
+    sigemptyset(&block), sigaddset(&block, SIGINT), sigaddset(&block, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &block, &old);
     const int fd = ::mkstemp(tmpl.data());
+    const int err = errno;
+    if (fd >= 0) register_temp(tmpl);
+    pthread_sigmask(SIG_SETMASK, &old, nullptr);
     if (fd < 0) {
-      const std::string why = std::strerror(errno);
+      const std::string why = std::strerror(err);
       cleanup();
       throw std::runtime_error(fin.string() + ": cannot create a temporary file: " + why);
     }
-    register_temp(tmpl);
     staged.emplace_back(tmpl, fin);
     std::size_t done = 0;
     while (done < content.size()) {
