@@ -406,6 +406,17 @@ const VerifierBadCase kVerifierBad[] = {
     {"negative_trajectories", {"--trajectories", "-3"}, nullptr, "^error: --trajectories: -3: must be in \\[0, 100000\\]"},
     {"absurd_trajectories", {"--trajectories", "2000000000"}, nullptr, "^error: --trajectories: 2000000000: must be in \\[0, 100000\\]"},
     {"bound_wrong_size", {"--bound", "1,2,3"}, nullptr, "^error: --bound: needs 2 entries"},
+    // Issue 10: every class, through the gains file and the options.
+    {"gains_non_string_key", {"--gains", "{tmp}/g.yaml"}, "controller:\n  ? [a, b]\n  : 1\n",
+     "^error: .*g\\.yaml: controller: a key must be a plain string, not \\[a, b\\]"},
+    {"gains_duplicate_key", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gamma: 1\n  gamma: 2\n", "^error: .*g\\.yaml: controller\\.gamma: duplicate key"},
+    {"gains_alias_cycle", {"--gains", "{tmp}/g.yaml"}, "controller:\n  mb: &m [0.2, *m]\n", "^error: .*g\\.yaml: controller\\.mb.*nested deeper than 64 levels"},
+    {"gains_is_a_directory", {"--gains", "{tmp}"}, nullptr, "^error: .*: not a regular file"},
+    {"gains_absurd_value", {"--gains", "{tmp}/g.yaml"}, "controller:\n  kd: 1e300\n", "^error: .*g\\.yaml: controller\\.kd: 1e\\+300: must be in \\[-1e9, 1e9\\]"},
+    {"gains_infinite_value", {"--gains", "{tmp}/g.yaml"}, "controller:\n  eta: .inf\n", "^error: .*g\\.yaml: controller\\.eta: inf: must be <= 1e9"},
+    {"memory_estimate", {"--set", "simulation.duration_s=3900", "--trajectories", "4", "--threads", "2"}, nullptr,
+     "(^|\\n)error: --trajectories: 4: 5 runs of 3\\.9e\\+06 samples and [0-9]+ reference events on 2 threads would need about [0-9.]+ GB \\(limit 12 GB\\)"},
+    {"set_list_element", {"--set", "controller.mb=[0.2,abc]"}, nullptr, "^error: --set: controller\\.mb\\[1\\]: abc: expected a number\\n"},
 };
 
 INSTANTIATE_TEST_SUITE_P(VerifierCliTest, VerifierBadInputTest, testing::ValuesIn(kVerifierBad),

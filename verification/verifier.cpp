@@ -365,6 +365,24 @@ VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
   const int n = sys.plant.dof();
   if (opt.bound && static_cast<int>(opt.bound->size()) != n)
     throw InputError("--bound: needs " + std::to_string(n) + " entries (one per joint), got " + std::to_string(opt.bound->size()));
+  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int nthreads = std::min<int>(opt.threads > 0 ? opt.threads : hw, opt.trajectories + 1);
+  // Memory before any work (issue 10, class 3): each worker holds one trace at
+  // a time; every trajectory's report keeps its switch and reference-jump
+  // checks (about one switch per reference vertex, a guess stated as such).
+  {
+    const double samples = static_cast<double>(sc.simulation.last_sample() + 1);
+    const double vertices = static_cast<double>(sampled_reference_events(sys.reference, sc.simulation).size());
+    const double per_report = sizeof(TrajectoryReport) + vertices * (sizeof(SwitchCheck) + sizeof(ReferenceJumpCheck));
+    const double bytes = nthreads * samples * kTraceBytesPerSample + (opt.trajectories + 1.0) * per_report;
+    if (bytes > kMaxVerifierBytes) {
+      std::ostringstream m;
+      m << "--trajectories: " << opt.trajectories << ": " << opt.trajectories + 1 << " runs of " << samples << " samples and " << vertices
+        << " reference events on " << nthreads << " threads would need about " << bytes / 1e9 << " GB (limit " << kMaxVerifierBytes / 1e9
+        << " GB): use fewer trajectories or threads, or a shorter simulation.duration_s";
+      throw InputError(m.str());
+    }
+  }
   VerificationReport rep;
   rep.options = opt;
   rep.tol_abs = opt.tol_abs;
@@ -373,8 +391,6 @@ VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
   rep.trajectories.resize(ics.size());
   // Parallel over trajectories; each result lands at its own index, so the
   // report does not depend on the number of threads.
-  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int nthreads = std::min<int>(opt.threads > 0 ? opt.threads : hw, static_cast<int>(ics.size()));
   std::atomic<std::size_t> next{0};
   std::vector<std::string> errors(ics.size());
   auto worker = [&] {

@@ -70,6 +70,10 @@ struct ReferenceJumpCheck {
   double dqd_jump = 0.0;  ///< |dqd+ - dqd-| [rad/s]
 };
 
+/// The most memory a verification may need by its estimate before it starts
+/// (traces held by the workers plus the reports kept): beyond it, an input error.
+inline constexpr double kMaxVerifierBytes = 12e9;
+
 struct TrajectoryReport {
   int index = 0;  ///< 0 = nominal
   InitialCondition initial;
