@@ -236,7 +236,8 @@ json load_json(const std::string& path) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+int run_main(int argc, char** argv) {
   install_termination_cleanup();
   defer_termination(&g_stop, &g_signal);  // stop at the next safe point, leave the results folder as it was
   CLI::App app{"Reproduce the paper's simulation, figures, verification and gamma-epsilon tuning, with a report"};
@@ -548,3 +549,6 @@ int main(int argc, char** argv) {
   if (failed || !figure_errors.empty()) return 5;
   return 0;
 }
+}  // namespace
+
+int main(int argc, char** argv) { return switchtune::guarded_main("reproduce", argc, argv, run_main); }

@@ -417,6 +417,19 @@ void ResultsFolder::commit() {
   if (pfd >= 0) ::fsync(pfd), ::close(pfd);
 }
 
+int guarded_main(const char* program, int argc, char** argv, int (*body)(int, char**)) {
+  try {
+    return body(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "error: %s: internal error: out of memory\n", program);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s: internal error: %s (please report it with the command line)\n", program, e.what());
+  } catch (...) {
+    std::fprintf(stderr, "error: %s: internal error: unknown exception (please report it with the command line)\n", program);
+  }
+  return kExitInternalError;
+}
+
 void write_results_folder(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files) {
   ResultsFolder f(dir);
   for (const auto& [name, content] : files) f.write(name, content);

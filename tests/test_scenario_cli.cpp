@@ -665,6 +665,27 @@ TEST(MessageTest, TrueSourceOfAListElementAnEmptyFieldAndALongValue) {
   EXPECT_EQ(bad_value(81), "b.yaml: controller.gamma: " + std::string(77, 'y') + "... (81 characters): expected a number");
 }
 
+// Issue 10, class 1: no exception leaves main; an unexpected one is one line and exit 70.
+TEST(MessageTest, NoExceptionLeavesMain) {
+  auto run = [](int (*body)(int, char**)) {
+    testing::internal::CaptureStderr();
+    const int rc = switchtune::guarded_main("prog", 0, nullptr, body);
+    return std::make_pair(rc, testing::internal::GetCapturedStderr());
+  };
+  auto [rc1, e1] = run([](int, char**) -> int { throw std::runtime_error("boom"); });
+  EXPECT_EQ(rc1, switchtune::kExitInternalError);
+  EXPECT_EQ(e1, "error: prog: internal error: boom (please report it with the command line)\n");
+  auto [rc2, e2] = run([](int, char**) -> int { throw std::bad_alloc(); });
+  EXPECT_EQ(rc2, 70);
+  EXPECT_EQ(e2, "error: prog: internal error: out of memory\n");
+  auto [rc3, e3] = run([](int, char**) -> int { throw 42; });
+  EXPECT_EQ(rc3, 70);
+  EXPECT_TRUE(matches(e3, "^error: prog: internal error: unknown exception"));
+  auto [rc4, e4] = run([](int, char**) -> int { return 3; });
+  EXPECT_EQ(rc4, 3);
+  EXPECT_EQ(e4, "");
+}
+
 TEST(ResourceLimitTest, AbsurdReferenceSpeedIsRefusedBeforeRunning) {
   TempDir tmp;
   const CliResult r = run_command(kSimulate, tmp, {"--set", "reference.speed_m_per_s=1e6", "--set", "simulation.integrator=fast", "--out",

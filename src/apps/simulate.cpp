@@ -14,7 +14,8 @@
 
 using namespace switchtune;
 
-int main(int argc, char** argv) {
+namespace {
+int run_main(int argc, char** argv) {
   install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
   CLI::App app{"Simulate the switched-constraint manipulator of a scenario file"};
   std::string scenario_path, out_dir;
@@ -108,3 +109,6 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+}  // namespace
+
+int main(int argc, char** argv) { return switchtune::guarded_main("simulate", argc, argv, run_main); }

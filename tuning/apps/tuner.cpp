@@ -206,7 +206,8 @@ void print_table(const Setting& s, bool require_verified) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+int run_main(int argc, char** argv) {
   CLI::App app{"Tune gamma, epsilon, kd, eta, MB: tracking vs chattering, Pareto front, verifier-checked recommendation"};
   std::string scenario_path, tune_list = "gamma,epsilon,kd,eta,mb", objective = "weighted", weights, algorithm = "GN_DIRECT_L",
                              local_alg = "LN_BOBYQA", chatter_metric = "tv_tau", require, robust, resume_dir, out_dir;
@@ -640,3 +641,6 @@ int main(int argc, char** argv) {
   }
   return rc;
 }
+}  // namespace
+
+int main(int argc, char** argv) { return switchtune::guarded_main("tuner", argc, argv, run_main); }

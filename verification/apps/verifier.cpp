@@ -53,7 +53,8 @@ int worst_for(const VerificationReport& r, const std::string& check) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+int run_main(int argc, char** argv) {
   install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
   CLI::App app{"Verify the paper's common Lyapunov function across constraint switches for a gain set"};
   std::string scenario_path, gains_path, out_dir;
@@ -208,3 +209,6 @@ int main(int argc, char** argv) {
   }
   return rc;
 }
+}  // namespace
+
+int main(int argc, char** argv) { return switchtune::guarded_main("verifier", argc, argv, run_main); }

@@ -41,6 +41,13 @@ void install_termination_cleanup();
 /// found); null restores the clean-up-and-exit behaviour.
 void defer_termination(std::atomic<bool>* flag, std::atomic<int>* signal);
 
+/// Exit code of an unexpected internal error (an exception no input can cause
+/// by design, out of memory): one line "error: PROGRAM: internal error: ..." on stderr.
+inline constexpr int kExitInternalError = 70;
+/// Runs a program's body so that no exception leaves main: anything that
+/// escapes it is reported on one line and exits kExitInternalError.
+int guarded_main(const char* program, int argc, char** argv, int (*body)(int, char**));
+
 /// The file every results folder holds: it marks a folder that a later run may
 /// replace as a whole (see ResultsFolder).
 inline constexpr const char* kResultsMarker = ".switchtune-results";
