@@ -2,10 +2,16 @@
 // sensors), single thread: the fast mode with the native RK stepper (the
 // default) and with ARKODE ERKStep (its yardstick), both Bogacki-Shampine,
 // h = 1 ms; the accurate mode (CVODE, rtol 1e-10). Counters: RHS evaluations
-// and steps per cycle, peak resident memory.
+// and steps per cycle, peak resident memory. And the writing of that cycle's
+// trace.csv (shortest round-trip numbers; the "%.10g" ostringstream writer it
+// replaced as the yardstick).
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
+#include <cstdio>
+#include <sstream>
+
+#include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 
@@ -52,5 +58,50 @@ BENCHMARK(BM_PaperCycleFastSundials)->Unit(benchmark::kMillisecond)->Repetitions
 BENCHMARK(BM_PaperCycleFastNoTrace)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_PaperCycleFastOrder2)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_PaperCycleAccurate)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+
+namespace {
+Trace paper_cycle_trace() {
+  Scenario sc = load_default_scenario({"simulation.integrator=fast", "simulation.duration_s=4.1667"});
+  return simulate(build_system(sc), sc.simulation, initial_state(sc)).trace;
+}
+
+// The writer before: snprintf("%.10g") through an ostringstream (not round-trip).
+std::string trace_csv_printf(const Trace& tr) {
+  std::ostringstream os;
+  auto put = [&](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.10g", v);
+    os << buf;
+  };
+  for (const Sample& s : tr.samples) {
+    put(s.t);
+    os << ',';
+    put(s.sigma);
+    for (const Vec* v : {&s.q, &s.dq, &s.qd, &s.dqd, &s.ddqd, &s.e, &s.s, &s.se, &s.bhat, &s.tau, &s.f, &s.qm, &s.dqm, &s.se_meas})
+      for (int i = 0; i < tr.n; ++i) os << ',', put((*v)[i]);
+    for (double x : {s.lambda[0], s.lambda[1], s.p.x(), s.p.y(), s.pd.x(), s.pd.y(), s.phi, s.V}) os << ',', put(x);
+    os << '\n';
+  }
+  return os.str();
+}
+
+template <class F>
+void run_trace_csv(benchmark::State& state, F write) {
+  const Trace tr = paper_cycle_trace();
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    std::string csv = write(tr);
+    bytes = csv.size();
+    benchmark::DoNotOptimize(csv.data());
+  }
+  state.counters["rows"] = static_cast<double>(tr.samples.size());
+  state.counters["MB"] = bytes / 1e6;
+}
+}  // namespace
+
+static void BM_TraceCsvPaperCycle(benchmark::State& s) { run_trace_csv(s, [](const Trace& t) { return trace_csv(t); }); }
+static void BM_TraceCsvPaperCyclePrintf10g(benchmark::State& s) { run_trace_csv(s, trace_csv_printf); }
+BENCHMARK(BM_TraceCsvPaperCycle)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_TraceCsvPaperCyclePrintf10g)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
 BENCHMARK_MAIN();

@@ -1,11 +1,12 @@
 #include "switchtune/output.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -18,71 +19,119 @@
 #include <cstring>
 
 namespace switchtune {
+
 namespace {
 
-void put(std::ostringstream& os, double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  os << buf;
+constexpr std::size_t kMaxNumberChars = 24;  // the longest shortest form: "-2.2250738585072014e-308"
+
+// Writes `v` at `p` (room for kMaxNumberChars) and returns the end.
+char* put_number(char* p, double v) {
+  if (!std::isfinite(v)) {
+    const char* w = std::isnan(v) ? (std::signbit(v) ? "-nan" : "nan") : (v > 0 ? "inf" : "-inf");
+    while (*w) *p++ = *w++;
+    return p;
+  }
+  return std::to_chars(p, p + kMaxNumberChars, v).ptr;  // never fails with this room
 }
 
-void cols(std::ostringstream& os, const char* name, int n) {
-  for (int i = 1; i <= n; ++i) os << ',' << name << i;
+// Rows of numbers written straight into a string sized once for the worst
+// case (a number and its separator at most kMaxNumberChars + 1 characters,
+// plus `text_chars` for the text cells), trimmed at the end: no stream, no
+// reallocation.
+class CsvOut {
+ public:
+  CsvOut(std::string header, std::size_t max_numbers, std::size_t text_chars = 0) : s_(std::move(header)) {
+    used_ = s_.size();
+    s_.resize(used_ + max_numbers * (kMaxNumberChars + 1) + text_chars);
+    p_ = s_.data() + used_;
+  }
+  void num(double v) { p_ = put_number(p_, v); }
+  void sep_num(double v) { *p_++ = ','; p_ = put_number(p_, v); }
+  void sep_text(std::string_view t) {  // its separator and characters count in text_chars
+    *p_++ = ',';
+    for (char c : t) *p_++ = c;
+  }
+  void end_row() { *p_++ = '\n'; }
+  std::string take() {
+    s_.resize(static_cast<std::size_t>(p_ - s_.data()));
+    return std::move(s_);
+  }
+
+ private:
+  std::string s_;
+  std::size_t used_ = 0;
+  char* p_ = nullptr;
+};
+
+void cols(std::string& os, const char* name, int n) {
+  for (int i = 1; i <= n; ++i) {
+    os += ',';
+    os += name;
+    os += std::to_string(i);
+  }
 }
 
 }  // namespace
 
-std::string trace_csv(const Trace& tr) {
+void append_number(std::string& out, double v) {
+  char buf[kMaxNumberChars];
+  out.append(buf, put_number(buf, v));
+}
+
+namespace {
+// Rows [b, e) of trace.csv after `head`.
+std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::size_t e) {
   const int n = tr.n;
-  std::ostringstream os;
-  os << "t,sigma";
-  const char* names[] = {"q", "dq", "qd", "dqd", "ddqd", "e", "s", "se", "Bhat", "tau", "f", "qm", "dqm", "sem"};
-  for (const char* nm : names) cols(os, nm, n);
-  os << ",lambda,lambda2,x,y,xd,yd,phi,V\n";
-  for (const Sample& s : tr.samples) {
-    put(os, s.t);
-    os << ',';
-    put(os, s.sigma);
+  CsvOut os(std::move(head), (e - b) * (2 + 14 * static_cast<std::size_t>(n) + 8));
+  for (std::size_t k = b; k < e; ++k) {
+    const Sample& s = tr.samples[k];
+    os.num(s.t);
+    os.sep_num(s.sigma);
     const Vec* vs[] = {&s.q, &s.dq, &s.qd, &s.dqd, &s.ddqd, &s.e, &s.s, &s.se, &s.bhat, &s.tau, &s.f, &s.qm, &s.dqm, &s.se_meas};
     for (const Vec* v : vs)
-      for (int i = 0; i < n; ++i) {
-        os << ',';
-        put(os, (*v)[i]);
-      }
-    for (double x : {s.lambda[0], s.lambda[1], s.p.x(), s.p.y(), s.pd.x(), s.pd.y(), s.phi, s.V}) {
-      os << ',';
-      put(os, x);
-    }
-    os << '\n';
+      for (int i = 0; i < n; ++i) os.sep_num((*v)[i]);
+    for (double x : {s.lambda[0], s.lambda[1], s.p.x(), s.p.y(), s.pd.x(), s.pd.y(), s.phi, s.V}) os.sep_num(x);
+    os.end_row();
   }
-  return os.str();
+  return os.take();
+}
+}  // namespace
+
+std::string trace_csv(const Trace& tr) {
+  std::string header = "t,sigma";
+  const char* names[] = {"q", "dq", "qd", "dqd", "ddqd", "e", "s", "se", "Bhat", "tau", "f", "qm", "dqm", "sem"};
+  for (const char* nm : names) cols(header, nm, tr.n);
+  header += ",lambda,lambda2,x,y,xd,yd,phi,V\n";
+  const std::size_t rows = tr.samples.size();
+  return trace_rows(std::move(header), tr, 0, rows);
 }
 
 std::string events_csv(const Trace& tr) {
   const int n = tr.n;
-  std::ostringstream os;
-  os << "t,kind,from,to";
-  for (const char* nm : {"dq%d_minus", "dq%d_plus", "dqd%d_minus", "dqd%d_plus"})
-    for (int i = 1; i <= n; ++i) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, nm, i);
-      os << ',' << buf;
-    }
-  os << '\n';
-  for (const Event& e : tr.events) {
-    put(os, e.t);
-    os << ',' << to_string(e.kind) << ',';
-    put(os, e.from);
-    os << ',';
-    put(os, e.to);
-    for (const Vec* v : {&e.dq_minus, &e.dq_plus, &e.dqd_minus, &e.dqd_plus})
-      for (int i = 0; i < n; ++i) {
-        os << ',';
-        put(os, (*v)[i]);
+  const std::size_t nn = static_cast<std::size_t>(n);
+  std::string header = "t,kind,from,to";
+  for (const char* nm : {"dq", "dqd"})
+    for (const char* side : {"_minus", "_plus"})
+      for (int i = 1; i <= n; ++i) {
+        header += ',';
+        header += nm;
+        header += std::to_string(i);
+        header += side;
       }
-    os << '\n';
+  header += '\n';
+  std::size_t text_chars = 0;
+  for (const Event& e : tr.events) text_chars += 1 + to_string(e.kind).size();
+  CsvOut os(std::move(header), tr.events.size() * (3 + 4 * nn), text_chars);
+  for (const Event& e : tr.events) {
+    os.num(e.t);
+    os.sep_text(to_string(e.kind));
+    os.sep_num(e.from);
+    os.sep_num(e.to);
+    for (const Vec* v : {&e.dq_minus, &e.dq_plus, &e.dqd_minus, &e.dqd_plus})
+      for (int i = 0; i < n; ++i) os.sep_num((*v)[i]);
+    os.end_row();
   }
-  return os.str();
+  return os.take();
 }
 
 nlohmann::json metrics_json(const Metrics& m) {

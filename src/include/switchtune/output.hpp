@@ -18,6 +18,13 @@
 
 namespace switchtune {
 
+/// Appends `v` as the shortest decimal that reads back (std::from_chars,
+/// strtod, std::stod) as the identical double (std::to_chars); integers print
+/// as integers ("1", "-0"), non-finite values as "nan", "-nan" (sign bit
+/// set), "inf", "-inf" — the spellings printf used. The number format of
+/// trace.csv and events.csv.
+void append_number(std::string& out, double v);
+
 /// Header and rows of trace.csv (one row per control sample).
 std::string trace_csv(const Trace& trace);
 /// events.csv: t,kind,from,to,dq{i}_minus,dq{i}_plus,dqd{i}_minus,dqd{i}_plus.

@@ -1,0 +1,143 @@
+// The number format of trace.csv and events.csv (switchtune::append_number):
+// every double is written as the shortest decimal that reads back as the
+// identical bits (std::from_chars and strtod), NaN stays NaN, the spellings
+// of integers and of non-finite values are those the readers expect.
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "switchtune/output.hpp"
+
+namespace {
+
+std::string fmt(double v) {
+  std::string s;
+  switchtune::append_number(s, v);
+  return s;
+}
+
+// Parses as the CSV readers do: "nan"/"inf" spellings, else from_chars; and
+// checks strtod agrees.
+double parse(const std::string& s) {
+  double v = 0.0;
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+  EXPECT_TRUE(r.ec == std::errc() && r.ptr == s.data() + s.size()) << "from_chars cannot read \"" << s << "\"";
+  char* end = nullptr;
+  const double w = std::strtod(s.c_str(), &end);
+  EXPECT_EQ(end, s.c_str() + s.size()) << "strtod cannot read \"" << s << "\"";
+  EXPECT_TRUE(std::bit_cast<std::uint64_t>(v) == std::bit_cast<std::uint64_t>(w) || (std::isnan(v) && std::isnan(w))) << s;
+  return v;
+}
+
+void expect_round_trip(double v) {
+  const std::string s = fmt(v);
+  ASSERT_FALSE(s.empty());
+  EXPECT_EQ(s.find_first_of(",\n "), std::string::npos) << s;
+  const double back = parse(s);
+  if (std::isnan(v)) {
+    EXPECT_TRUE(std::isnan(back)) << s;
+  } else {
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(back), std::bit_cast<std::uint64_t>(v))
+        << "\"" << s << "\" does not read back as the written double";
+  }
+}
+
+}  // namespace
+
+TEST(NumberFormatTest, RandomDoublesRoundTripBitForBit) {
+  std::mt19937_64 rng(20240615);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::uniform_int_distribution<int> expo(-330, 310);
+  for (int k = 0; k < 200000; ++k) {
+    // Every bit pattern (subnormals, huge, tiny, NaN payloads, inf), and values
+    // of ordinary size as a trace holds them.
+    expect_round_trip(std::bit_cast<double>(rng()));
+    expect_round_trip(unit(rng) * std::pow(10.0, expo(rng)));
+    expect_round_trip(unit(rng) * 100.0);
+    if (::testing::Test::HasFailure()) FAIL() << "stopped at iteration " << k;
+  }
+}
+
+TEST(NumberFormatTest, EdgeValuesRoundTrip) {
+  using L = std::numeric_limits<double>;
+  for (double v : {0.0, -0.0, 1.0, -1.0, 0.1, 1.0 / 3.0, 1e-5, 1e22, 1e23, 123456789012345678.0, L::min(), -L::min(),
+                   L::denorm_min(), -L::denorm_min(), L::max(), -L::max(), L::epsilon(), 2.2250738585072009e-308,
+                   std::nextafter(1.0, 2.0), std::nextafter(0.0, 1.0), 4.1667, 8.333333333333334})
+    expect_round_trip(v);
+  expect_round_trip(L::quiet_NaN());
+  expect_round_trip(L::infinity());
+  expect_round_trip(-L::infinity());
+}
+
+TEST(NumberFormatTest, SpellingsAreThoseTheReadersExpect) {
+  using L = std::numeric_limits<double>;
+  // Integers (sigma, from/to) print as integers, as with "%.10g".
+  EXPECT_EQ(fmt(1.0), "1");
+  EXPECT_EQ(fmt(2.0), "2");
+  EXPECT_EQ(fmt(1.5), "1.5");
+  EXPECT_EQ(fmt(0.0), "0");
+  EXPECT_EQ(fmt(-0.0), "-0");
+  EXPECT_EQ(fmt(-3.0), "-3");
+  // Non-finite values: the spellings printf used (reproduce/figures.cpp reads "nan").
+  EXPECT_EQ(fmt(L::quiet_NaN()), "nan");
+  EXPECT_EQ(fmt(-L::quiet_NaN()), "-nan");
+  EXPECT_EQ(fmt(L::infinity()), "inf");
+  EXPECT_EQ(fmt(-L::infinity()), "-inf");
+  // Shortest: no padding digits, and more digits than "%.10g" where needed.
+  EXPECT_EQ(fmt(0.1), "0.1");
+  EXPECT_EQ(fmt(1e-5), "1e-05");
+  EXPECT_EQ(fmt(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(fmt(-L::min()).size(), 24u);  // the longest shortest form fits the writer's room
+  // Appends, does not replace.
+  std::string s = "x=";
+  switchtune::append_number(s, 2.5);
+  EXPECT_EQ(s, "x=2.5");
+}
+
+// trace_csv writes every number of a trace so that it reads back identically.
+TEST(NumberFormatTest, TraceCsvRoundTripsEveryCell) {
+  switchtune::Trace tr;
+  tr.n = 2;
+  std::mt19937_64 rng(7);
+  std::vector<double> written;
+  auto next = [&] {
+    const double v = std::bit_cast<double>(rng());
+    written.push_back(v);
+    return v;
+  };
+  for (int k = 0; k < 50; ++k) {
+    switchtune::Sample s;
+    s.t = next();
+    s.sigma = next();
+    for (switchtune::Vec* v : {&s.q, &s.dq, &s.qd, &s.dqd, &s.ddqd, &s.e, &s.s, &s.se, &s.bhat, &s.tau, &s.f, &s.qm, &s.dqm, &s.se_meas}) {
+      v->resize(2);
+      for (int i = 0; i < 2; ++i) (*v)[i] = next();
+    }
+    s.lambda[0] = next(), s.lambda[1] = next();
+    const double x = next(), y = next(), xd = next(), yd = next();
+    s.p = switchtune::Vec2(x, y), s.pd = switchtune::Vec2(xd, yd);
+    s.phi = next(), s.V = next();
+    tr.samples.push_back(s);
+  }
+  const std::string csv = switchtune::trace_csv(tr);
+  std::size_t pos = csv.find('\n') + 1, k = 0;
+  while (pos < csv.size()) {
+    const std::size_t end = csv.find_first_of(",\n", pos);
+    ASSERT_NE(end, std::string::npos);
+    ASSERT_LT(k, written.size());
+    const double back = parse(csv.substr(pos, end - pos));
+    if (std::isnan(written[k])) EXPECT_TRUE(std::isnan(back));
+    else EXPECT_EQ(std::bit_cast<std::uint64_t>(back), std::bit_cast<std::uint64_t>(written[k])) << "cell " << k;
+    ++k;
+    pos = end + 1;
+  }
+  EXPECT_EQ(k, written.size());
+}
