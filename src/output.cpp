@@ -296,11 +296,9 @@ extern "C" void remove_temps_and_exit(int sig) {
 
 std::string os_reason() { return std::strerror(errno); }
 
-// Writes all of `content` to a new file `name` in the folder `dirfd` (O_EXCL,
-// O_NOFOLLOW), fsync'ed. Returns an empty string or the failure's reason.
-std::string write_new_file_at(int dirfd, const std::string& name, const std::string& content) {
-  const int fd = ::openat(dirfd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-  if (fd < 0) return os_reason();
+// Writes all of `content` to the open file `fd`, fsyncs and closes it (also
+// on failure). Returns an empty string or the failure's reason.
+std::string write_sync_close(int fd, const std::string& content) {
   std::size_t done = 0;
   while (done < content.size()) {
     const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
@@ -319,6 +317,14 @@ std::string write_new_file_at(int dirfd, const std::string& name, const std::str
   }
   if (::close(fd) != 0) return os_reason();
   return {};
+}
+
+// Writes all of `content` to a new file `name` in the folder `dirfd` (O_EXCL,
+// O_NOFOLLOW), fsync'ed. Returns an empty string or the failure's reason.
+std::string write_new_file_at(int dirfd, const std::string& name, const std::string& content) {
+  const int fd = ::openat(dirfd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) return os_reason();
+  return write_sync_close(fd, content);
 }
 
 // fsync every regular file and folder of a tree (files written by other
@@ -514,20 +520,10 @@ void write_files_atomically(const std::string& dir, const std::vector<std::pair<
       throw std::runtime_error(fin.string() + ": cannot create a temporary file: " + why);
     }
     staged.emplace_back(tmpl, fin);
-    std::size_t done = 0;
-    while (done < content.size()) {
-      const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) {
-        const std::string why = std::strerror(w < 0 ? errno : EIO);
-        ::close(fd);
-        cleanup();
-        throw std::runtime_error(fin.string() + ": write failed: " + why);
-      }
-      done += static_cast<std::size_t>(w);
-    }
-    if (::fchmod(fd, 0644) != 0 || ::fsync(fd) != 0 || ::close(fd) != 0) {
-      const std::string why = std::strerror(errno);
+    std::string why = ::fchmod(fd, 0644) != 0 ? os_reason() : std::string();
+    if (why.empty()) why = write_sync_close(fd, content);
+    else ::close(fd);
+    if (!why.empty()) {
       cleanup();
       throw std::runtime_error(fin.string() + ": write failed: " + why);
     }

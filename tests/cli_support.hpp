@@ -2,16 +2,20 @@
 // Helpers shared by the tests that run the command-line programs: temporary
 // folders, file I/O, running a program with its output captured, regex match.
 #include <gtest/gtest.h>
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cctype>
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace switchtune_test {
@@ -89,6 +93,38 @@ inline CliResult run_command(const std::string& exe, const TempDir& tmp, const s
   r.out = read_text(out);
   r.err = read_text(err);
   return r;
+}
+
+/// Starts `exe args` (stdout to /dev/null, stderr to the file `err`), sends it
+/// `sig` as soon as its stderr contains `needle` (waiting up to 60 s) and waits
+/// for it. @returns its wait status, or -1 if the text never appeared (the
+/// program is then killed).
+inline int signal_when_stderr_shows(const std::string& exe, const std::vector<std::string>& args, const fs::path& err,
+                                    const std::string& needle, int sig) {
+  const pid_t pid = fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(devnull, 1), dup2(e, 2);
+    std::vector<char*> argv{const_cast<char*>(exe.c_str())};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  bool sent = false;
+  for (int k = 0; k < 3000 && !sent; ++k) {
+    if (read_text(err).find(needle) != std::string::npos) {
+      kill(pid, sig);
+      sent = true;
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  if (!sent) kill(pid, SIGKILL);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return sent ? st : -1;
 }
 
 }  // namespace switchtune_test

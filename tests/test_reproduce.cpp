@@ -295,27 +295,9 @@ TEST(ReproduceCliTest, MissingGnuplotAndAFailedSubRunAreReportedAndTheRestIsWrit
 TEST(ReproduceCliTest, SigtermStopsTheRunAndLeavesTheResultsFolderAsItWas) {
   TempDir tmp;
   const fs::path out = tmp / "r", err = tmp / "err.txt";
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(devnull, 1), dup2(e, 2);
-    execl(kReproduce.c_str(), kReproduce.c_str(), "--quick", "--out", out.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  bool sent = false;
-  for (int k = 0; k < 3000 && !sent; ++k) {  // up to 60 s: wait until the second sub-run is under way
-    if (read_text(err).find("reproduce: verifier paper ...") != std::string::npos) {
-      kill(pid, SIGTERM);
-      sent = true;
-    } else {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-  }
-  int st = 0;
-  if (!sent) kill(pid, SIGKILL);
-  waitpid(pid, &st, 0);
-  ASSERT_TRUE(sent) << read_text(err);
+  // SIGTERM once the second sub-run is under way.
+  const int st = signal_when_stderr_shows(kReproduce, {"--quick", "--out", out.string()}, err, "reproduce: verifier paper ...", SIGTERM);
+  ASSERT_NE(st, -1) << read_text(err);
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 143) << read_text(err);
   EXPECT_NE(read_text(err).find("reproduce: interrupted;"), std::string::npos) << read_text(err);

@@ -451,28 +451,11 @@ TEST(FalsifyInterruptTest, StopFlagEndsTheSearchWithWhatWasFound) {
 TEST(FalsifyInterruptTest, SigintDuringFalsificationWritesWhatWasFoundAndExits130) {
   TempDir tmp;
   const fs::path out = tmp / "v", err = tmp / "err.txt";
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(devnull, 1), dup2(e, 2);
-    execl(kVerifier.c_str(), kVerifier.c_str(), "--trajectories", "0", "--falsify", "5000", "--set", "simulation.duration_s=1", "--threads",
-          "1", "--out", out.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  bool sent = false;
-  for (int k = 0; k < 3000 && !sent; ++k) {  // up to 60 s
-    if (read_text(err).find("falsify: ") != std::string::npos) {
-      kill(pid, SIGINT);
-      sent = true;
-    } else {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-  }
-  int st = 0;
-  if (!sent) kill(pid, SIGKILL);
-  waitpid(pid, &st, 0);
-  ASSERT_TRUE(sent) << "never saw the falsification's progress: " << read_text(err);
+  const int st = signal_when_stderr_shows(kVerifier,
+                                          {"--trajectories", "0", "--falsify", "5000", "--set", "simulation.duration_s=1", "--threads", "1",
+                                           "--out", out.string()},
+                                          err, "falsify: ", SIGINT);
+  ASSERT_NE(st, -1) << "never saw the falsification's progress: " << read_text(err);
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 130) << read_text(err);
   const nlohmann::json j = nlohmann::json::parse(read_text(out / "report.json"));
