@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -102,12 +103,37 @@ void PlanarArm::trig(const Vec& q, Vec& sn, Vec& cs) const {
   }
 }
 
+namespace {
+// M and C from the joints' sines and cosines, for any matrix type (Mat, or
+// Matrix2d in the control law's n = 2 path): one set of formulas for both.
+template <class S, class M>
+void fill_mass_matrix(const Mat& a, int n, const S& sn, const S& cs, M& m) {
+  for (int i = 0; i < n; ++i) {
+    m(i, i) = a(i, i);
+    for (int j = i + 1; j < n; ++j) m(i, j) = m(j, i) = a(i, j) * (cs[i] * cs[j] + sn[i] * sn[j]);
+  }
+}
+template <class S, class V, class M>
+void fill_coriolis_matrix(const Mat& a, int n, CoriolisModel model, const S& sn, const S& cs, const V& dq, M& c) {
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (i == j) {
+        c(i, j) = 0.0;
+        continue;
+      }
+      // Christoffel: C_ij = a_ij sin(q_i - q_j) qdot_j.  Paper eq. (61) prints
+      // a(c1 s2 - s1 c2)[[0, -qd2], [-qd1, 0]] = a sin(q1 - q2)[[0, qd2], [qd1, 0]]:
+      // right above the diagonal, sign-flipped below it.
+      const int lo = (model == CoriolisModel::paper_eq61) ? std::min(i, j) : i;
+      const int hi = (model == CoriolisModel::paper_eq61) ? std::max(i, j) : j;
+      c(i, j) = a(i, j) * (sn[lo] * cs[hi] - cs[lo] * sn[hi]) * dq[j];
+    }
+}
+}  // namespace
+
 Mat PlanarArm::mass_matrix(const Vec& sn, const Vec& cs) const {
   Mat m(n_, n_);
-  for (int i = 0; i < n_; ++i) {
-    m(i, i) = a_(i, i);
-    for (int j = i + 1; j < n_; ++j) m(i, j) = m(j, i) = a_(i, j) * (cs[i] * cs[j] + sn[i] * sn[j]);
-  }
+  fill_mass_matrix(a_, n_, sn, cs, m);
   return m;
 }
 
@@ -125,17 +151,8 @@ Mat PlanarArm::mass_matrix_derivative(const Vec& q, const Vec& dq) const {
 }
 
 Mat PlanarArm::coriolis_matrix(const Vec& sn, const Vec& cs, const Vec& dq) const {
-  Mat c = Mat::Zero(n_, n_);
-  for (int i = 0; i < n_; ++i)
-    for (int j = 0; j < n_; ++j) {
-      if (i == j) continue;
-      // Christoffel: C_ij = a_ij sin(q_i - q_j) qdot_j.  Paper eq. (61) prints
-      // a(c1 s2 - s1 c2)[[0, -qd2], [-qd1, 0]] = a sin(q1 - q2)[[0, qd2], [qd1, 0]]:
-      // right above the diagonal, sign-flipped below it.
-      const int lo = (p_.coriolis == CoriolisModel::paper_eq61) ? std::min(i, j) : i;
-      const int hi = (p_.coriolis == CoriolisModel::paper_eq61) ? std::max(i, j) : j;
-      c(i, j) = a_(i, j) * (sn[lo] * cs[hi] - cs[lo] * sn[hi]) * dq[j];
-    }
+  Mat c(n_, n_);
+  fill_coriolis_matrix(a_, n_, p_.coriolis, sn, cs, dq, c);
   return c;
 }
 
@@ -151,6 +168,14 @@ ControlTerms PlanarArm::control_terms(const Vec& q, const Vec& dq) const {
   ControlTerms t{mass_matrix(sn, cs), coriolis_matrix(sn, cs, dq), Vec(n_)};
   for (int j = 0; j < n_; ++j) t.G[j] = -g_coef_[j] * sn[j];
   return t;
+}
+
+void PlanarArm::control_terms_2(const Vec& q, const Vec& dq, Eigen::Matrix2d& m, Eigen::Matrix2d& c, Eigen::Vector2d& g) const {
+  Eigen::Vector2d sn, cs;
+  for (int j = 0; j < 2; ++j) joint_sincos(j, q[j], sn[j], cs[j]);
+  fill_mass_matrix(a_, 2, sn, cs, m);
+  fill_coriolis_matrix(a_, 2, p_.coriolis, sn, cs, dq, c);
+  for (int j = 0; j < 2; ++j) g[j] = -g_coef_[j] * sn[j];
 }
 
 Vec PlanarArm::gravity(const Vec& q) const {

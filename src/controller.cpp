@@ -96,11 +96,23 @@ Vec ControlLaw::initial_bound() const {
 }
 
 namespace {
-// A * x for the model's n x n matrices: fixed-size for the paper's n = 2
-// (Eigen's dynamic-size matrix-vector product costs more than the 4 products).
-Vec times(const Mat& a, const Vec& x) {
-  if (a.rows() == 2 && a.cols() == 2) return Vec(Eigen::Matrix2d(a) * Eigen::Vector2d(x));
-  return a * x;
+// The torque of Theorems 1-3 from the model's M, C and G, for any vector and
+// matrix types: Vec/Mat for n joints, Vector2d/Matrix2d for the paper's arm
+// (Eigen's dynamic-size products cost more than the fixed-size ones).
+template <class V, class M>
+V law_torque(const ControllerParameters& p, const V& e, const V& de, const V& s, const V& se, const V& dqd, const V& ddqd,
+             const V& bhat, const M& m, const M& c, const V& g) {
+  const V dqr = dqd - p.gamma * e;  // eq. (12)
+  const V ddqr = ddqd - p.gamma * de;
+  V robust = s;
+  if (p.type == ControllerType::robust_adaptive) {
+    V esat = s;  // eps sat(s / eps), branch-wise: s inside the layer, eps sgn(s) outside
+    for (int i = 0; i < s.size(); ++i) esat[i] = (std::abs(s[i]) <= p.epsilon) ? s[i] : p.epsilon * sgn(s[i]);
+    for (int i = 0; i < s.size(); ++i) robust[i] = bhat[i] * sgn(se[i]);
+    return c * (esat + dqr) + m * ddqr + g - robust - p.kd * s;  // Theorem 3, eq. (46)
+  }
+  for (int i = 0; i < s.size(); ++i) robust[i] = bhat[i] * sgn(s[i]);
+  return c * dqr + g + m * ddqr - robust - p.kd * s;  // eqs. (15), (31)
 }
 }  // namespace
 
@@ -115,22 +127,16 @@ ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointRefere
     o.tau = Vec::Zero(n);
     return o;
   }
-  const Vec dqr = ref.dq - p_.gamma * o.e;   // eq. (12)
-  const Vec ddqr = ref.ddq - p_.gamma * o.de;
-  const ControlTerms mt = model_.control_terms(q, dq);
-  const Mat& m = mt.M;
-  const Mat& c = mt.C;
-  const Vec& g = mt.G;
-  Vec robust(n);
-  if (p_.type == ControllerType::robust_adaptive) {
-    o.se = boundary_layer_error(o.s, p_.epsilon);  // eq. (45)
-    Vec esat(n);  // eps sat(s / eps), branch-wise: s inside the layer, eps sgn(s) outside
-    for (int i = 0; i < n; ++i) esat[i] = (std::abs(o.s[i]) <= p_.epsilon) ? o.s[i] : p_.epsilon * sgn(o.s[i]);
-    for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.se[i]);
-    o.tau = times(c, esat + dqr) + times(m, ddqr) + g - robust - p_.kd * o.s;  // Theorem 3, eq. (46)
+  if (p_.type == ControllerType::robust_adaptive) o.se = boundary_layer_error(o.s, p_.epsilon);  // eq. (45)
+  if (n == 2) {
+    using V2 = Eigen::Vector2d;
+    Eigen::Matrix2d m, c;
+    V2 g;
+    model_.control_terms_2(q, dq, m, c, g);
+    o.tau = law_torque<V2>(p_, V2(o.e), V2(o.de), V2(o.s), V2(o.se), V2(ref.dq), V2(ref.ddq), V2(bhat), m, c, g);
   } else {
-    for (int i = 0; i < n; ++i) robust[i] = bhat[i] * sgn(o.s[i]);
-    o.tau = times(c, dqr) + g + times(m, ddqr) - robust - p_.kd * o.s;  // eqs. (15), (31)
+    const ControlTerms mt = model_.control_terms(q, dq);
+    o.tau = law_torque<Vec>(p_, o.e, o.de, o.s, o.se, ref.dq, ref.ddq, bhat, mt.M, mt.C, mt.G);
   }
   if (p_.torque_limit_nm > 0.0) o.tau = o.tau.cwiseMax(-p_.torque_limit_nm).cwiseMin(p_.torque_limit_nm);
   return o;

@@ -85,6 +85,31 @@ FlowIntegrator& SimulationWorkspace::integrator(const IntegratorOptions& opt, in
   return *integ_;
 }
 
+const std::vector<JointReference>* SimulationWorkspace::sampled_reference(const Reference& ref, double rate_hz,
+                                                                          long last_sample) {
+  for (const CachedReference& c : refs_)
+    if (c.rate_hz == rate_hz && c.last_sample == last_sample && c.ref.same_joint_path(ref)) return &c.joint;
+  const long n = last_sample + 1;
+  if (n > ref_capacity_) return nullptr;
+  while (!refs_.empty() && cached_samples_ + n > ref_capacity_) {
+    cached_samples_ -= refs_.front().last_sample + 1;
+    refs_.erase(refs_.begin());
+  }
+  std::vector<JointReference> joint;
+  joint.reserve(static_cast<std::size_t>(n));
+  // The same instants as ClosedLoop::sample_step: t_k = k / rate.
+  for (long k = 0; k < n; ++k) joint.push_back(ref.joint(static_cast<double>(k) / rate_hz));
+  refs_.push_back(CachedReference{ref, rate_hz, last_sample, std::move(joint)});
+  cached_samples_ += n;
+  return &refs_.back().joint;
+}
+
+void SimulationWorkspace::set_reference_cache_capacity(long samples) {
+  ref_capacity_ = std::max(0L, samples);
+  refs_.clear();
+  cached_samples_ = 0;
+}
+
 std::vector<ReferenceEvent> sampled_reference_events(const Reference& ref, const SimulationOptions& opt) {
   const double rate = opt.control_rate_hz;
   const long K = opt.last_sample();
@@ -151,6 +176,7 @@ class ClosedLoop {
     for (double l : arm_.parameters().link_length_m) reach += l;
     reach4_ = std::pow(reach, 4);
     ref_events_ = sampled_reference_events(sys.reference, opt);
+    sampled_ref_ = ws.sampled_reference(sys.reference, rate_, K_);
   }
 
   /// @throws InputError if the initial state is inconsistent.
@@ -195,6 +221,7 @@ class ClosedLoop {
   bool t3_ = false;
   std::vector<ReferenceEvent> ref_events_;
   std::size_t ref_idx_ = 0;
+  const std::vector<JointReference>* sampled_ref_ = nullptr;  // joint reference at every sample, or null
   // state of the run
   Vec y_, bhat_, qm_, dqm_, prev_tau_;
   Mode mode_;
@@ -367,7 +394,8 @@ void ClosedLoop::on_reference_vertex(const ReferenceEvent& re) {
 
 bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   const double tk = static_cast<double>(k) / rate_;
-  const JointReference ref = sys_.reference.joint(tk);
+  const JointReference ref_here = sampled_ref_ ? JointReference{} : sys_.reference.joint(tk);
+  const JointReference& ref = sampled_ref_ ? (*sampled_ref_)[static_cast<std::size_t>(k)] : ref_here;
   const Vec q = y_.head(n_), dq = y_.tail(n_);
   sys_.sensors.measure(q, dq, ts_, sensor_, qm_, dqm_);
   out = sys_.law.compute(qm_, dqm_, ref, bhat_);

@@ -86,6 +86,9 @@ class PlanarArm {
   ArmTerms terms(const Vec& q, const Vec& dq) const;
 
   ControlTerms control_terms(const Vec& q, const Vec& dq) const;
+  /// control_terms of a 2-link arm in fixed-size types (the control law's hot
+  /// path), from the same formulas. @pre dof() == 2.
+  void control_terms_2(const Vec& q, const Vec& dq, Eigen::Matrix2d& m, Eigen::Matrix2d& c, Eigen::Vector2d& g) const;
 
   /// a_ij = l_i l_j mu_max(i,j) (M_ij = a_ij cos(q_i - q_j)) and g l_j mu_j
   /// (G_j = -g l_j mu_j sin q_j): for fixed-size kernels of a known n.

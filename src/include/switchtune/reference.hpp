@@ -58,6 +58,9 @@ class Reference {
   Reference(ReferenceParameters p, const PlanarArm& arm);
 
   const ReferenceParameters& parameters() const { return p_; }
+  /// Whether `o` gives the same joint reference at every instant: the same
+  /// parameters and link lengths (what joint() depends on), compared exactly.
+  bool same_joint_path(const Reference& o) const;
   /// The same path with another time offset (reachability does not depend on it).
   /// @pre offset_s >= 0 and finite.
   Reference with_time_offset(double offset_s) const {

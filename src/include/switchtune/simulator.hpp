@@ -95,7 +95,30 @@ class SimulationWorkspace {
   /// Replaces how integrators are made (tests inject failures through it).
   void set_integrator_factory(IntegratorFactory f);
 
+  /// The joint reference at the sample instants k / rate_hz, k = 0..last_sample,
+  /// computed once per path (Reference::same_joint_path), rate and length and
+  /// then reused: a tuner's evaluations all follow one path, and the inverse
+  /// kinematics is a fifth of a fast run. Entries are kept first in, first out
+  /// within reference_cache_capacity() samples; a longer run gets nullptr (no cache).
+  const std::vector<JointReference>* sampled_reference(const Reference& ref, double rate_hz, long last_sample);
+  /// Samples (about 250 bytes each) the reference cache holds at most: by
+  /// default kReferenceCacheSamples (64 MB), 0 turns the cache off.
+  void set_reference_cache_capacity(long samples);
+  long reference_cache_capacity() const { return ref_capacity_; }
+  /// Samples the reference cache holds now.
+  long reference_cache_size() const { return cached_samples_; }
+  static constexpr long kReferenceCacheSamples = 1L << 18;
+
  private:
+  struct CachedReference {
+    Reference ref;
+    double rate_hz;
+    long last_sample;
+    std::vector<JointReference> joint;
+  };
+  std::vector<CachedReference> refs_;
+  long cached_samples_ = 0;
+  long ref_capacity_ = kReferenceCacheSamples;
   FlowContext ctx_;
   IntegratorFactory factory_;
   std::unique_ptr<FlowIntegrator> integ_;

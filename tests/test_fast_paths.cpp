@@ -1,0 +1,162 @@
+// The speed paths of issue 9 give the values of the general code they stand in
+// for: the fixed-size control terms of a 2-link arm (control law) and the
+// workspace's cache of the sampled joint reference (a tuner's evaluations
+// share one path). Each test compares exactly: the fast path must not change a
+// single bit of a run.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "switchtune/scenario.hpp"
+#include "switchtune/simulator.hpp"
+
+namespace {
+
+using namespace switchtune;
+
+// ---------------------------------------------------------------------------
+// PlanarArm::control_terms_2 against control_terms
+// ---------------------------------------------------------------------------
+
+TEST(FastPathTest, FixedSizeControlTermsEqualTheGeneralOnes) {
+  std::mt19937_64 rng(20261215);
+  std::uniform_real_distribution<double> angle(-7.0, 7.0), rate(-20.0, 20.0), length(0.1, 3.0), mass(0.0, 5.0);
+  int cases = 0;
+  for (CoriolisModel model : {CoriolisModel::christoffel, CoriolisModel::paper_eq61}) {
+    for (int a = 0; a < 20; ++a) {
+      ArmParameters p;
+      p.link_length_m = {length(rng), length(rng)};
+      p.mass_kg = {mass(rng) + 0.1, mass(rng)};
+      p.coriolis = model;
+      const PlanarArm arm(p);
+      for (int i = 0; i < 50; ++i, ++cases) {
+        Vec q(2), dq(2);
+        q << angle(rng), angle(rng);
+        dq << rate(rng), rate(rng);
+        const ControlTerms t = arm.control_terms(q, dq);
+        Eigen::Matrix2d m, c;
+        Eigen::Vector2d g;
+        arm.control_terms_2(q, dq, m, c, g);
+        for (int r = 0; r < 2; ++r) {
+          ASSERT_EQ(g[r], t.G[r]) << to_string(model) << " q = " << q.transpose();
+          for (int k = 0; k < 2; ++k) {
+            ASSERT_EQ(m(r, k), t.M(r, k)) << to_string(model) << " M(" << r << "," << k << ")";
+            ASSERT_EQ(c(r, k), t.C(r, k)) << to_string(model) << " C(" << r << "," << k << ")";
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(cases, 2000);
+}
+
+// ---------------------------------------------------------------------------
+// The sampled-reference cache of SimulationWorkspace
+// ---------------------------------------------------------------------------
+
+void ExpectSameRun(const SimulationResult& fresh, const SimulationResult& reused, const std::string& what) {
+  ASSERT_TRUE(fresh.ok()) << what << ": " << fresh.message;
+  ASSERT_TRUE(reused.ok()) << what << ": " << reused.message;
+  ASSERT_EQ(fresh.trace.samples.size(), reused.trace.samples.size()) << what;
+  for (std::size_t k = 0; k < fresh.trace.samples.size(); ++k) {
+    const Sample& a = fresh.trace.samples[k];
+    const Sample& b = reused.trace.samples[k];
+    ASSERT_EQ(a.qd, b.qd) << what << ", k = " << k;
+    ASSERT_EQ(a.dqd, b.dqd) << what << ", k = " << k;
+    ASSERT_EQ(a.ddqd, b.ddqd) << what << ", k = " << k;
+    ASSERT_EQ(a.pd, b.pd) << what << ", k = " << k;
+    ASSERT_EQ(a.tau, b.tau) << what << ", k = " << k;
+    ASSERT_EQ(a.q, b.q) << what << ", k = " << k;
+  }
+  ASSERT_EQ(fresh.trace.events.size(), reused.trace.events.size()) << what;
+}
+
+struct Variant {
+  std::string name;
+  std::vector<std::string> overrides;
+};
+
+TEST(FastPathTest, AReusedWorkspaceFollowsEveryPathRateAndLength) {
+  // Each variant changes one thing joint() or the sample grid depends on; one
+  // workspace runs them in turn (and again), each must equal a fresh run.
+  const std::vector<Variant> variants = {
+      {"paper", {}},
+      {"offset 0.4 ms", {"reference.time_offset_s=0.0004"}},
+      {"offset 0.7 ms", {"reference.time_offset_s=0.0007"}},
+      {"slower", {"reference.speed_m_per_s=0.2"}},
+      {"500 Hz", {"simulation.control_rate_hz=500"}},
+      {"shorter", {"simulation.duration_s=2.5"}},
+      {"smoothed", {"reference.kind=smoothed"}},
+  };
+  std::vector<SimulationResult> fresh;
+  std::vector<SystemModel> systems;
+  std::vector<Scenario> scenarios;
+  for (const Variant& v : variants) {
+    std::vector<std::string> o = {"simulation.integrator=fast", "simulation.duration_s=4.1667"};
+    o.insert(o.end(), v.overrides.begin(), v.overrides.end());
+    scenarios.push_back(load_default_scenario(o));
+  }
+  for (const Scenario& sc : scenarios) systems.push_back(build_system(sc));
+  for (std::size_t i = 0; i < variants.size(); ++i)
+    fresh.push_back(simulate(systems[i], scenarios[i].simulation, initial_state(scenarios[i])));
+  SimulationWorkspace ws;
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t i = 0; i < variants.size(); ++i) {
+      const SimulationResult r = simulate(systems[i], scenarios[i].simulation, initial_state(scenarios[i]), ws, nullptr, true);
+      ExpectSameRun(fresh[i], r, variants[i].name + ", pass " + std::to_string(pass));
+    }
+  // The variants really differ (else the test could not catch a cache that ignores them).
+  for (std::size_t i = 1; i < variants.size(); ++i)
+    EXPECT_TRUE(fresh[0].trace.samples.size() != fresh[i].trace.samples.size() ||
+                fresh[0].trace.samples[100].qd != fresh[i].trace.samples[100].qd)
+        << variants[i].name;
+}
+
+TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {
+  // A cache of 10000 samples: three one-cycle runs (4168 samples each) of
+  // different phases fill more than it holds, so the oldest is dropped and
+  // computed again when it comes back; a two-cycle run (8334 samples) joins
+  // only after dropping the others, a 2.5-cycle run (10418) is not cached at
+  // all. Every run equals a fresh one.
+  EXPECT_EQ(SimulationWorkspace().reference_cache_capacity(), SimulationWorkspace::kReferenceCacheSamples);
+  SimulationWorkspace ws;
+  ws.set_reference_cache_capacity(10000);
+  auto run = [&](const std::vector<std::string>& o, const std::string& what) {
+    std::vector<std::string> all = {"simulation.integrator=fast"};
+    all.insert(all.end(), o.begin(), o.end());
+    const Scenario sc = load_default_scenario(all);
+    const SystemModel sys = build_system(sc);
+    ExpectSameRun(simulate(sys, sc.simulation, initial_state(sc)),
+                  simulate(sys, sc.simulation, initial_state(sc), ws, nullptr, true), what);
+    EXPECT_LE(ws.reference_cache_size(), 10000) << what;
+    return ws.sampled_reference(sys.reference, sc.simulation.control_rate_hz, sc.simulation.last_sample());
+  };
+  for (const char* off : {"0", "0.0003", "0.0006", "0"}) {
+    const std::vector<JointReference>* c =
+        run({"simulation.duration_s=4.1667", std::string("reference.time_offset_s=") + off}, std::string("offset ") + off);
+    ASSERT_NE(c, nullptr) << off;
+    EXPECT_EQ(c->size(), 4168u);
+  }
+  const std::vector<JointReference>* two = run({"simulation.duration_s=8.3333"}, "two cycles");
+  ASSERT_NE(two, nullptr);
+  EXPECT_EQ(two->size(), 8334u);
+  EXPECT_EQ(ws.reference_cache_size(), 8334) << "the one-cycle entries were dropped for it";
+  EXPECT_EQ(run({"simulation.duration_s=10.417"}, "2.5 cycles"), nullptr) << "10418 samples are more than the cache holds";
+  // What the cache holds is the reference itself.
+  const Scenario sc = load_default_scenario({"simulation.duration_s=8.3333"});
+  const SystemModel sys = build_system(sc);
+  const std::vector<JointReference>* cached = ws.sampled_reference(sys.reference, 1000.0, 8333);
+  ASSERT_EQ(cached, two) << "the two-cycle entry is still there";
+  for (long k : {0L, 1L, 4167L, 5000L, 8333L}) {
+    const JointReference direct = sys.reference.joint(static_cast<double>(k) / 1000.0);
+    EXPECT_EQ((*cached)[k].q, direct.q) << "k = " << k;
+    EXPECT_EQ((*cached)[k].dq, direct.dq) << "k = " << k;
+    EXPECT_EQ((*cached)[k].ddq, direct.ddq) << "k = " << k;
+  }
+  ws.set_reference_cache_capacity(0);
+  EXPECT_EQ(ws.sampled_reference(sys.reference, 1000.0, 8333), nullptr) << "capacity 0: no cache";
+}
+
+}  // namespace
