@@ -5,11 +5,25 @@
 // and steps per cycle, peak resident memory. And the writing of that cycle's
 // trace.csv (shortest round-trip numbers; the "%.10g" ostringstream writer it
 // replaced as the yardstick).
+// Scaling in simulated time (issue 9 "speed"): 1, 2, 4 and 8 cycles per run,
+// fast without trace on a reused workspace and accurate (BM_Scaling*/cycles:N;
+// scripts/bench_scaling.sh fits ms per cycle and the fixed cost per run).
+// The `simulate` process as a whole: one fast cycle, the three default files
+// written, wall time per process; and the same with --no-sync (no fsync).
+//
+//   build/bin/bench_simulate                                  # everything
+//   build/bin/bench_simulate --benchmark_filter=PaperCycle
+//   scripts/bench_scaling.sh                                  # BM_Scaling, fitted
+//   build/bin/bench_simulate --benchmark_filter=SimulateProcess
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
+
+#include "child_process.hpp"
 
 #include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
@@ -24,9 +38,12 @@ double peak_rss_mib() {
   return ru.ru_maxrss / 1024.0;  // Linux: KiB
 }
 
+/// `cycles` paper cycles (4.1667 s simulated each) per run.
 void run_cycle(benchmark::State& state, const char* integrator, int fast_order = 3,
-               FastBackend backend = FastBackend::native, bool trace = true) {
-  Scenario sc = load_default_scenario({std::string("simulation.integrator=") + integrator, "simulation.duration_s=4.1667",
+               FastBackend backend = FastBackend::native, bool trace = true, int cycles = 1) {
+  char duration[64];
+  std::snprintf(duration, sizeof duration, "simulation.duration_s=%.10g", 4.1667 * cycles);
+  Scenario sc = load_default_scenario({std::string("simulation.integrator=") + integrator, duration,
                                        "simulation.rtol=1e-10", "simulation.fast_order=" + std::to_string(fast_order)});
   sc.simulation.integrator.fast_backend = backend;
   const SystemModel sys = build_system(sc);
@@ -58,6 +75,16 @@ BENCHMARK(BM_PaperCycleFastSundials)->Unit(benchmark::kMillisecond)->Repetitions
 BENCHMARK(BM_PaperCycleFastNoTrace)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_PaperCycleFastOrder2)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_PaperCycleAccurate)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+
+// range(0): paper cycles per run.
+static void BM_ScalingFastNoTrace(benchmark::State& s) {
+  run_cycle(s, "fast", 3, FastBackend::native, false, static_cast<int>(s.range(0)));
+}
+static void BM_ScalingAccurate(benchmark::State& s) {
+  run_cycle(s, "accurate", 3, FastBackend::native, true, static_cast<int>(s.range(0)));
+}
+BENCHMARK(BM_ScalingFastNoTrace)->ArgName("cycles")->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_ScalingAccurate)->ArgName("cycles")->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
 namespace {
 Trace paper_cycle_trace() {
@@ -103,5 +130,41 @@ static void BM_TraceCsvPaperCycle(benchmark::State& s) { run_trace_csv(s, [](con
 static void BM_TraceCsvPaperCyclePrintf10g(benchmark::State& s) { run_trace_csv(s, trace_csv_printf); }
 BENCHMARK(BM_TraceCsvPaperCycle)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_TraceCsvPaperCyclePrintf10g)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+
+namespace {
+/// The `simulate` program for one fast paper cycle (trace.csv, events.csv,
+/// summary.json written as by default, into a fresh temporary folder), one
+/// process per iteration; wall time per process (the folder's removal before
+/// each run is not timed).
+void run_simulate_process(benchmark::State& state, const std::vector<std::string>& extra) {
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / ("switchtune-bench-simulate-" + std::to_string(getpid()));
+  const std::filesystem::path err = out.string() + ".stderr";
+  std::vector<std::string> argv{SWITCHTUNE_SIMULATE_EXE, "--set", "simulation.integrator=fast", "--set",
+                                "simulation.duration_s=4.1667", "--quiet", "--out", out.string()};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::filesystem::remove_all(out);
+    state.ResumeTiming();
+    const bench::ChildResult r = bench::run_program(argv, err);
+    if (!r.ok()) {
+      const bool unknown_flag = r.exited && r.code == 2 && !extra.empty() && r.stderr_head.find(extra[0]) != std::string::npos;
+      state.SkipWithError((unknown_flag ? "simulate does not know " + extra[0] + " yet (exit status 2, bad input: " + r.stderr_head +
+                                              "); the flag is being added separately"
+                                        : "simulate: " + r.describe())
+                              .c_str());
+      break;
+    }
+  }
+  std::filesystem::remove_all(out);
+  std::filesystem::remove(err);
+}
+}  // namespace
+
+static void BM_SimulateProcess(benchmark::State& s) { run_simulate_process(s, {}); }
+static void BM_SimulateProcessNoSync(benchmark::State& s) { run_simulate_process(s, {"--no-sync"}); }
+BENCHMARK(BM_SimulateProcess)->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_SimulateProcessNoSync)->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
 
 BENCHMARK_MAIN();

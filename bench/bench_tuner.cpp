@@ -3,9 +3,16 @@
 // 1 thread and all threads), and the wall time of the whole `tuner` process for
 // the default 5-parameter tune and for --paper-study (each run once: they take
 // seconds; the counters say evaluations and evaluations per second).
+// And the peak resident memory of whole programs (issue 9 "speed"), each run
+// once in a child process through the child_rusage helper (the program's own
+// ru_maxrss, counter peak_rss_MiB): `simulate` for 2 fast paper cycles, and
+// `tuner --quick --threads 1` with budgets --max-evals 20 and 1200 (about 100
+// and 1000 evaluations: the counter says how many) - the memory is flat in the
+// number of evaluations if the second peak is within a few MiB of the first.
 //
 //   build/bin/bench_tuner                         # everything
 //   build/bin/bench_tuner --benchmark_filter=Engine
+//   build/bin/bench_tuner --benchmark_filter=PeakRss
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
 
@@ -14,6 +21,7 @@
 #include <fstream>
 #include <thread>
 
+#include "child_process.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/tuning/tuner.hpp"
 
@@ -75,11 +83,64 @@ void BM_TunerDefault(benchmark::State& s) { run_tuner(s, ""); }
 void BM_TunerPaperStudy(benchmark::State& s) { run_tuner(s, "--paper-study"); }
 void BM_TunerQuick(benchmark::State& s) { run_tuner(s, "--quick"); }
 
+/// A fresh output folder per benchmark process (the programs refuse an existing
+/// folder they did not write).
+std::filesystem::path scratch(const std::string& what) {
+  return std::filesystem::temp_directory_path() / ("switchtune-bench-" + what + "-" + std::to_string(getpid()));
+}
+
+/// Run the program `argv` (its results folder `out`, removed before and after)
+/// once per iteration through child_rusage; report its own peak RSS.
+template <class After>
+void run_peak_rss(benchmark::State& s, std::vector<std::string> argv, const std::filesystem::path& out, int also_ok, After after) {
+  argv.insert(argv.end(), {"--out", out.string()});
+  const std::filesystem::path err = out.string() + ".stderr";
+  double peak = 0;
+  for (auto _ : s) {
+    std::filesystem::remove_all(out);
+    const bench::ChildResult r = bench::run_program_measured(SWITCHTUNE_CHILD_RUSAGE_EXE, argv, err);
+    if (!r.ok(also_ok)) {
+      s.SkipWithError((argv[0] + ": " + r.describe()).c_str());
+      break;
+    }
+    peak = r.peak_rss_mib;
+    after(s);
+  }
+  s.counters["peak_rss_MiB"] = peak;
+  std::filesystem::remove_all(out);
+  std::filesystem::remove(err);
+}
+
+void BM_SimulatePeakRss(benchmark::State& s) {
+  run_peak_rss(s, {SWITCHTUNE_SIMULATE_EXE, "--set", "simulation.integrator=fast", "--set", "simulation.duration_s=8.3333", "--quiet"},
+               scratch("simulate-rss"), 0, [](benchmark::State&) {});
+}
+
+/// range(0): the --max-evals budget (the grid, sweeps and sensitivity of
+/// --quick come on top; timing.evaluations of summary.json says the total).
+void BM_TunerPeakRss(benchmark::State& s) {
+  const std::filesystem::path out = scratch("tuner-rss");
+  run_peak_rss(s,
+               {SWITCHTUNE_TUNER_EXE, "--quick", "--no-plots", "--threads", "1", "--max-evals", std::to_string(s.range(0))},
+               out, 1, [&out](benchmark::State& st) {  // exit 1 (no candidate verified) is still a run, as in run_tuner
+                 std::ifstream in(out / "summary.json");
+                 const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+                 if (j.is_discarded() || !j.contains("timing")) {
+                   st.SkipWithError("tuner: no timing in summary.json");
+                   return;
+                 }
+                 st.counters["evaluations"] = j["timing"]["evaluations"].get<double>();
+                 st.counters["simulations"] = j["timing"]["simulations"].get<double>();
+               });
+}
+
 }  // namespace
 
 BENCHMARK(BM_EngineBatch)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
 BENCHMARK(BM_TunerQuick)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_TunerDefault)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_TunerPaperStudy)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_SimulatePeakRss)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_TunerPeakRss)->ArgName("max_evals")->Arg(20)->Arg(1200)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 BENCHMARK_MAIN();
