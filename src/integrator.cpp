@@ -212,6 +212,12 @@ class ErkIntegrator final : public SundialsBase {
       // The accurate mode: adaptive, ARKODE's order-8 table (Fehlberg 13-7-8).
       check(ERKStepSetOrder(mem_, 8), "ERKStepSetOrder");
       check(ERKStepSStolerances(mem_, opt.rtol, opt.atol), "ERKStepSStolerances");
+      // A cubic Hermite dense output (root location, the state at a root): the
+      // default (degree 5 for order 8) costs 4 more RHS evaluations per step
+      // (71271 vs 54535 on a paper cycle) for no measured gain: the state stays
+      // within 1.3e-11 relative of CVODE at rtol 1e-13 and the event times
+      // within 1.2e-10 s either way (AccurateModeTest).
+      check(ERKStepSetInterpolantDegree(mem_, 3), "ERKStepSetInterpolantDegree");
     } else {
       check(ERKStepSetOrder(mem_, opt.fast_order), "ERKStepSetOrder");
       check(ERKStepSetFixedStep(mem_, opt.fast_step_s), "ERKStepSetFixedStep");
