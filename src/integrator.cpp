@@ -1,4 +1,5 @@
 #include "switchtune/integrator.hpp"
+#include "switchtune/nvector_kernels.hpp"
 
 #include <cstdlib>
 #include <arkode/arkode_erkstep.h>
@@ -10,6 +11,38 @@
 #include <cmath>
 
 namespace switchtune {
+
+int linear_combination_4(int nvec, sunrealtype* c, N_Vector* x, N_Vector z) {
+  if (nvec <= 2 || NV_LENGTH_S(z) != 4) return N_VLinearCombination_Serial(nvec, c, x, z);
+  for (int i = 1; i < nvec; ++i)
+    if (x[i] == z) return N_VLinearCombination_Serial(nvec, c, x, z);
+  // As N_VLinearCombination_Serial: z = c0 X0 (z += ... when X0 is z and c0 = 1),
+  // then z += c_i X_i for i = 1, 2, ... in that order.
+  double* zd = NV_DATA_S(z);
+  const double* x0 = NV_DATA_S(x[0]);
+  double a0, a1, a2, a3;
+  if (x[0] == z && c[0] == 1.0) {
+    a0 = zd[0], a1 = zd[1], a2 = zd[2], a3 = zd[3];
+  } else {
+    a0 = c[0] * x0[0], a1 = c[0] * x0[1], a2 = c[0] * x0[2], a3 = c[0] * x0[3];
+  }
+  for (int i = 1; i < nvec; ++i) {
+    const double* xd = NV_DATA_S(x[i]);
+    const double ci = c[i];
+    a0 += ci * xd[0];
+    a1 += ci * xd[1];
+    a2 += ci * xd[2];
+    a3 += ci * xd[3];
+  }
+  zd[0] = a0, zd[1] = a1, zd[2] = a2, zd[3] = a3;
+  return 0;
+}
+
+bool use_small_vector_kernels(N_Vector v) {
+  if (!v || NV_LENGTH_S(v) != 4) return false;
+  v->ops->nvlinearcombination = linear_combination_4;
+  return true;
+}
 
 namespace {
 /// SUNDIALS' *GetReturnFlagName returns a malloc'd string the caller must free.
@@ -105,6 +138,7 @@ class SundialsBase : public FlowIntegrator {
       return;
     }
     N_VEnableFusedOps_Serial(y_, SUNTRUE);  // fused vector kernels: fewer calls per RK stage
+    use_small_vector_kernels(y_);           // n = 2: the stage sums in registers (nvector_kernels.hpp)
     N_VConst(0.0, y_);
   }
   ~SundialsBase() override {

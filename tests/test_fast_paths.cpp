@@ -5,10 +5,12 @@
 // single bit of a run.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "switchtune/nvector_kernels.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 
@@ -50,6 +52,54 @@ TEST(FastPathTest, FixedSizeControlTermsEqualTheGeneralOnes) {
     }
   }
   EXPECT_EQ(cases, 2000);
+}
+
+// ---------------------------------------------------------------------------
+// linear_combination_4 against N_VLinearCombination_Serial (the yardstick)
+// ---------------------------------------------------------------------------
+
+TEST(FastPathTest, SmallLinearCombinationIsBitForBitSundials) {
+  SUNContext ctx = nullptr;
+  ASSERT_EQ(SUNContext_Create(nullptr, &ctx), 0);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 5);
+  constexpr int kMax = 16;
+  std::vector<N_Vector> mine(kMax), ref(kMax);
+  for (int i = 0; i < kMax; ++i) mine[i] = N_VNew_Serial(4, ctx), ref[i] = N_VNew_Serial(4, ctx);
+  N_Vector zm = N_VNew_Serial(4, ctx), zr = N_VNew_Serial(4, ctx);
+  int cases = 0, in_place = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const int nvec = 1 + trial % kMax;
+    std::vector<double> c(nvec);
+    for (int i = 0; i < nvec; ++i) {
+      // Coefficients as ARKODE passes them: h a_ij of any size, exact 1 and equal pairs too.
+      const int k = pick(rng);
+      c[i] = k == 0 ? 1.0 : (k == 1 && i > 0 ? c[i - 1] : u(rng) * std::pow(10.0, 6.0 * u(rng)));
+    }
+    for (int i = 0; i < nvec; ++i)
+      for (int j = 0; j < 4; ++j) NV_Ith_S(mine[i], j) = NV_Ith_S(ref[i], j) = u(rng) * std::pow(10.0, 4.0 * u(rng));
+    const bool alias = trial % 3 == 0;  // z is X[0], as in ARKODE's in-place stage sums
+    std::vector<N_Vector> xm(mine.begin(), mine.begin() + nvec), xr(ref.begin(), ref.begin() + nvec);
+    N_Vector outm = alias ? xm[0] : zm, outr = alias ? xr[0] : zr;
+    in_place += alias;
+    ASSERT_EQ(linear_combination_4(nvec, c.data(), xm.data(), outm), N_VLinearCombination_Serial(nvec, c.data(), xr.data(), outr));
+    for (int j = 0; j < 4; ++j)
+      ASSERT_EQ(NV_Ith_S(outm, j), NV_Ith_S(outr, j)) << "nvec " << nvec << ", element " << j << (alias ? ", in place" : "");
+    ++cases;
+  }
+  EXPECT_EQ(cases, 20000);
+  EXPECT_GT(in_place, 6000);
+  // Only length-4 vectors get the kernel; others keep SUNDIALS' own.
+  N_Vector six = N_VNew_Serial(6, ctx);
+  EXPECT_TRUE(use_small_vector_kernels(zm));
+  EXPECT_EQ(zm->ops->nvlinearcombination, &linear_combination_4);
+  EXPECT_FALSE(use_small_vector_kernels(six));
+  EXPECT_NE(six->ops->nvlinearcombination, &linear_combination_4);
+  N_VDestroy(six);
+  for (int i = 0; i < kMax; ++i) N_VDestroy(mine[i]), N_VDestroy(ref[i]);
+  N_VDestroy(zm), N_VDestroy(zr);
+  SUNContext_Free(&ctx);
 }
 
 // ---------------------------------------------------------------------------
