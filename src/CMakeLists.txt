@@ -29,7 +29,7 @@ add_library(switchtune_io scenario.cpp output.cpp ${SWITCHTUNE_EMBED_SRC})
 add_library(switchtune::io ALIAS switchtune_io)
 set_target_properties(switchtune_io PROPERTIES EXPORT_NAME io OUTPUT_NAME switchtune_io)
 target_compile_options(switchtune_io PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(switchtune_io PUBLIC switchtune_core yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(switchtune_io PUBLIC switchtune_core yaml-cpp nlohmann_json::nlohmann_json PRIVATE Threads::Threads)
 
 add_executable(simulate apps/simulate.cpp)
 target_compile_options(simulate PRIVATE -Wall -Wextra -Wpedantic)

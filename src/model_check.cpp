@@ -8,6 +8,20 @@
 
 namespace switchtune {
 
+namespace {
+// Smallest eigenvalue of the symmetric M: Eigen's closed form for n = 2 (the
+// iterative solver on the dynamic-size type took 7 % of a simulate process),
+// the iterative one otherwise.
+double min_eigenvalue(const Mat& m) {
+  if (m.rows() == 2) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+    es.computeDirect(Eigen::Matrix2d(m), Eigen::EigenvaluesOnly);
+    return es.eigenvalues().minCoeff();
+  }
+  return Eigen::SelfAdjointEigenSolver<Mat>(m, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+}
+}  // namespace
+
 ModelCheckResult check_model(const PlanarArm& arm, const ModelCheckOptions& opt) {
   const int n = arm.dof();
   std::mt19937_64 rng(opt.seed);
@@ -21,8 +35,7 @@ ModelCheckResult check_model(const PlanarArm& arm, const ModelCheckOptions& opt)
     for (int i = 0; i < n; ++i) q[i] = uq(rng), dq[i] = udq(rng), x[i] = ux(rng);
     const Mat m = arm.mass_matrix(q);
     r.max_asymmetry = std::max(r.max_asymmetry, (m - m.transpose()).cwiseAbs().maxCoeff());
-    Eigen::SelfAdjointEigenSolver<Mat> es(m);
-    r.min_eigenvalue = std::min(r.min_eigenvalue, es.eigenvalues().minCoeff());
+    r.min_eigenvalue = std::min(r.min_eigenvalue, min_eigenvalue(m));
     Mat md;
     if (opt.numeric_mdot) {
       const double h = 1e-6;

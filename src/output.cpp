@@ -1,6 +1,10 @@
 #include "switchtune/output.hpp"
 
+#include <algorithm>
 #include <charconv>
+#include <future>
+#include <thread>
+#include <vector>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -98,12 +102,38 @@ std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::si
 }  // namespace
 
 std::string trace_csv(const Trace& tr) {
+  // Long traces are formatted in chunks of rows on up to 4 threads and joined
+  // in order: the text is the same whatever the number of threads
+  // (FastPathTest.TraceCsvIsTheSameTextInAnyNumberOfChunks); on 2 cores a
+  // paper cycle's trace takes about half the time.
+  const std::size_t rows = tr.samples.size();
+  return trace_csv(tr, std::min<std::size_t>({trace_csv_threads(), 4, std::max<std::size_t>(1, rows / 2048)}));
+}
+
+std::size_t trace_csv_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+std::string trace_csv(const Trace& tr, std::size_t chunks) {
   std::string header = "t,sigma";
   const char* names[] = {"q", "dq", "qd", "dqd", "ddqd", "e", "s", "se", "Bhat", "tau", "f", "qm", "dqm", "sem"};
   for (const char* nm : names) cols(header, nm, tr.n);
   header += ",lambda,lambda2,x,y,xd,yd,phi,V\n";
   const std::size_t rows = tr.samples.size();
-  return trace_rows(std::move(header), tr, 0, rows);
+  chunks = std::clamp<std::size_t>(chunks, 1, std::clamp<std::size_t>(rows, 1, 64));
+  if (chunks == 1) return trace_rows(std::move(header), tr, 0, rows);
+  auto bound = [&](std::size_t c) { return rows * c / chunks; };
+  std::vector<std::future<std::string>> rest;
+  for (std::size_t c = 1; c < chunks; ++c)
+    rest.push_back(std::async(std::launch::async, [&tr, b = bound(c), e = bound(c + 1)] { return trace_rows({}, tr, b, e); }));
+  std::string out = trace_rows(std::move(header), tr, 0, bound(1));
+  std::vector<std::string> parts;
+  std::size_t total = out.size();
+  for (auto& f : rest) {
+    parts.push_back(f.get());
+    total += parts.back().size();
+  }
+  out.reserve(total);
+  for (const std::string& p : parts) out += p;
+  return out;
 }
 
 std::string events_csv(const Trace& tr) {

@@ -5,12 +5,14 @@
 // single bit of a run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "switchtune/nvector_kernels.hpp"
+#include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 
@@ -207,6 +209,27 @@ TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {
   }
   ws.set_reference_cache_capacity(0);
   EXPECT_EQ(ws.sampled_reference(sys.reference, 1000.0, 8333), nullptr) << "capacity 0: no cache";
+}
+
+// ---------------------------------------------------------------------------
+// trace.csv formatted in chunks on several threads
+// ---------------------------------------------------------------------------
+
+TEST(FastPathTest, TraceCsvIsTheSameTextInAnyNumberOfChunks) {
+  const Scenario sc = load_default_scenario({"simulation.integrator=fast", "simulation.duration_s=4.1667"});
+  SimulationResult r = simulate(build_system(sc), sc.simulation, initial_state(sc));
+  ASSERT_TRUE(r.ok()) << r.message;
+  const std::string one = trace_csv(r.trace, 1);
+  EXPECT_EQ(std::count(one.begin(), one.end(), '\n'), 4169) << "header + 4168 rows";
+  for (std::size_t c : {2u, 3u, 4u, 7u, 64u, 100000u}) EXPECT_EQ(trace_csv(r.trace, c), one) << c << " chunks";
+  EXPECT_EQ(trace_csv(r.trace), one) << "the default chunking";
+  // Fewer rows than chunks, and no rows at all.
+  r.trace.samples.resize(3);
+  EXPECT_EQ(trace_csv(r.trace, 7), trace_csv(r.trace, 1));
+  r.trace.samples.clear();
+  EXPECT_EQ(trace_csv(r.trace, 4), trace_csv(r.trace, 1));
+  const std::string header_only = trace_csv(r.trace, 4);
+  EXPECT_EQ(std::count(header_only.begin(), header_only.end(), '\n'), 1) << "the header only";
 }
 
 }  // namespace

@@ -27,6 +27,12 @@ void append_number(std::string& out, double v);
 
 /// Header and rows of trace.csv (one row per control sample).
 std::string trace_csv(const Trace& trace);
+/// The same text with the rows formatted in `chunks` parts on as many threads
+/// and joined in order; trace_csv(trace) takes min(trace_csv_threads(), 4,
+/// rows / 2048) chunks.
+std::string trace_csv(const Trace& trace, std::size_t chunks);
+/// Threads trace_csv may use: the machine's hardware threads.
+std::size_t trace_csv_threads();
 /// events.csv: t,kind,from,to,dq{i}_minus,dq{i}_plus,dqd{i}_minus,dqd{i}_plus.
 std::string events_csv(const Trace& trace);
 nlohmann::json metrics_json(const Metrics& m);
