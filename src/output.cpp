@@ -38,16 +38,18 @@ char* put_number(char* p, double v) {
   return std::to_chars(p, p + kMaxNumberChars, v).ptr;  // never fails with this room
 }
 
-// Rows of numbers written straight into a string sized once for the worst
-// case (a number and its separator at most kMaxNumberChars + 1 characters,
-// plus `text_chars` for the text cells), trimmed at the end: no stream, no
-// reallocation.
+// Rows of numbers, each formatted into a row buffer (sized for the worst
+// case: a number and its separator at most kMaxNumberChars + 1 characters)
+// and appended to a string reserved for the typical size: no stream, no
+// zero-filled worst-case string, rarely a reallocation.
 class CsvOut {
  public:
-  CsvOut(std::string header, std::size_t max_numbers, std::size_t text_chars = 0) : s_(std::move(header)) {
-    used_ = s_.size();
-    s_.resize(used_ + max_numbers * (kMaxNumberChars + 1) + text_chars);
-    p_ = s_.data() + used_;
+  /// At most `row_numbers` numbers and `text_chars` characters of text cells
+  /// (with their separators) in a row; `rows` rows expected.
+  CsvOut(std::string header, std::size_t row_numbers, std::size_t rows, std::size_t text_chars = 0)
+      : s_(std::move(header)), row_(row_numbers * (kMaxNumberChars + 1) + text_chars + 1) {
+    s_.reserve(s_.size() + rows * (row_numbers * kTypicalNumberChars + text_chars + 1));
+    p_ = row_.data();
   }
   void num(double v) { p_ = put_number(p_, v); }
   void sep_num(double v) { *p_++ = ','; p_ = put_number(p_, v); }
@@ -55,15 +57,17 @@ class CsvOut {
     *p_++ = ',';
     for (char c : t) *p_++ = c;
   }
-  void end_row() { *p_++ = '\n'; }
-  std::string take() {
-    s_.resize(static_cast<std::size_t>(p_ - s_.data()));
-    return std::move(s_);
+  void end_row() {
+    *p_++ = '\n';
+    s_.append(row_.data(), p_);
+    p_ = row_.data();
   }
+  std::string take() { return std::move(s_); }
 
  private:
+  static constexpr std::size_t kTypicalNumberChars = 18;  // a paper trace averages 16.4 with the comma
   std::string s_;
-  std::size_t used_ = 0;
+  std::vector<char> row_;
   char* p_ = nullptr;
 };
 
@@ -86,7 +90,7 @@ namespace {
 // Rows [b, e) of trace.csv after `head`.
 std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::size_t e) {
   const int n = tr.n;
-  CsvOut os(std::move(head), (e - b) * (2 + 14 * static_cast<std::size_t>(n) + 8));
+  CsvOut os(std::move(head), 2 + 14 * static_cast<std::size_t>(n) + 8, e - b);
   for (std::size_t k = b; k < e; ++k) {
     const Sample& s = tr.samples[k];
     os.num(s.t);
@@ -150,8 +154,8 @@ std::string events_csv(const Trace& tr) {
       }
   header += '\n';
   std::size_t text_chars = 0;
-  for (const Event& e : tr.events) text_chars += 1 + to_string(e.kind).size();
-  CsvOut os(std::move(header), tr.events.size() * (3 + 4 * nn), text_chars);
+  for (EventKind k : {EventKind::constraint_switch, EventKind::reference}) text_chars = std::max(text_chars, 1 + to_string(k).size());
+  CsvOut os(std::move(header), 3 + 4 * nn, tr.events.size(), text_chars);
   for (const Event& e : tr.events) {
     os.num(e.t);
     os.sep_text(to_string(e.kind));
