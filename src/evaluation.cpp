@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <vector>
 #include <sstream>
 
 namespace switchtune {
@@ -89,9 +92,43 @@ class EvaluationSink final : public SampleSink {
 
 }  // namespace
 
+namespace {
+/// Workspaces shared by every thread: an evaluation takes one and gives it
+/// back, so threads that come and go (the tuner starts its workers per batch)
+/// keep finding warm integrators and sampled references. At most
+/// kMaxIdle are kept. Results never depend on which workspace a run gets
+/// (runs are bit-identical fresh or reused: tests).
+class WorkspacePool {
+ public:
+  std::unique_ptr<SimulationWorkspace> take() {
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      if (!idle_.empty()) {
+        std::unique_ptr<SimulationWorkspace> w = std::move(idle_.back());
+        idle_.pop_back();
+        return w;
+      }
+    }
+    return std::make_unique<SimulationWorkspace>();
+  }
+  void give(std::unique_ptr<SimulationWorkspace> w) {
+    std::lock_guard<std::mutex> lock(m_);
+    if (idle_.size() < kMaxIdle) idle_.push_back(std::move(w));
+  }
+
+ private:
+  static constexpr std::size_t kMaxIdle = 16;
+  std::mutex m_;
+  std::vector<std::unique_ptr<SimulationWorkspace>> idle_;
+};
+}  // namespace
+
 Evaluation Evaluator::evaluate(const Gains& gains, const EvaluationOptions& options) const {
-  thread_local SimulationWorkspace ws;  // per thread, reused across calls and evaluators
-  return evaluate(gains, options, ws);
+  static WorkspacePool pool;
+  std::unique_ptr<SimulationWorkspace> ws = pool.take();
+  Evaluation ev = evaluate(gains, options, *ws);
+  pool.give(std::move(ws));
+  return ev;
 }
 
 Evaluation Evaluator::evaluate(const Gains& gains, const EvaluationOptions& options, SimulationWorkspace& ws) const {

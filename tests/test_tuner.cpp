@@ -414,7 +414,7 @@ std::string summary_without_timing(const fs::path& p) {
 
 TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) {
   TempDir tmp;
-  const std::vector<std::string> args{"--quick", "--max-evals", "150", "--no-plots", "--threads", "2"};
+  const std::vector<std::string> args{"--quick", "--max-evals", "700", "--no-plots", "--threads", "2"};
   auto with_out = [&](std::vector<std::string> a, const std::string& o) {
     a.push_back("--out");
     a.push_back((tmp / o).string());
@@ -422,28 +422,15 @@ TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) 
   };
   const CliResult full = run_command(kTuner, tmp, with_out(args, "full"));
   ASSERT_EQ(full.rc, 0) << full.err;
-  // Interrupt a second run with SIGINT once it is under way.
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const std::vector<std::string> a = with_out(args, "cut");
-    std::vector<char*> argv{const_cast<char*>(kTuner.c_str())};
-    for (const auto& s : a) argv.push_back(const_cast<char*>(s.c_str()));
-    argv.push_back(nullptr);
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    dup2(devnull, 1), dup2(devnull, 2);
-    execv(kTuner.c_str(), argv.data());
-    _exit(127);
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
-  kill(pid, SIGINT);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  ASSERT_EQ(WEXITSTATUS(status), 130) << "the run finished before the interrupt (make it longer) or failed";
+  // Interrupt a second run with SIGINT once it is under way: at its first
+  // progress line (printed after 1 s without a terminal), well before the end
+  // of 700 evaluations (2.1 s for 600 on 2 threads of the CI machine).
+  const int status = signal_when_stderr_shows(kTuner, with_out(args, "cut"), tmp / "cut.err", "evaluations (total", SIGINT);
+  ASSERT_TRUE(WIFEXITED(status)) << "status " << status;
+  ASSERT_EQ(WEXITSTATUS(status), 130) << "the run finished before the interrupt (make it longer) or failed: " << read_text(tmp / "cut.err");
   const nlohmann::json cut = nlohmann::json::parse(read_text(tmp / "cut/summary.json"));
   EXPECT_EQ(cut["interrupted"], true);
-  const CliResult res = run_command(kTuner, tmp, {"--quick", "--max-evals", "150", "--no-plots", "--threads", "1", "--resume",
+  const CliResult res = run_command(kTuner, tmp, {"--quick", "--max-evals", "700", "--no-plots", "--threads", "1", "--resume",
                                                   (tmp / "cut").string()});
   ASSERT_EQ(res.rc, 0) << res.err;
   for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",

@@ -70,7 +70,9 @@ class Evaluator {
  public:
   /// @throws InputError if the options are invalid.
   Evaluator(SystemModel system, SimulationOptions simulation, InitialState initial, MetricsOptions metrics);
-  /// Evaluate with the calling thread's own workspace (kept between calls).
+  /// Evaluate with a workspace from a process-wide pool (taken for the call,
+  /// then given back warm: threads started per batch reuse the integrators
+  /// and sampled references of earlier ones). Thread-safe.
   /// @throws InputError for invalid gains or options (the message names the
   /// parameter) or an initial state inconsistent with the system; numerical
   /// outcomes are statuses.
