@@ -149,26 +149,15 @@ constexpr double kSingularThreshold = 1e-10;
 // Relative outward speed below which an impact at a corner holds the end effector there.
 constexpr double kCornerOutwardSpeedRel = 1e-9;
 
-/// Records the trace of a run.
-class TraceRecorder final : public SampleSink {
- public:
-  explicit TraceRecorder(Trace& tr) : tr_(tr) {}
-  void on_sample(const Sample& s) override { tr_.samples.push_back(s); }
-  void on_event(const Event& e) override { tr_.events.push_back(e); }
-
- private:
-  Trace& tr_;
-};
-
 /// One run of the closed loop, split into its parts: the sample step
 /// (measure, control, record), the flow over one control period, and the
 /// handling of each kind of event. All state of the run lives here.
 class ClosedLoop {
  public:
   ClosedLoop(const SystemModel& sys, const SimulationOptions& opt, SimulationWorkspace& ws, SimulationResult& res,
-             SampleSink* sink, SampleSink* recorder)
+             SampleSink* sink, Trace* record)
       : sys_(sys), opt_(opt), arm_(sys.plant), guide_(sys.guide), n_(arm_.dof()), rate_(opt.control_rate_hz),
-        ts_(1.0 / rate_), K_(opt.last_sample()), ws_(ws), ctx_(ws.context()), res_(res), sink_(sink), rec_(recorder) {
+        ts_(1.0 / rate_), K_(opt.last_sample()), ws_(ws), ctx_(ws.context()), res_(res), sink_(sink), rec_(record) {
     gamma_ = sys.law.parameters().gamma;
     eps_ = sys.law.parameters().epsilon;
     t3_ = sys.law.parameters().type == ControllerType::robust_adaptive;
@@ -194,7 +183,7 @@ class ClosedLoop {
   void emit_switch(double t, const Mode& from, const Mode& to, const Vec& dqm, const Vec& dqp);
   void emit(const Event& e) {
     if (sink_) sink_->on_event(e);
-    if (rec_) rec_->on_event(e);
+    if (rec_) rec_->events.push_back(e);
   }
   void fail(SimulationStatus st, double t, const std::string& msg) {
     res_.status = st;
@@ -214,7 +203,7 @@ class ClosedLoop {
   FlowContext& ctx_;
   SimulationResult& res_;
   SampleSink* sink_;
-  SampleSink* rec_;
+  Trace* rec_;  ///< the trace being recorded, or null
   FlowIntegrator* integ_ = nullptr;
   long steps0_ = 0;
   double gamma_ = 0.0, eps_ = 0.0, reach4_ = 1.0;
@@ -413,7 +402,9 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   if (!leave_corner_if_pulled(tk, false, nullptr)) return false;
 
   const ConstrainedAcceleration ca = constrained_dynamics(arm_, guide_, mode_, q, dq, out.tau);
-  Sample smp;
+  // Built in place: in the trace if one is recorded (no 1.2 kB copy per sample).
+  Sample local;
+  Sample& smp = rec_ ? rec_->samples.emplace_back() : local;
   smp.t = tk;
   smp.sigma = mode_.sigma();
   smp.q = q;
@@ -436,7 +427,6 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   smp.pd = ref.p;
   smp.phi = max_abs_phi(guide_, mode_, smp.p);
   if (sink_) sink_->on_sample(smp);
-  if (rec_) rec_->on_sample(smp);
   return true;
 }
 
@@ -519,9 +509,8 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
   if (!opt.IsValid(&why)) throw InputError(why);
   SimulationResult res;
   res.trace.n = sys.plant.dof();
-  TraceRecorder recorder(res.trace);
   if (record_trace) res.trace.samples.reserve(opt.last_sample() + 1);
-  ClosedLoop loop(sys, opt, ws, res, sink, record_trace ? &recorder : nullptr);
+  ClosedLoop loop(sys, opt, ws, res, sink, record_trace ? &res.trace : nullptr);
   loop.start(init);
   const AdvanceResult setup = ws.integrator(opt.integrator, sys.plant.dof()).setup_status();
   if (setup.status == AdvanceStatus::failure) {

@@ -232,4 +232,42 @@ TEST(FastPathTest, TraceCsvIsTheSameTextInAnyNumberOfChunks) {
   EXPECT_EQ(std::count(header_only.begin(), header_only.end(), '\n'), 1) << "the header only";
 }
 
+// ---------------------------------------------------------------------------
+// Samples built in place: what a sink sees without a trace is what the trace records
+// ---------------------------------------------------------------------------
+
+class CopySink final : public SampleSink {
+ public:
+  void on_sample(const Sample& s) override { samples.push_back(s); }
+  void on_event(const Event&) override {}
+  std::vector<Sample> samples;
+};
+
+TEST(FastPathTest, ASinkWithoutATraceSeesTheSamplesATraceRecords) {
+  for (const char* file : {"paper", "paper-smoothed"}) {
+    const Scenario sc = load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/" + file + ".yaml",
+                                           {"simulation.integrator=fast"});
+    const SystemModel sys = build_system(sc);
+    SimulationWorkspace ws;
+    CopySink sink;
+    const SimulationResult traced = simulate(sys, sc.simulation, initial_state(sc), ws, nullptr, true);
+    const SimulationResult bare = simulate(sys, sc.simulation, initial_state(sc), ws, &sink, false);
+    ASSERT_TRUE(traced.ok() && bare.ok());
+    EXPECT_TRUE(bare.trace.samples.empty());
+    ASSERT_EQ(sink.samples.size(), traced.trace.samples.size()) << file;
+    for (std::size_t k = 0; k < sink.samples.size(); ++k) {
+      const Sample& a = sink.samples[k];
+      const Sample& b = traced.trace.samples[k];
+      ASSERT_EQ(a.sigma, b.sigma) << file << " k = " << k;
+      ASSERT_EQ(a.lambda[0], b.lambda[0]) << file << " k = " << k;
+      ASSERT_EQ(a.lambda[1], b.lambda[1]) << file << " k = " << k << ", sigma " << a.sigma;
+      ASSERT_EQ(a.f, b.f) << file << " k = " << k;
+      ASSERT_EQ(a.tau, b.tau) << file << " k = " << k;
+      ASSERT_EQ(a.se, b.se) << file << " k = " << k;
+      ASSERT_EQ(a.p, b.p) << file << " k = " << k;
+      ASSERT_EQ(a.phi, b.phi) << file << " k = " << k;
+    }
+  }
+}
+
 }  // namespace
