@@ -190,8 +190,15 @@ class NativeRk final : public FlowIntegrator {
                       (y_.array() == y.array()).all();
     t_ = t;
     y_ = y;
+    k0_known_ = false;
     if (!same) guard(y_, glo_);
     return r;
+  }
+
+  void known_derivative(const Vec& f) override {
+    if (f.size() != 2 * n_) return;
+    k_[0] = f;
+    k0_known_ = true;
   }
 
   AdvanceResult advance(double t_stop, Vec& y) override {
@@ -213,7 +220,9 @@ class NativeRk final : public FlowIntegrator {
       const bool last = rem <= h_ * (1.0 + 1e-10);  // land exactly on t_stop, no sliver step
       const double h = last ? rem : h_;
       const double t1 = last ? t_stop : t_ + h;
-      if (!eval(y_, k_[0]) || !step(y_, h, y1_)) {
+      const bool k0 = k0_known_ ? k_[0].allFinite() : eval(y_, k_[0]);
+      k0_known_ = false;
+      if (!k0 || !step(y_, h, y1_)) {
         fail(r, ARK_RHSFUNC_FAIL, "ARK_RHSFUNC_FAIL (native RK: the right-hand side is not finite in the step from t = " +
                                       str(t_) + " s, h = " + str(h) + " s)");
         break;
@@ -358,6 +367,7 @@ class NativeRk final : public FlowIntegrator {
   double glo_[kGuardCount] = {0.0, 0.0};  ///< guards at (t_, y_)
   Mode glo_mode_;                         ///< the mode they were evaluated in
   bool glo_valid_ = false;
+  bool k0_known_ = false;                 ///< k_[0] = f(y_) given by known_derivative
   long steps_ = 0;
 };
 

@@ -204,6 +204,7 @@ class ClosedLoop {
   SimulationResult& res_;
   SampleSink* sink_;
   Trace* rec_;  ///< the trace being recorded, or null
+  Vec f_sample_;  ///< [dq; ddq] at the last sample, with its tau and mode
   FlowIntegrator* integ_ = nullptr;
   long steps0_ = 0;
   double gamma_ = 0.0, eps_ = 0.0, reach4_ = 1.0;
@@ -402,6 +403,8 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   if (!leave_corner_if_pulled(tk, false, nullptr)) return false;
 
   const ConstrainedAcceleration ca = constrained_dynamics(arm_, guide_, mode_, q, dq, out.tau);
+  f_sample_.resize(2 * n_);
+  f_sample_ << dq, ca.ddq;  // the flow's first stage (ClosedLoop::flow)
   // Built in place: in the trace if one is recorded (no 1.2 kB copy per sample).
   Sample local;
   Sample& smp = rec_ ? rec_->samples.emplace_back() : local;
@@ -434,6 +437,8 @@ bool ClosedLoop::flow(long k, bool restart) {
   const double tk = static_cast<double>(k) / rate_;
   const double tnext = static_cast<double>(k + 1) / rate_;
   if (restart && !reset_integrator(tk)) return false;
+  // The sample step computed f(y_k) with tau_k in this mode: the first stage.
+  integ_->known_derivative(f_sample_);
   double t = tk;
   while (true) {
     const bool ref_stop = ref_idx_ < ref_events_.size() && ref_events_[ref_idx_].t <= tnext;

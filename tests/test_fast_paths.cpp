@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -267,6 +269,50 @@ TEST(FastPathTest, ASinkWithoutATraceSeesTheSamplesATraceRecords) {
       ASSERT_EQ(a.p, b.p) << file << " k = " << k;
       ASSERT_EQ(a.phi, b.phi) << file << " k = " << k;
     }
+  }
+}
+
+// ---------------------------------------------------------------------------
+// The sample step's f(y_k) as the flow's first stage (known_derivative)
+// ---------------------------------------------------------------------------
+
+/// Forwards everything but known_derivative: the integrator evaluates every stage itself.
+class IgnoresKnownDerivative final : public FlowIntegrator {
+ public:
+  explicit IgnoresKnownDerivative(std::unique_ptr<FlowIntegrator> in) : in_(std::move(in)) {}
+  AdvanceResult setup_status() const override { return in_->setup_status(); }
+  AdvanceResult reset(double t, const Vec& y) override { return in_->reset(t, y); }
+  AdvanceResult advance(double t_stop, Vec& y) override { return in_->advance(t_stop, y); }
+  long steps() override { return in_->steps(); }
+
+ private:
+  std::unique_ptr<FlowIntegrator> in_;
+};
+
+TEST(FastPathTest, TheSampleStepsDerivativeAsFirstStageChangesNoBit) {
+  for (const char* file : {"paper", "paper-smoothed", "paper-encoder"}) {
+    const Scenario sc = load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/" + file + ".yaml",
+                                           {"simulation.integrator=fast"});
+    const SystemModel sys = build_system(sc);
+    SimulationWorkspace plain;
+    plain.set_integrator_factory([](const IntegratorOptions& o, int n, FlowContext* ctx) {
+      return std::unique_ptr<FlowIntegrator>(new IgnoresKnownDerivative(make_integrator(o, n, ctx)));
+    });
+    SimulationWorkspace hinted;
+    const SimulationResult a = simulate(sys, sc.simulation, initial_state(sc), plain, nullptr, true);
+    const SimulationResult b = simulate(sys, sc.simulation, initial_state(sc), hinted, nullptr, true);
+    ASSERT_TRUE(a.ok() && b.ok()) << file;
+    ASSERT_EQ(a.trace.samples.size(), b.trace.samples.size());
+    for (std::size_t k = 0; k < a.trace.samples.size(); ++k) {
+      ASSERT_EQ(a.trace.samples[k].q, b.trace.samples[k].q) << file << " k = " << k;
+      ASSERT_EQ(a.trace.samples[k].dq, b.trace.samples[k].dq) << file << " k = " << k;
+      ASSERT_EQ(a.trace.samples[k].tau, b.trace.samples[k].tau) << file << " k = " << k;
+    }
+    ASSERT_EQ(a.trace.events.size(), b.trace.events.size()) << file;
+    for (std::size_t i = 0; i < a.trace.events.size(); ++i) ASSERT_EQ(a.trace.events[i].t, b.trace.events[i].t) << file;
+    // One stage fewer per sample.
+    EXPECT_LT(b.stats.rhs_evals, a.stats.rhs_evals - static_cast<long>(a.trace.samples.size()) / 2) << file;
+    std::cout << "[ measured ] " << file << ": RHS evaluations " << a.stats.rhs_evals << " -> " << b.stats.rhs_evals << "\n";
   }
 }
 
