@@ -1,7 +1,9 @@
 // Speed of one paper cycle (4.1667 s simulated, 1 kHz control, T3, ideal
 // sensors), single thread: the fast mode with the native RK stepper (the
 // default) and with ARKODE ERKStep (its yardstick), both Bogacki-Shampine,
-// h = 1 ms; the accurate mode (CVODE, rtol 1e-10). Counters: RHS evaluations
+// h = 1 ms; the accurate mode (ARKODE ERK order 8, adaptive, rtol 1e-10).
+// FastNoTrace runs on a reused workspace without a trace, as the evaluator
+// does (its sampled reference is cached after the first run). Counters: RHS evaluations
 // and steps per cycle, peak resident memory. And the writing of that cycle's
 // trace.csv (shortest round-trip numbers; the "%.10g" ostringstream writer it
 // replaced as the yardstick).
@@ -9,7 +11,7 @@
 // fast without trace on a reused workspace and accurate (BM_Scaling*/cycles:N;
 // scripts/bench_scaling.sh fits ms per cycle and the fixed cost per run).
 // The `simulate` process as a whole: one fast cycle, the three default files
-// written, wall time per process; and the same with --no-sync (no fsync).
+// written (and fsync'ed: results are always durable), wall time per process.
 //
 //   build/bin/bench_simulate                                  # everything
 //   build/bin/bench_simulate --benchmark_filter=PaperCycle
@@ -149,11 +151,7 @@ void run_simulate_process(benchmark::State& state, const std::vector<std::string
     state.ResumeTiming();
     const bench::ChildResult r = bench::run_program(argv, err);
     if (!r.ok()) {
-      const bool unknown_flag = r.exited && r.code == 2 && !extra.empty() && r.stderr_head.find(extra[0]) != std::string::npos;
-      state.SkipWithError((unknown_flag ? "simulate does not know " + extra[0] + " yet (exit status 2, bad input: " + r.stderr_head +
-                                              "); the flag is being added separately"
-                                        : "simulate: " + r.describe())
-                              .c_str());
+      state.SkipWithError(("simulate: " + r.describe()).c_str());
       break;
     }
   }
@@ -163,8 +161,6 @@ void run_simulate_process(benchmark::State& state, const std::vector<std::string
 }  // namespace
 
 static void BM_SimulateProcess(benchmark::State& s) { run_simulate_process(s, {}); }
-static void BM_SimulateProcessNoSync(benchmark::State& s) { run_simulate_process(s, {"--no-sync"}); }
-BENCHMARK(BM_SimulateProcess)->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
-BENCHMARK(BM_SimulateProcessNoSync)->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_SimulateProcess)->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(9)->ReportAggregatesOnly(true);
 
 BENCHMARK_MAIN();

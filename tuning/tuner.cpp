@@ -149,7 +149,7 @@ void Engine::report() const {
 }
 
 void Engine::seed_cache(const std::vector<EvalRecord>& records) {
-  for (const EvalRecord& r : records) seeded_.emplace(gains_key(r.gains), r);
+  for (const EvalRecord& r : records) seeded_.emplace(gains_key(r.gains), &r);
 }
 
 std::size_t Engine::adopt(const EvalRecord& r, bool simulated) {
@@ -169,7 +169,7 @@ std::size_t Engine::eval(const Gains& g) {
   if (auto it = seeded_.find(key); it != seeded_.end()) {
     // Known to the engine this one continues from: a cache hit, stored here as a
     // copy (index stable for the caller), not counted as an evaluation.
-    records_.push_back(it->second);
+    records_.push_back(*it->second);
     records_.back().stage = "(seeded)";
     simulated_.push_back(false);
     cache_.emplace(key, records_.size() - 1);

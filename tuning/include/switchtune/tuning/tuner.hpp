@@ -138,7 +138,9 @@ class Engine {
   /// counts against the stage budget); npos if not allowed.
   std::size_t eval_residuals(const Gains& g, Residuals& out);
   /// Make these records cache hits without adding them (for a private engine
-  /// that continues from a snapshot of another one).
+  /// that continues from a snapshot of another one). Keeps pointers, not
+  /// copies (each parallel local start would copy every record): `records`
+  /// must stay in place while this engine evaluates.
   void seed_cache(const std::vector<EvalRecord>& records);
   /// Take over a record found by a private engine (if its gains are new here);
   /// `simulated` says whether it cost a simulation. @returns its index here.
@@ -169,7 +171,7 @@ class Engine {
   ObjectiveSpec spec_;
   std::vector<EvalRecord> records_;
   std::map<std::vector<double>, std::size_t> cache_;
-  std::map<std::vector<double>, EvalRecord> seeded_;
+  std::map<std::vector<double>, const EvalRecord*> seeded_;  ///< into the seeding engine's records
   std::vector<bool> simulated_;
   std::map<std::vector<double>, const EvalRecord*> resumed_;
   std::string stage_;
