@@ -8,7 +8,8 @@
 // trace.csv (shortest round-trip numbers; the "%.10g" ostringstream writer it
 // replaced as the yardstick).
 // Scaling in simulated time (issue 9 "speed"): 1, 2, 4 and 8 cycles per run,
-// fast without trace on a reused workspace and accurate (BM_Scaling*/cycles:N;
+// fast and accurate without trace on a reused workspace, and fast with the
+// trace of simulate() (BM_Scaling*/cycles:N;
 // scripts/bench_scaling.sh fits ms per cycle and the fixed cost per run).
 // The `simulate` process as a whole: one fast cycle, the three default files
 // written (and fsync'ed: results are always durable), wall time per process.
@@ -83,10 +84,16 @@ static void BM_ScalingFastNoTrace(benchmark::State& s) {
   run_cycle(s, "fast", 3, FastBackend::native, false, static_cast<int>(s.range(0)));
 }
 static void BM_ScalingAccurate(benchmark::State& s) {
-  run_cycle(s, "accurate", 3, FastBackend::native, true, static_cast<int>(s.range(0)));
+  run_cycle(s, "accurate", 3, FastBackend::native, false, static_cast<int>(s.range(0)));
+}
+// With the trace, as simulate() records it (a fresh workspace and trace of
+// ~1.2 kB per sample each run): what the memory of a long trace costs.
+static void BM_ScalingFastTrace(benchmark::State& s) {
+  run_cycle(s, "fast", 3, FastBackend::native, true, static_cast<int>(s.range(0)));
 }
 BENCHMARK(BM_ScalingFastNoTrace)->ArgName("cycles")->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_ScalingAccurate)->ArgName("cycles")->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_ScalingFastTrace)->ArgName("cycles")->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
 namespace {
 Trace paper_cycle_trace() {

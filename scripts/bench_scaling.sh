@@ -62,7 +62,7 @@ printf '%s\n' "$json" | sed -e 's/[{}]/\n&\n/g' -e 's/,/\n/g' | awk -v field="$f
   END {
     bad = 0
     for (e in errors) { printf "bench_scaling.sh: %s failed: %s\n", e, errors[e] > "/dev/stderr"; bad = 1 }
-    split("BM_ScalingFastNoTrace BM_ScalingAccurate", expected, " ")
+    split("BM_ScalingFastNoTrace BM_ScalingAccurate BM_ScalingFastTrace", expected, " ")
     for (i = 1; i in expected; i++)
       if (!(expected[i] in fams)) { printf "bench_scaling.sh: %s: no %s runs in the JSON\n", src, expected[i] > "/dev/stderr"; bad = 1 }
     for (i = 1; i in expected; i++) if (!(expected[i] in fams)) exit 1
