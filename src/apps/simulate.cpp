@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <future>
+#include <utility>
 #include <iostream>
 
 #include "switchtune/metrics.hpp"
@@ -54,6 +56,9 @@ int run_main(int argc, char** argv) {
       std::exit(2);
     }
   }();
+  // The model checks (P1, P2 at 2000 random states each) do not depend on
+  // the run: on a second core while it runs.
+  auto checks = std::async(std::launch::async, [&sys] { return std::make_pair(check_model(sys.plant), check_model(sys.law.model())); });
   try {
     res = simulate(sys, sc.simulation, initial_state(sc));
   } catch (const InputError& e) {
@@ -68,7 +73,7 @@ int run_main(int argc, char** argv) {
   fill_lyapunov(sys, bound, res.trace);
   const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics, sc.simulation.control_rate_hz);
   nlohmann::json summary = summary_json(sc, res, m, bound);
-  const ModelCheckResult plant_check = check_model(sys.plant), model_check = check_model(sys.law.model());
+  const auto [plant_check, model_check] = checks.get();
   auto check_json = [](const ModelCheckResult& c) {
     return nlohmann::json{{"p1_holds", c.p1_holds},
                           {"p2_holds", c.p2_holds},
