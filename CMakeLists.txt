@@ -12,6 +12,10 @@ endif()
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
+# No fused multiply-add contraction: the fixed-size kernels are bit for bit the
+# general code and SUNDIALS' own (tests/test_fast_paths.cpp), which holds only
+# if neither side contracts a*b+c (GCC would on an FMA target, e.g. -march=native).
+add_compile_options(-ffp-contract=off)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 include(GNUInstallDirs)

@@ -127,7 +127,9 @@ std::string trace_csv(const Trace& tr, std::size_t chunks) {
   auto bound = [&](std::size_t c) { return rows * c / chunks; };
   std::vector<std::future<std::string>> rest;
   for (std::size_t c = 1; c < chunks; ++c)
-    rest.push_back(std::async(std::launch::async, [&tr, b = bound(c), e = bound(c + 1)] { return trace_rows({}, tr, b, e); }));
+    // async | deferred: where no thread can be started the chunk runs at get().
+    rest.push_back(std::async(std::launch::async | std::launch::deferred,
+                              [&tr, b = bound(c), e = bound(c + 1)] { return trace_rows({}, tr, b, e); }));
   std::string out = trace_rows(std::move(header), tr, 0, bound(1));
   std::vector<std::string> parts;
   std::size_t total = out.size();

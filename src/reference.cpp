@@ -109,11 +109,9 @@ Reference::Reference(ReferenceParameters p, const PlanarArm& arm) : p_(std::move
 }
 
 bool Reference::same_joint_path(const Reference& o) const {
-  const ReferenceParameters& a = p_;
-  const ReferenceParameters& b = o.p_;
-  return a.kind == b.kind && a.waypoints_m == b.waypoints_m && a.speed_m_per_s == b.speed_m_per_s &&
-         a.max_accel_m_per_s2 == b.max_accel_m_per_s2 && a.elbow == b.elbow && a.time_offset_s == b.time_offset_s &&
-         arm_.parameters().link_length_m == o.arm_.parameters().link_length_m;
+  // joint() depends on the parameters (every field) and the link lengths; the
+  // rest of the object is derived from them.
+  return p_ == o.p_ && arm_.parameters().link_length_m == o.arm_.parameters().link_length_m;
 }
 
 TaskReference Reference::eval_leg(int leg_abs, double tau) const {

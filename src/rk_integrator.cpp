@@ -186,6 +186,9 @@ class NativeRk final : public FlowIntegrator {
     }
     // On a segment the guards depend on the state and the mode only: a reset
     // at the state the last step ended in (a new tau at a sample) keeps them.
+    // A run starts at t = 0 (or before the last reset): never reuse guards
+    // across runs (another run's guide may have left them).
+    if (t <= 0.0 || t < t_) glo_valid_ = false;
     const bool same = glo_valid_ && !ctx_->mode.corner && ctx_->mode == glo_mode_ && y_.size() == y.size() &&
                       (y_.array() == y.array()).all();
     t_ = t;

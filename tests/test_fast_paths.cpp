@@ -153,8 +153,11 @@ TEST(FastPathTest, AReusedWorkspaceFollowsEveryPathRateAndLength) {
     scenarios.push_back(load_default_scenario(o));
   }
   for (const Scenario& sc : scenarios) systems.push_back(build_system(sc));
-  for (std::size_t i = 0; i < variants.size(); ++i)
-    fresh.push_back(simulate(systems[i], scenarios[i].simulation, initial_state(scenarios[i])));
+  for (std::size_t i = 0; i < variants.size(); ++i) {
+    SimulationWorkspace uncached;  // the baseline computes the reference at every sample
+    uncached.set_reference_cache_capacity(0);
+    fresh.push_back(simulate(systems[i], scenarios[i].simulation, initial_state(scenarios[i]), uncached, nullptr, true));
+  }
   SimulationWorkspace ws;
   for (int pass = 0; pass < 2; ++pass)
     for (std::size_t i = 0; i < variants.size(); ++i) {
@@ -166,6 +169,42 @@ TEST(FastPathTest, AReusedWorkspaceFollowsEveryPathRateAndLength) {
     EXPECT_TRUE(fresh[0].trace.samples.size() != fresh[i].trace.samples.size() ||
                 fresh[0].trace.samples[100].qd != fresh[i].trace.samples[100].qd)
         << variants[i].name;
+}
+
+TEST(FastPathTest, TheReferenceCacheKeyHoldsEveryInputOfTheJointReference) {
+  // References that differ in one input each of Reference::joint() (path kind,
+  // waypoints, speed, acceleration bound, elbow, time offset, link lengths):
+  // one workspace serves them in turn, and every entry of every sample equals
+  // the reference's own joint() (a key that left one out would serve another's).
+  ArmParameters longer;
+  longer.link_length_m = {1.05, 0.95};
+  const PlanarArm arm0, arm1(longer);
+  std::vector<ReferenceParameters> ps(8);
+  ps[1].kind = ReferenceKind::smoothed;
+  ps[2].waypoints_m[2] = Vec2(0.5, 1.45);
+  ps[3].speed_m_per_s = 0.2;
+  ps[4] = ps[1], ps[4].max_accel_m_per_s2 = 1.2;
+  ps[5].elbow = ElbowBranch::negative;
+  ps[6].time_offset_s = 0.0004;
+  std::vector<Reference> refs;
+  for (std::size_t i = 0; i < ps.size(); ++i) refs.emplace_back(ps[i], i == 7 ? arm1 : arm0);
+  SimulationWorkspace ws;
+  const double rate = 1000.0;
+  const long last = 4167;
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t i = 0; i < refs.size(); ++i) {
+      const std::vector<JointReference>* c = ws.sampled_reference(refs[i], rate, last);
+      ASSERT_NE(c, nullptr);
+      ASSERT_EQ(c->size(), static_cast<std::size_t>(last + 1));
+      for (long k = 0; k <= last; ++k) {
+        const JointReference d = refs[i].joint(static_cast<double>(k) / rate);
+        const JointReference& e = (*c)[static_cast<std::size_t>(k)];
+        ASSERT_TRUE(e.q == d.q && e.dq == d.dq && e.ddq == d.ddq && e.p == d.p && e.leg == d.leg)
+            << "reference " << i << ", pass " << pass << ", k = " << k;
+      }
+    }
+  for (std::size_t i = 1; i < refs.size(); ++i) EXPECT_FALSE(refs[i].same_joint_path(refs[0])) << i;
+  EXPECT_TRUE(Reference(ps[0], arm0).same_joint_path(refs[0]));
 }
 
 TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {

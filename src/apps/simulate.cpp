@@ -58,7 +58,7 @@ int run_main(int argc, char** argv) {
   }();
   // The model checks (P1, P2 at 2000 random states each) do not depend on
   // the run: on a second core while it runs.
-  auto checks = std::async(std::launch::async, [&sys] { return std::make_pair(check_model(sys.plant), check_model(sys.law.model())); });
+  auto checks = std::async(std::launch::async | std::launch::deferred, [&sys] { return std::make_pair(check_model(sys.plant), check_model(sys.law.model())); });
   try {
     res = simulate(sys, sc.simulation, initial_state(sc));
   } catch (const InputError& e) {

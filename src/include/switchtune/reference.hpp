@@ -24,6 +24,8 @@ struct ReferenceParameters {
   /// vertices off the control-sample grid (SPEC section 5, phase averaging).
   double time_offset_s = 0.0;
   bool IsValid(std::string* why) const;
+  /// Every field, exactly (Reference::same_joint_path).
+  bool operator==(const ReferenceParameters&) const = default;
 };
 
 /// Task-space reference at one instant.
