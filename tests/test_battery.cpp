@@ -26,6 +26,7 @@
 #include <tuple>
 #include <vector>
 
+#include "battery_gains.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 
@@ -44,20 +45,8 @@ Tolerance tolerance_of(const std::string& scenario) {
   return {1e-6, 1e-6};
 }
 
-struct GainSet {
-  const char* name;
-  std::vector<std::string> overrides;
-};
-
-const std::vector<GainSet>& gain_sets() {
-  static const std::vector<GainSet> g{
-      {"paper", {}},
-      {"stiff", {"controller.gamma=25", "controller.epsilon=0.005", "controller.kd=15", "controller.mb=[0.5,0.5]"}},
-      {"soft", {"controller.gamma=5", "controller.epsilon=0.05", "controller.kd=60", "controller.eta=5",
-                "controller.mb=[1,1]"}},
-  };
-  return g;
-}
+using switchtune_test::GainSet;
+using switchtune_test::gain_sets;
 
 const char* kScenarios[] = {"paper", "paper-encoder", "paper-smoothed"};
 const char* kControllers[] = {"sliding_mode", "adaptive", "robust_adaptive"};

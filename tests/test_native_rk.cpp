@@ -22,6 +22,7 @@
 
 #include "switchtune/dynamics.hpp"
 #include "switchtune/reference.hpp"
+#include "battery_gains.hpp"
 #include "switchtune/scenario.hpp"
 #include "switchtune/simulator.hpp"
 
@@ -50,18 +51,8 @@ SimulationResult run_with(const std::string& scenario, const std::vector<std::st
 // Native vs SUNDIALS ERK over a battery
 // ---------------------------------------------------------------------------
 
-struct GainSet {
-  const char* name;
-  std::vector<std::string> overrides;
-};
-const std::vector<GainSet>& gain_sets() {
-  static const std::vector<GainSet> g{
-      {"paper", {}},
-      {"stiff", {"controller.gamma=25", "controller.epsilon=0.005", "controller.kd=15", "controller.mb=[0.5,0.5]"}},
-      {"soft", {"controller.gamma=5", "controller.epsilon=0.05", "controller.kd=60", "controller.eta=5", "controller.mb=[1,1]"}},
-  };
-  return g;
-}
+using switchtune_test::GainSet;
+using switchtune_test::gain_sets;
 
 using Param = std::tuple<std::string, std::string, int>;  // controller, scenario, gain set
 
