@@ -1,6 +1,7 @@
 #include "switchtune/output.hpp"
 
 #include <algorithm>
+#include <deque>
 #include <charconv>
 #include <future>
 #include <thread>
@@ -116,11 +117,18 @@ std::string trace_csv(const Trace& tr) {
 
 std::size_t trace_csv_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
-std::string trace_csv(const Trace& tr, std::size_t chunks) {
+namespace {
+std::string trace_header(int n) {
   std::string header = "t,sigma";
   const char* names[] = {"q", "dq", "qd", "dqd", "ddqd", "e", "s", "se", "Bhat", "tau", "f", "qm", "dqm", "sem"};
-  for (const char* nm : names) cols(header, nm, tr.n);
+  for (const char* nm : names) cols(header, nm, n);
   header += ",lambda,lambda2,x,y,xd,yd,phi,V\n";
+  return header;
+}
+}  // namespace
+
+std::string trace_csv(const Trace& tr, std::size_t chunks) {
+  std::string header = trace_header(tr.n);
   const std::size_t rows = tr.samples.size();
   chunks = std::clamp<std::size_t>(chunks, 1, std::clamp<std::size_t>(rows, 1, 64));
   if (chunks == 1) return trace_rows(std::move(header), tr, 0, rows);
@@ -140,6 +148,48 @@ std::string trace_csv(const Trace& tr, std::size_t chunks) {
   out.reserve(total);
   for (const std::string& p : parts) out += p;
   return out;
+}
+
+void stream_trace_csv(const Trace& tr, const std::function<void(std::string_view)>& put, std::size_t threads,
+                      std::size_t chunk_rows) {
+  const std::size_t rows = tr.samples.size();
+  chunk_rows = std::max<std::size_t>(chunk_rows, 1);
+  const std::size_t pieces = std::max<std::size_t>(1, (rows + chunk_rows - 1) / chunk_rows);
+  threads = std::clamp<std::size_t>(threads, 1, 64);
+  // Piece c: its rows after its head (the header for the first), in a buffer
+  // handed back for reuse once written (its pages are already mapped).
+  auto piece = [&tr, rows, chunk_rows](std::size_t c, std::string buf) {
+    buf.clear();
+    if (c == 0) buf = trace_header(tr.n);
+    return trace_rows(std::move(buf), tr, std::min(rows, c * chunk_rows), std::min(rows, (c + 1) * chunk_rows));
+  };
+  std::vector<std::string> spare;
+  if (threads == 1 || pieces == 1) {
+    std::string buf;
+    for (std::size_t c = 0; c < pieces; ++c) {
+      buf = piece(c, std::move(buf));
+      put(buf);
+    }
+    return;
+  }
+  std::deque<std::future<std::string>> inflight;  // pieces next, next + 1, ... in order
+  std::size_t launched = 0;
+  auto launch = [&] {
+    std::string buf;
+    if (!spare.empty()) buf = std::move(spare.back()), spare.pop_back();
+    // async | deferred: where no thread can be started the piece runs at get().
+    inflight.push_back(std::async(std::launch::async | std::launch::deferred,
+                                  [&piece, c = launched, b = std::move(buf)]() mutable { return piece(c, std::move(b)); }));
+    ++launched;
+  };
+  while (launched < pieces && inflight.size() < threads) launch();
+  while (!inflight.empty()) {
+    std::string s = inflight.front().get();
+    inflight.pop_front();
+    if (launched < pieces) launch();
+    put(s);  // may throw: the futures left finish in their destructors
+    spare.push_back(std::move(s));
+  }
 }
 
 std::string events_csv(const Trace& tr) {
@@ -332,20 +382,21 @@ extern "C" void remove_temps_and_exit(int sig) {
 
 std::string os_reason() { return std::strerror(errno); }
 
-// Writes all of `content` to the open file `fd`, fsyncs and closes it (also
-// on failure). Returns an empty string or the failure's reason.
-std::string write_sync_close(int fd, const std::string& content) {
+// Writes all of [data, data + size) to the open file `fd`. Returns an empty
+// string or the failure's reason (the file stays open).
+std::string write_all(int fd, const char* data, std::size_t size) {
   std::size_t done = 0;
-  while (done < content.size()) {
-    const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
+  while (done < size) {
+    const ssize_t w = ::write(fd, data + done, size - done);
     if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      const std::string why = std::strerror(w < 0 ? errno : EIO);
-      ::close(fd);
-      return why;
-    }
+    if (w <= 0) return std::strerror(w < 0 ? errno : EIO);
     done += static_cast<std::size_t>(w);
   }
+  return {};
+}
+
+// fsyncs and closes `fd` (also on failure). Returns an empty string or the reason.
+std::string sync_close(int fd) {
   if (::fsync(fd) != 0) {
     const std::string why = os_reason();
     ::close(fd);
@@ -355,10 +406,25 @@ std::string write_sync_close(int fd, const std::string& content) {
   return {};
 }
 
+// Writes all of `content` to the open file `fd`, fsyncs and closes it (also
+// on failure). Returns an empty string or the failure's reason.
+std::string write_sync_close(int fd, const std::string& content) {
+  if (std::string why = write_all(fd, content.data(), content.size()); !why.empty()) {
+    ::close(fd);
+    return why;
+  }
+  return sync_close(fd);
+}
+
+// A new file `name` in the folder `dirfd` (O_EXCL, O_NOFOLLOW); -1 and errno on failure.
+int open_new_file_at(int dirfd, const std::string& name) {
+  return ::openat(dirfd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+}
+
 // Writes all of `content` to a new file `name` in the folder `dirfd` (O_EXCL,
 // O_NOFOLLOW), fsync'ed. Returns an empty string or the failure's reason.
 std::string write_new_file_at(int dirfd, const std::string& name, const std::string& content) {
-  const int fd = ::openat(dirfd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  const int fd = open_new_file_at(dirfd, name);
   if (fd < 0) return os_reason();
   return write_sync_close(fd, content);
 }
@@ -463,15 +529,38 @@ void ResultsFolder::discard() {
   unregister_staging(slot_);
 }
 
-void ResultsFolder::write(const std::string& name, const std::string& content) {
-  if (done_) throw std::runtime_error(dir_ + "/" + name + ": the results folder is already committed");
+namespace {
+void check_plain_name(const std::string& dir, const std::string& name) {
   if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos)
-    throw std::runtime_error(dir_ + ": " + name + ": not a plain file name");
+    throw std::runtime_error(dir + ": " + name + ": not a plain file name");
+}
+}  // namespace
+
+void ResultsFolder::write(const std::string& name, const std::string& content) {
+  write_streamed(name, [&content](const PieceWriter& put) { put(content); });
+}
+
+void ResultsFolder::write_streamed(const std::string& name, const std::function<void(const PieceWriter&)>& produce) {
+  if (done_) throw std::runtime_error(dir_ + "/" + name + ": the results folder is already committed");
+  check_plain_name(dir_, name);
   const int dfd = ::open(staging_.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
   if (dfd < 0) throw std::runtime_error(dir_ + "/" + name + ": cannot open the staging folder: " + os_reason());
-  const std::string why = write_new_file_at(dfd, name, content);
+  const int fd = open_new_file_at(dfd, name);
+  const std::string open_why = fd < 0 ? os_reason() : std::string();
   ::close(dfd);
-  if (!why.empty()) throw std::runtime_error(dir_ + "/" + name + ": write failed: " + why);
+  if (fd < 0) throw std::runtime_error(dir_ + "/" + name + ": write failed: " + open_why);
+  struct Closer {  // closes the file if `produce` throws (the staging folder is then discarded)
+    int fd;
+    ~Closer() {
+      if (fd >= 0) ::close(fd);
+    }
+  } closer{fd};
+  produce([&](std::string_view piece) {
+    if (const std::string why = write_all(fd, piece.data(), piece.size()); !why.empty())
+      throw std::runtime_error(dir_ + "/" + name + ": write failed: " + why);
+  });
+  closer.fd = -1;
+  if (const std::string why = sync_close(fd); !why.empty()) throw std::runtime_error(dir_ + "/" + name + ": write failed: " + why);
 }
 
 void ResultsFolder::commit() {

@@ -531,6 +531,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
 
 SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, const InitialState& init) {
   SimulationWorkspace ws;
+  ws.set_reference_cache_capacity(0);  // one run: a cache would only cost its memory
   return simulate(sys, opt, init, ws, nullptr, true);
 }
 

@@ -273,6 +273,37 @@ TEST(FastPathTest, TraceCsvIsTheSameTextInAnyNumberOfChunks) {
   EXPECT_EQ(std::count(header_only.begin(), header_only.end(), '\n'), 1) << "the header only";
 }
 
+// The streamed trace.csv is trace_csv's text for any number of threads and
+// piece size, the first piece carrying the header, none empty but a trace's
+// without rows.
+TEST(FastPathTest, StreamedTraceCsvIsTraceCsvForAnyThreadsAndPieceSize) {
+  const Scenario sc = load_default_scenario({"simulation.integrator=fast", "simulation.duration_s=1.5"});
+  SimulationResult r = simulate(build_system(sc), sc.simulation, initial_state(sc));
+  ASSERT_TRUE(r.ok()) << r.message;
+  for (std::size_t rows : {1501u, 3u, 1u, 0u}) {
+    r.trace.samples.resize(rows);
+    const std::string one = trace_csv(r.trace, 1);
+    for (std::size_t threads : {1u, 2u, 3u, 8u})
+      for (std::size_t chunk : {0u, 1u, 7u, 256u, 1500u, 1501u, 100000u}) {
+        std::string joined;
+        std::size_t pieces = 0;
+        bool empty_piece = false;
+        stream_trace_csv(r.trace, [&](std::string_view p) { joined += p, ++pieces, empty_piece |= p.empty(); }, threads, chunk);
+        const std::size_t per = std::max<std::size_t>(chunk, 1);
+        EXPECT_EQ(joined, one) << rows << " rows, " << threads << " threads, " << chunk << " rows per piece";
+        EXPECT_EQ(pieces, std::max<std::size_t>(1, (rows + per - 1) / per)) << rows << " rows, " << chunk << " per piece";
+        EXPECT_FALSE(empty_piece);
+      }
+  }
+  // A failing writer stops the stream with its error.
+  r.trace.samples.resize(0);
+  SimulationResult r2 = simulate(build_system(sc), sc.simulation, initial_state(sc));
+  std::size_t calls = 0;
+  EXPECT_THROW(stream_trace_csv(r2.trace, [&](std::string_view) { if (++calls == 2) throw std::runtime_error("disk full"); }, 2, 100),
+               std::runtime_error);
+  EXPECT_EQ(calls, 2u) << "no piece handed over after the failure";
+}
+
 // ---------------------------------------------------------------------------
 // Samples built in place: what a sink sees without a trace is what the trace records
 // ---------------------------------------------------------------------------

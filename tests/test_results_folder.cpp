@@ -110,6 +110,42 @@ TEST(ResultsFolderTest, UncommittedFolderLeavesNothing) {
   EXPECT_TRUE(fs::is_empty(tmp.path()));
 }
 
+// A streamed file is its pieces in order; a producer that throws leaves no
+// file and, the folder not committed, nothing at all.
+TEST(ResultsFolderTest, StreamedFileIsItsPiecesAndAFailingProducerLeavesNothing) {
+  TempDir tmp;
+  {
+    ResultsFolder f((tmp / "r").string());
+    f.write_streamed("a.csv", [](const ResultsFolder::PieceWriter& put) {
+      put("t,x\n");
+      put("");
+      for (int k = 0; k < 3; ++k) put(std::to_string(k) + "," + std::to_string(k * k) + "\n");
+    });
+    f.commit();
+  }
+  std::ifstream in(tmp / "r" / "a.csv");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, "t,x\n0,0\n1,1\n2,4\n");
+  TempDir tmp2;
+  const std::string why = thrown_by([&] {
+    ResultsFolder f((tmp2 / "r").string());
+    f.write("before.csv", "1\n");
+    f.write_streamed("a.csv", [](const ResultsFolder::PieceWriter& put) {
+      put("half a row,");
+      throw std::runtime_error("the producer failed");
+    });
+    f.commit();
+  });
+  EXPECT_EQ(why, "the producer failed");
+  EXPECT_TRUE(fs::is_empty(tmp2.path())) << "no staging folder, no results folder";
+  EXPECT_NE(thrown_by([&] {
+              ResultsFolder f((tmp2 / "r").string());
+              f.write_streamed("../escape", [](const ResultsFolder::PieceWriter& put) { put("x"); });
+            }).find("not a plain file name"),
+            std::string::npos);
+  EXPECT_TRUE(fs::is_empty(tmp2.path()));
+}
+
 // Two writers and a reader on one folder: the reader, opening the folder once
 // and both files inside it, never sees files of two runs.
 TEST(ResultsFolderTest, ConcurrentWritersAReaderSeesOneCompleteSetAlways) {

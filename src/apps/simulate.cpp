@@ -83,9 +83,13 @@ int run_main(int argc, char** argv) {
   };
   summary["model_check"] = {{"plant", check_json(plant_check)}, {"controller_model", check_json(model_check)}};
   try {
-    write_results_folder(out_dir, {{"trace.csv", trace_csv(res.trace)},
-                                   {"events.csv", events_csv(res.trace)},
-                                   {"summary.json", summary.dump(2) + "\n"}});
+    // trace.csv is written piece by piece while later pieces are formatted:
+    // a few 0.3 MB buffers instead of the whole 5 MB text (fewer page faults).
+    ResultsFolder folder(out_dir);
+    folder.write_streamed("trace.csv", [&res](const ResultsFolder::PieceWriter& put) { stream_trace_csv(res.trace, put); });
+    folder.write("events.csv", events_csv(res.trace));
+    folder.write("summary.json", summary.dump(2) + "\n");
+    folder.commit();
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;

@@ -7,8 +7,10 @@
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <functional>
 
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -33,6 +35,15 @@ std::string trace_csv(const Trace& trace);
 std::string trace_csv(const Trace& trace, std::size_t chunks);
 /// Threads trace_csv may use: the machine's hardware threads.
 std::size_t trace_csv_threads();
+/// Rows per piece of stream_trace_csv by default (about 0.3 MB for 2 joints).
+inline constexpr std::size_t kTraceCsvChunkRows = 256;
+/// The text of trace_csv(trace), handed to `put` in order in pieces of
+/// `chunk_rows` rows (the first with the header), formatted on up to
+/// `threads` threads with at most `threads` pieces in flight: the memory is a
+/// few pieces whatever the trace's length, and the writing overlaps the
+/// formatting. The pieces joined are trace_csv(trace) for any arguments.
+void stream_trace_csv(const Trace& trace, const std::function<void(std::string_view)>& put,
+                      std::size_t threads = trace_csv_threads(), std::size_t chunk_rows = kTraceCsvChunkRows);
 /// events.csv: t,kind,from,to,dq{i}_minus,dq{i}_plus,dqd{i}_minus,dqd{i}_plus.
 std::string events_csv(const Trace& trace);
 nlohmann::json metrics_json(const Metrics& m);
@@ -89,6 +100,13 @@ class ResultsFolder {
   const std::string& target() const { return dir_; }
   /// One file into the staging folder (new name only; fsync'ed).
   void write(const std::string& name, const std::string& content);
+  /// Receives the pieces of a streamed file, in order.
+  using PieceWriter = std::function<void(std::string_view)>;
+  /// One file whose text `produce` hands over piece by piece through its
+  /// argument (new name only; fsync'ed). A failed write throws from the
+  /// PieceWriter, naming the file; if `produce` throws, the partial file stays
+  /// in the staging folder, which is discarded unless committed.
+  void write_streamed(const std::string& name, const std::function<void(const PieceWriter&)>& produce);
   void commit();
   /// Remove the staging folder now (idempotent).
   void discard();
