@@ -140,6 +140,22 @@ static void BM_TraceCsvPaperCyclePrintf10g(benchmark::State& s) { run_trace_csv(
 BENCHMARK(BM_TraceCsvPaperCycle)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_TraceCsvPaperCyclePrintf10g)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
+// stream_trace_csv as `simulate` writes trace.csv (the writer here only
+// counts the bytes): threads = state.range(0).
+static void BM_StreamTraceCsvPaperCycle(benchmark::State& state) {
+  const Trace tr = paper_cycle_trace();
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    bytes = 0;
+    stream_trace_csv(tr, [&bytes](std::string_view p) { bytes += p.size(); }, static_cast<std::size_t>(state.range(0)));
+    benchmark::DoNotOptimize(bytes);
+  }
+  state.counters["MB"] = bytes / 1e6;
+  state.counters["ns_per_number"] = benchmark::Counter(static_cast<double>(tr.samples.size()) * 38.0,
+                                                       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_StreamTraceCsvPaperCycle)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
+
 namespace {
 /// The `simulate` program for one fast paper cycle (trace.csv, events.csv,
 /// summary.json written as by default, into a fresh temporary folder), one

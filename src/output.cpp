@@ -555,9 +555,15 @@ void ResultsFolder::write_streamed(const std::string& name, const std::function<
       if (fd >= 0) ::close(fd);
     }
   } closer{fd};
+  off_t written = 0;
   produce([&](std::string_view piece) {
     if (const std::string why = write_all(fd, piece.data(), piece.size()); !why.empty())
       throw std::runtime_error(dir_ + "/" + name + ": write failed: " + why);
+    // Start the piece's write-back now (it does not wait for it): the fsync
+    // at the end then waits for the last pieces only, not the whole file.
+    // Only a hint; the fsync below is what makes the file durable.
+    ::sync_file_range(fd, written, static_cast<off_t>(piece.size()), SYNC_FILE_RANGE_WRITE);
+    written += static_cast<off_t>(piece.size());
   });
   closer.fd = -1;
   if (const std::string why = sync_close(fd); !why.empty()) throw std::runtime_error(dir_ + "/" + name + ": write failed: " + why);
