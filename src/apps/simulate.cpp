@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <future>
+#include <optional>
 #include <utility>
 #include <iostream>
 
@@ -71,6 +72,19 @@ int run_main(int argc, char** argv) {
   }
   const Vec bound = run_bound(res.trace);
   fill_lyapunov(sys, bound, res.trace);
+  std::optional<ResultsFolder> folder;
+  try {
+    folder.emplace(out_dir);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 4;
+  }
+  // trace.csv is formatted (on two threads) and written piece by piece while
+  // this thread computes the metrics and the summary, which do not read V:
+  // a few 0.3 MB buffers instead of the whole 5 MB text, and no core idle.
+  auto trace_written = std::async(std::launch::async | std::launch::deferred, [&folder, &res] {
+    folder->write_streamed("trace.csv", [&res](const ResultsFolder::PieceWriter& put) { stream_trace_csv(res.trace, put); });
+  });
   const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics, sc.simulation.control_rate_hz);
   nlohmann::json summary = summary_json(sc, res, m, bound);
   const auto [plant_check, model_check] = checks.get();
@@ -82,14 +96,13 @@ int run_main(int argc, char** argv) {
                           {"message", c.message}};
   };
   summary["model_check"] = {{"plant", check_json(plant_check)}, {"controller_model", check_json(model_check)}};
+  std::string events = events_csv(res.trace);
+  const std::string summary_text = summary.dump(2) + "\n";
   try {
-    // trace.csv is written piece by piece while later pieces are formatted:
-    // a few 0.3 MB buffers instead of the whole 5 MB text (fewer page faults).
-    ResultsFolder folder(out_dir);
-    folder.write_streamed("trace.csv", [&res](const ResultsFolder::PieceWriter& put) { stream_trace_csv(res.trace, put); });
-    folder.write("events.csv", events_csv(res.trace));
-    folder.write("summary.json", summary.dump(2) + "\n");
-    folder.commit();
+    trace_written.get();
+    folder->write("events.csv", events);
+    folder->write("summary.json", summary_text);
+    folder->commit();
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
