@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "switchtune/large_block.hpp"
 #include "switchtune/types.hpp"
 
 namespace switchtune {
@@ -47,7 +48,8 @@ struct Event {
 
 struct Trace {
   int n = 0;  ///< number of joints
-  std::vector<Sample> samples;
+  /// One per control sample; a long trace is mapped in huge pages (large_block.hpp).
+  std::vector<Sample, LargeBlockAllocator<Sample>> samples;
   std::vector<Event> events;
 };
 
