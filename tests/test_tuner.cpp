@@ -350,6 +350,28 @@ TEST(PaperTuningTest, RecordsRoundTripThroughTheCsvExactly) {
   EXPECT_EQ(records_csv(parse_records_csv(csv, "e.csv", 2), 2), csv);
   EXPECT_NE(csv.find("e_rms_settled1,e_rms_settled2"), std::string::npos);
   EXPECT_NE(csv.find("\nreference,encoder,10,0.01,30,1,0.2,0.2,ok,"), std::string::npos) << csv.substr(0, 2000);
+
+  // Streamed in pieces (as the tuner writes evaluations.csv): the same text,
+  // with and without extra columns, for any piece size.
+  std::vector<const EvalRecord*> refs;
+  for (const EvalRecord& r : run.records) refs.push_back(&r);
+  std::vector<std::vector<std::string>> extra;
+  for (std::size_t k = 0; k < run.records.size(); ++k) extra.push_back({std::to_string(k), k % 2 ? "a,b" : ""});
+  const std::string with_extra = records_csv(run.records, 2, {"x", "y"}, extra);
+  for (std::size_t per : {0u, 1u, 2u, 5u, 6u, 256u}) {
+    std::string joined, joined_extra;
+    std::size_t pieces = 0;
+    stream_records_csv(refs, 2, [&](std::string_view p) { joined += p, ++pieces; }, {}, {}, per);
+    stream_records_csv(refs, 2, [&](std::string_view p) { joined_extra += p; }, {"x", "y"}, extra, per);
+    EXPECT_EQ(joined, csv) << per << " rows per piece";
+    EXPECT_EQ(joined_extra, with_extra) << per << " rows per piece";
+    const std::size_t rows = run.records.size(), p = std::max<std::size_t>(per, 1);
+    EXPECT_EQ(pieces, std::max<std::size_t>(1, (rows + p - 1) / p)) << per;
+  }
+  std::string header_only;
+  stream_records_csv({}, 2, [&](std::string_view p) { header_only += p; });
+  EXPECT_EQ(header_only, records_csv({}, 2));
+  EXPECT_EQ(std::count(header_only.begin(), header_only.end(), '\n'), 1);
 }
 
 // ---------------------------------------------------------------------------

@@ -222,23 +222,40 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   return f;
 }
 
-std::string records_csv(const std::vector<EvalRecord>& records, int joints, const std::vector<std::string>& extra_columns,
-                        const std::vector<std::vector<std::string>>& extra_values) {
+void stream_records_csv(const std::vector<const EvalRecord*>& records, int joints, const std::function<void(std::string_view)>& put,
+                        const std::vector<std::string>& extra_columns, const std::vector<std::vector<std::string>>& extra_values,
+                        std::size_t rows_per_piece) {
   const std::vector<Column> cols = columns(joints);
+  rows_per_piece = std::max<std::size_t>(rows_per_piece, 1);
   std::string out;
-  out.reserve(records.size() * 900 + 1000);
+  out.reserve(std::min(records.size(), rows_per_piece) * 900 + 1000);
   for (std::size_t k = 0; k < cols.size(); ++k) out += (k ? "," : "") + cols[k].name;
   for (const auto& e : extra_columns) out += "," + e;
   out += '\n';
   for (std::size_t r = 0; r < records.size(); ++r) {
     for (std::size_t k = 0; k < cols.size(); ++k) {
       if (k) out += ',';
-      out += cols[k].get(records[r]);
+      out += cols[k].get(*records[r]);
     }
     if (r < extra_values.size())
       for (const auto& v : extra_values[r]) out += "," + quote(v);
     out += '\n';
+    if ((r + 1) % rows_per_piece == 0 && r + 1 < records.size()) {
+      put(out);
+      out.clear();
+    }
   }
+  put(out);
+}
+
+std::string records_csv(const std::vector<EvalRecord>& records, int joints, const std::vector<std::string>& extra_columns,
+                        const std::vector<std::vector<std::string>>& extra_values) {
+  std::vector<const EvalRecord*> refs;
+  refs.reserve(records.size());
+  for (const EvalRecord& r : records) refs.push_back(&r);
+  std::string out;
+  stream_records_csv(refs, joints, [&out](std::string_view p) { out += p; }, extra_columns, extra_values,
+                     std::max<std::size_t>(records.size(), 1));
   return out;
 }
 

@@ -500,7 +500,8 @@ int run_main(int argc, char** argv) {
 
   // ----- outputs (all written together, atomically) -----
   const int joints = static_cast<int>(settings[0].scenario.robot.link_length_m.size());
-  std::vector<EvalRecord> all, front_rows, grid_rows, sg_rows, se_rows;
+  std::vector<const EvalRecord*> all;  // every record, not copied
+  std::vector<EvalRecord> front_rows, grid_rows, sg_rows, se_rows;
   std::vector<std::vector<std::string>> front_extra, sg_extra, se_extra;
   nlohmann::json summary;
   summary["tool"] = "switchtune tuner " + std::string(SWITCHTUNE_VERSION);
@@ -521,7 +522,7 @@ int run_main(int argc, char** argv) {
   for (const Setting& s : settings) {
     if (s.run.records.empty()) continue;
     const std::size_t off = all.size();
-    all.insert(all.end(), s.run.records.begin(), s.run.records.end());
+    for (const EvalRecord& r : s.run.records) all.push_back(&r);
     total_evals += static_cast<long>(s.run.records.size());
     total_sims += s.run.simulations;
     for (std::size_t i : s.run.front) {
@@ -603,8 +604,8 @@ int run_main(int argc, char** argv) {
   for (const Setting& s : settings) total_reused += s.run.reused;
   summary["timing"] = {{"wall_s", wall}, {"evaluations", total_evals}, {"simulations", total_sims}, {"reused_from_resume", total_reused},
                        {"evaluations_per_s", wall > 0 ? total_sims / wall : 0.0}, {"threads", threads}};
+  // evaluations.csv is streamed (stream_records_csv) into the folder below.
   std::vector<std::pair<std::string, std::string>> files{
-      {"evaluations.csv", records_csv(all, joints)},
       {"pareto.csv", records_csv(front_rows, joints, {"knee", "recommended", "paper"}, front_extra)},
       {"sweep_gamma.csv", records_csv(sg_rows, joints, {"curve_epsilon"}, sg_extra)},
       {"sweep_epsilon.csv", records_csv(se_rows, joints, {"curve_gamma"}, se_extra)},
@@ -615,6 +616,7 @@ int run_main(int argc, char** argv) {
   // replaces the results folder as a whole.
   try {
     ResultsFolder folder(out_dir);
+    folder.write_streamed("evaluations.csv", [&](const ResultsFolder::PieceWriter& put) { stream_records_csv(all, joints, put); });
     for (const auto& [name, content] : files) folder.write(name, content);
     if (!no_plots) {
       std::string msg;

@@ -16,8 +16,10 @@
 /// required). An infeasible point gets J + penalty (documented in README).
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "switchtune/evaluation.hpp"
@@ -75,6 +77,13 @@ void score(const ObjectiveSpec& spec, EvalRecord& r);
 std::string records_csv(const std::vector<EvalRecord>& records, int joints,
                         const std::vector<std::string>& extra_columns = {},
                         const std::vector<std::vector<std::string>>& extra_values = {});
+/// The same text for the records pointed at, handed to `put` in order in
+/// pieces of `rows_per_piece` rows (the first with the header): a long tune's
+/// evaluations.csv is written without its whole text (or a copy of every
+/// record) in memory. The pieces joined are records_csv's text.
+void stream_records_csv(const std::vector<const EvalRecord*>& records, int joints, const std::function<void(std::string_view)>& put,
+                        const std::vector<std::string>& extra_columns = {},
+                        const std::vector<std::vector<std::string>>& extra_values = {}, std::size_t rows_per_piece = 256);
 /// Read records back (for --resume). @throws InputError naming the file,
 /// line and column on a malformed file.
 std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);
