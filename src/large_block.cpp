@@ -26,6 +26,15 @@ std::mutex g_spare_mu;
 std::array<Spare, kSpareBlocks> g_spare;
 std::size_t g_spare_bytes = 0;
 
+void release_spares_locked() {
+  for (Spare& s : g_spare)
+    if (s.p != nullptr) ::munmap(s.p, s.size), s = Spare{};
+  g_spare_bytes = 0;
+}
+
+// A spare block of `size` bytes, or nullptr; on a miss every spare block is
+// unmapped first, so that spares never add to the peak memory of a process
+// whose blocks change size (a heap would reuse them for any size).
 void* take_spare(std::size_t size) {
   std::lock_guard<std::mutex> lock(g_spare_mu);
   for (Spare& s : g_spare)
@@ -35,6 +44,7 @@ void* take_spare(std::size_t size) {
       g_spare_bytes -= size;
       return p;
     }
+  release_spares_locked();
   return nullptr;
 }
 
@@ -51,6 +61,11 @@ bool keep_spare(void* p, std::size_t size) {
 }
 }  // namespace
 
+void large_block_release_spares() noexcept {
+  std::lock_guard<std::mutex> lock(g_spare_mu);
+  release_spares_locked();
+}
+
 void* large_block_allocate(std::size_t bytes) {
   if (bytes < kLargeBlockBytes) return ::operator new(bytes);
   const std::size_t size = rounded(bytes);
@@ -65,7 +80,10 @@ void* large_block_allocate(std::size_t bytes) {
   if (const std::uintptr_t tail = raw + size + kHuge - (aligned + size); tail > 0)
     ::munmap(reinterpret_cast<void*>(aligned + size), tail);
   void* p = reinterpret_cast<void*>(aligned);
-  ::madvise(p, size, MADV_HUGEPAGE);  // a hint: without it the block is plain pages
+  // Huge pages for the whole 2 MiB pages of the block only: the tail stays in
+  // small pages, so the memory in use is what is touched, not a rounded size.
+  // A hint: without it the block is plain pages.
+  ::madvise(p, bytes / kHuge * kHuge, MADV_HUGEPAGE);
   return p;
 }
 

@@ -421,14 +421,6 @@ int open_new_file_at(int dirfd, const std::string& name) {
   return ::openat(dirfd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
 }
 
-// Writes all of `content` to a new file `name` in the folder `dirfd` (O_EXCL,
-// O_NOFOLLOW), fsync'ed. Returns an empty string or the failure's reason.
-std::string write_new_file_at(int dirfd, const std::string& name, const std::string& content) {
-  const int fd = open_new_file_at(dirfd, name);
-  if (fd < 0) return os_reason();
-  return write_sync_close(fd, content);
-}
-
 // fsync every regular file and folder of a tree (files written by other
 // programs into the staging folder too), links not followed.
 void fsync_tree(const std::filesystem::path& dir) {

@@ -63,7 +63,8 @@ TEST(LargeBlockTest, LargeBlocksAreAlignedAdvisedAndWholeSmallOnesAreOrdinary) {
 // A freed large block serves the next block of its size (no new mapping),
 // not one of another size; a reused block is still whole and advised.
 TEST(LargeBlockTest, AFreedBlockServesTheNextOfItsSizeOnly) {
-  const std::size_t bytes = (std::size_t{27} << 20) / 2;  // 13.5 MiB: 14 MiB mapped; no other test uses it
+  switchtune::large_block_release_spares();  // whatever other tests of this process left
+  const std::size_t bytes = (std::size_t{27} << 20) / 2;  // 13.5 MiB: 14 MiB mapped
   void* a = switchtune::large_block_allocate(bytes);
   std::memset(a, 0x5a, bytes);
   switchtune::large_block_deallocate(a, bytes);
@@ -75,8 +76,19 @@ TEST(LargeBlockTest, AFreedBlockServesTheNextOfItsSizeOnly) {
   EXPECT_NE(vm_flags_of(b).find(" hg"), std::string::npos);
   std::memset(b, 0x22, bytes - 4096);
   EXPECT_EQ(static_cast<unsigned char*>(b)[bytes - 4097], 0x22);
+  // Only whole 2 MiB pages are advised: the tail of a 13.5 MiB block is not.
+  EXPECT_EQ(vm_flags_of(static_cast<char*>(b) + bytes - 4097).find(" hg"), std::string::npos) << "the tail stays in small pages";
   switchtune::large_block_deallocate(c, bytes + (std::size_t{2} << 20));
   switchtune::large_block_deallocate(b, bytes - 4096);
+  // A block of another size unmaps the spares first: b (now spare) is gone
+  // or lies inside the new block.
+  const std::size_t other = bytes + (std::size_t{4} << 20);
+  char* d = static_cast<char*>(switchtune::large_block_allocate(other));
+  const char* bb = static_cast<const char*>(b);
+  EXPECT_TRUE(vm_flags_of(b).empty() || (bb >= d && bb < d + other)) << "the spare block was unmapped";
+  switchtune::large_block_deallocate(d, other);
+  switchtune::large_block_release_spares();
+  EXPECT_TRUE(vm_flags_of(d).empty()) << "released";
 }
 
 TEST(LargeBlockTest, AVectorGrowingAcrossTheThresholdKeepsItsValues) {

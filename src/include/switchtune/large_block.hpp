@@ -6,8 +6,10 @@
 /// costs a few page faults instead of one per 4 KiB (measured: a one-cycle
 /// `simulate` went from about 1 700 to about 500 page faults); smaller blocks
 /// come from operator new. Only a hint: where the kernel gives no huge pages
-/// the block works as any other. A few freed blocks (at most 4, 64 MB) are
-/// kept for the next block of the same size, as a heap would reuse memory.
+/// the block works as any other. Only the block's whole 2 MiB pages are
+/// advised (the tail is small pages: what is in use is what is touched). A
+/// few freed blocks (at most 4, 64 MB) are kept for the next block of the same
+/// size, as a heap would reuse memory; a block of another size unmaps them first.
 
 #include <cstddef>
 #include <new>
@@ -21,6 +23,9 @@ inline constexpr std::size_t kLargeBlockBytes = std::size_t{2} << 20;
 void* large_block_allocate(std::size_t bytes);
 /// Frees a block from large_block_allocate of the same `bytes`.
 void large_block_deallocate(void* p, std::size_t bytes) noexcept;
+/// Unmaps the freed blocks kept for reuse (a process that is done with runs
+/// can give their memory back).
+void large_block_release_spares() noexcept;
 
 template <class T>
 struct LargeBlockAllocator {
