@@ -1,6 +1,7 @@
 #include "switchtune/output.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <deque>
 #include <charconv>
 #include <future>
@@ -54,6 +55,14 @@ class CsvOut {
   }
   void num(double v) { p_ = put_number(p_, v); }
   void sep_num(double v) { *p_++ = ','; p_ = put_number(p_, v); }
+  /// Where the next character of this row goes (valid until end_row).
+  const char* mark() const { return p_; }
+  /// A separator and a copy of text [b, e) already written in this row.
+  void sep_copy(const char* b, const char* e) {
+    *p_++ = ',';
+    std::memmove(p_, b, static_cast<std::size_t>(e - b));
+    p_ += e - b;
+  }
   void sep_text(std::string_view t) {  // its separator and characters count in text_chars
     *p_++ = ',';
     for (char c : t) *p_++ = c;
@@ -97,8 +106,26 @@ std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::si
     os.num(s.t);
     os.sep_num(s.sigma);
     const Vec* vs[] = {&s.q, &s.dq, &s.qd, &s.dqd, &s.ddqd, &s.e, &s.s, &s.se, &s.bhat, &s.tau, &s.f, &s.qm, &s.dqm, &s.se_meas};
-    for (const Vec* v : vs)
-      for (int i = 0; i < n; ++i) os.sep_num((*v)[i]);
+    // With ideal sensors the measured state is the true one: qm, dqm and sem
+    // (vectors 11, 12, 13) repeat q, dq and se (0, 1, 7) bit for bit, and the
+    // text of a double depends on its bits only, so it is copied, not
+    // formatted again (a sixth of a paper trace's numbers).
+    constexpr int kSource[3] = {0, 1, 7};
+    const char* text[3][kMaxJoints][2];  // where q, dq, se of this row were written
+    for (int v = 0; v < 14; ++v) {
+      const int from = v - 11;  // >= 0: qm, dqm, sem
+      const int to = v == 0 ? 0 : v == 1 ? 1 : v == 7 ? 2 : -1;
+      for (int i = 0; i < n; ++i) {
+        const double x = (*vs[v])[i];
+        if (from >= 0 && std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>((*vs[kSource[from]])[i])) {
+          os.sep_copy(text[from][i][0], text[from][i][1]);
+          continue;
+        }
+        const char* b = os.mark() + 1;  // after the separator
+        os.sep_num(x);
+        if (to >= 0) text[to][i][0] = b, text[to][i][1] = os.mark();
+      }
+    }
     for (double x : {s.lambda[0], s.lambda[1], s.p.x(), s.p.y(), s.pd.x(), s.pd.y(), s.phi, s.V}) os.sep_num(x);
     os.end_row();
   }

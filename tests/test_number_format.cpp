@@ -113,13 +113,37 @@ TEST(NumberFormatTest, TraceCsvRoundTripsEveryCell) {
     written.push_back(v);
     return v;
   };
-  for (int k = 0; k < 50; ++k) {
+  // The measured columns (qm, dqm, sem) are copied as text when they repeat
+  // q, dq, se bit for bit: make them equal, one bit off, of the other sign
+  // (0 and -0 included), NaN payloads, or unrelated.
+  auto measured = [&](double truth, int k, int i) {
+    double v = 0.0;
+    switch ((k + i) % 6) {
+      case 0: v = truth; break;
+      case 1: v = std::nextafter(truth, INFINITY); break;
+      case 2: v = -truth; break;
+      case 3: v = truth == 0.0 ? -truth : truth; break;
+      case 4: v = std::bit_cast<double>(std::bit_cast<std::uint64_t>(truth) ^ 1u); break;
+      default: v = std::bit_cast<double>(rng()); break;
+    }
+    written.push_back(v);
+    return v;
+  };
+  for (int k = 0; k < 300; ++k) {
     switchtune::Sample s;
     s.t = next();
     s.sigma = next();
-    for (switchtune::Vec* v : {&s.q, &s.dq, &s.qd, &s.dqd, &s.ddqd, &s.e, &s.s, &s.se, &s.bhat, &s.tau, &s.f, &s.qm, &s.dqm, &s.se_meas}) {
+    for (switchtune::Vec* v : {&s.q, &s.dq, &s.qd, &s.dqd, &s.ddqd, &s.e, &s.s, &s.se, &s.bhat, &s.tau, &s.f}) {
       v->resize(2);
-      for (int i = 0; i < 2; ++i) (*v)[i] = next();
+      for (int i = 0; i < 2; ++i) (*v)[i] = k % 7 == 3 ? (i ? -0.0 : 0.0) : k % 7 == 5 ? std::bit_cast<double>(0x7ff8000000000001ull + i) : next();
+      if (k % 7 == 3 || k % 7 == 5)
+        for (int i = 0; i < 2; ++i) written.push_back((*v)[i]);
+    }
+    const switchtune::Vec* src[] = {&s.q, &s.dq, &s.se};
+    switchtune::Vec* dst[] = {&s.qm, &s.dqm, &s.se_meas};
+    for (int j = 0; j < 3; ++j) {
+      dst[j]->resize(2);
+      for (int i = 0; i < 2; ++i) (*dst[j])[i] = measured((*src[j])[i], k + j, i);
     }
     s.lambda[0] = next(), s.lambda[1] = next();
     const double x = next(), y = next(), xd = next(), yd = next();
@@ -134,8 +158,11 @@ TEST(NumberFormatTest, TraceCsvRoundTripsEveryCell) {
     ASSERT_NE(end, std::string::npos);
     ASSERT_LT(k, written.size());
     const double back = parse(csv.substr(pos, end - pos));
-    if (std::isnan(written[k])) EXPECT_TRUE(std::isnan(back));
-    else EXPECT_EQ(std::bit_cast<std::uint64_t>(back), std::bit_cast<std::uint64_t>(written[k])) << "cell " << k;
+    if (std::isnan(written[k])) {
+      EXPECT_TRUE(std::isnan(back)) << "cell " << k;
+      EXPECT_EQ(std::signbit(back), std::signbit(written[k])) << "cell " << k;
+    } else
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(back), std::bit_cast<std::uint64_t>(written[k])) << "cell " << k;
     ++k;
     pos = end + 1;
   }
