@@ -14,6 +14,8 @@
 //   build/bin/bench_evaluate --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+
 #include <atomic>
 #include <string>
 #include <thread>
@@ -102,7 +104,39 @@ void run_batch(benchmark::State& state, int threads) {
       benchmark::Counter(static_cast<double>(state.iterations()) * per_thread * threads, benchmark::Counter::kIsRate);
 }
 
+/// The machine's own 2-thread figure, with no switchtune code: kBatch equal
+/// jobs of a plain compute loop (a sum of sines, no memory traffic), the same
+/// split as run_batch. Its 2-thread / 1-thread rate is the most the evaluator
+/// batch can gain from a second thread here.
+void run_plain_batch(benchmark::State& state, int threads) {
+  const int per_thread = kBatch / threads;
+  auto job = [] {
+    double acc = 0.0;
+    for (int k = 0; k < 400000; ++k) acc += std::sin(1e-6 * k + acc * 1e-12);
+    benchmark::DoNotOptimize(acc);
+  };
+  auto work = [&] {
+    for (int k = 0; k < per_thread; ++k) job();
+  };
+  for (auto _ : state) {
+    if (threads == 1) {
+      work();
+    } else {
+      std::vector<std::thread> pool;
+      pool.reserve(threads);
+      for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+      for (std::thread& t : pool) t.join();
+    }
+  }
+  state.counters["jobs/s"] = benchmark::Counter(static_cast<double>(state.iterations()) * per_thread * threads, benchmark::Counter::kIsRate);
+}
+
 }  // namespace
+
+static void BM_PlainLoopOneThreadBatch(benchmark::State& s) { run_plain_batch(s, 1); }
+static void BM_PlainLoopTwoThreads(benchmark::State& s) { run_plain_batch(s, 2); }
+BENCHMARK(BM_PlainLoopOneThreadBatch)->Unit(benchmark::kMillisecond)->MinTime(1.0)->UseRealTime();
+BENCHMARK(BM_PlainLoopTwoThreads)->Unit(benchmark::kMillisecond)->MinTime(1.0)->UseRealTime();
 
 static void BM_EvaluateFast(benchmark::State& s) { run_single(s, IntegratorKind::fast, 1); }
 static void BM_EvaluateFastOneThreadBatch(benchmark::State& s) { run_batch(s, 1); }

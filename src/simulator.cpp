@@ -85,8 +85,27 @@ FlowIntegrator& SimulationWorkspace::integrator(const IntegratorOptions& opt, in
   return *integ_;
 }
 
-const std::vector<JointReference>* SimulationWorkspace::sampled_reference(const Reference& ref, double rate_hz,
-                                                                          long last_sample) {
+SampledReference::SampledReference(int joints, std::size_t samples)
+    : n_(joints), samples_(samples), stride_(3 * static_cast<std::size_t>(joints) + 3), data_(samples * stride_) {}
+
+void SampledReference::set(std::size_t k, const JointReference& r) {
+  double* d = data_.data() + k * stride_;
+  for (int i = 0; i < n_; ++i) d[i] = r.q[i], d[n_ + i] = r.dq[i], d[2 * n_ + i] = r.ddq[i];
+  d[3 * n_] = r.p.x(), d[3 * n_ + 1] = r.p.y(), d[3 * n_ + 2] = static_cast<double>(r.leg);
+}
+
+JointReference SampledReference::at(std::size_t k) const {
+  const double* d = data_.data() + k * stride_;
+  JointReference r;
+  r.q = Eigen::Map<const Eigen::VectorXd>(d, n_);
+  r.dq = Eigen::Map<const Eigen::VectorXd>(d + n_, n_);
+  r.ddq = Eigen::Map<const Eigen::VectorXd>(d + 2 * n_, n_);
+  r.p = Vec2(d[3 * n_], d[3 * n_ + 1]);
+  r.leg = static_cast<int>(d[3 * n_ + 2]);
+  return r;
+}
+
+const SampledReference* SimulationWorkspace::sampled_reference(const Reference& ref, double rate_hz, long last_sample) {
   for (const CachedReference& c : refs_)
     if (c.rate_hz == rate_hz && c.last_sample == last_sample && c.ref.same_joint_path(ref)) return &c.joint;
   const long n = last_sample + 1;
@@ -95,10 +114,11 @@ const std::vector<JointReference>* SimulationWorkspace::sampled_reference(const 
     cached_samples_ -= refs_.front().last_sample + 1;
     refs_.erase(refs_.begin());
   }
-  std::vector<JointReference> joint;
-  joint.reserve(static_cast<std::size_t>(n));
   // The same instants as ClosedLoop::sample_step: t_k = k / rate.
-  for (long k = 0; k < n; ++k) joint.push_back(ref.joint(static_cast<double>(k) / rate_hz));
+  const JointReference first = ref.joint(0.0);
+  SampledReference joint(static_cast<int>(first.q.size()), static_cast<std::size_t>(n));
+  joint.set(0, first);
+  for (long k = 1; k < n; ++k) joint.set(static_cast<std::size_t>(k), ref.joint(static_cast<double>(k) / rate_hz));
   refs_.push_back(CachedReference{ref, rate_hz, last_sample, std::move(joint)});
   cached_samples_ += n;
   return &refs_.back().joint;
@@ -211,7 +231,7 @@ class ClosedLoop {
   bool t3_ = false;
   std::vector<ReferenceEvent> ref_events_;
   std::size_t ref_idx_ = 0;
-  const std::vector<JointReference>* sampled_ref_ = nullptr;  // joint reference at every sample, or null
+  const SampledReference* sampled_ref_ = nullptr;  // joint reference at every sample, or null
   // state of the run
   Vec y_, bhat_, qm_, dqm_, prev_tau_;
   Mode mode_;
@@ -384,8 +404,7 @@ void ClosedLoop::on_reference_vertex(const ReferenceEvent& re) {
 
 bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   const double tk = static_cast<double>(k) / rate_;
-  const JointReference ref_here = sampled_ref_ ? JointReference{} : sys_.reference.joint(tk);
-  const JointReference& ref = sampled_ref_ ? (*sampled_ref_)[static_cast<std::size_t>(k)] : ref_here;
+  const JointReference ref = sampled_ref_ ? sampled_ref_->at(static_cast<std::size_t>(k)) : sys_.reference.joint(tk);
   const Vec q = y_.head(n_), dq = y_.tail(n_);
   sys_.sensors.measure(q, dq, ts_, sensor_, qm_, dqm_);
   out = sys_.law.compute(qm_, dqm_, ref, bhat_);

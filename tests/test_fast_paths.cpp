@@ -193,12 +193,12 @@ TEST(FastPathTest, TheReferenceCacheKeyHoldsEveryInputOfTheJointReference) {
   const long last = 4167;
   for (int pass = 0; pass < 2; ++pass)
     for (std::size_t i = 0; i < refs.size(); ++i) {
-      const std::vector<JointReference>* c = ws.sampled_reference(refs[i], rate, last);
+      const SampledReference* c = ws.sampled_reference(refs[i], rate, last);
       ASSERT_NE(c, nullptr);
       ASSERT_EQ(c->size(), static_cast<std::size_t>(last + 1));
       for (long k = 0; k <= last; ++k) {
         const JointReference d = refs[i].joint(static_cast<double>(k) / rate);
-        const JointReference& e = (*c)[static_cast<std::size_t>(k)];
+        const JointReference e = c->at(static_cast<std::size_t>(k));
         ASSERT_TRUE(e.q == d.q && e.dq == d.dq && e.ddq == d.ddq && e.p == d.p && e.leg == d.leg)
             << "reference " << i << ", pass " << pass << ", k = " << k;
       }
@@ -227,12 +227,12 @@ TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {
     return ws.sampled_reference(sys.reference, sc.simulation.control_rate_hz, sc.simulation.last_sample());
   };
   for (const char* off : {"0", "0.0003", "0.0006", "0"}) {
-    const std::vector<JointReference>* c =
+    const SampledReference* c =
         run({"simulation.duration_s=4.1667", std::string("reference.time_offset_s=") + off}, std::string("offset ") + off);
     ASSERT_NE(c, nullptr) << off;
     EXPECT_EQ(c->size(), 4168u);
   }
-  const std::vector<JointReference>* two = run({"simulation.duration_s=8.3333"}, "two cycles");
+  const SampledReference* two = run({"simulation.duration_s=8.3333"}, "two cycles");
   ASSERT_NE(two, nullptr);
   EXPECT_EQ(two->size(), 8334u);
   EXPECT_EQ(ws.reference_cache_size(), 8334) << "the one-cycle entries were dropped for it";
@@ -240,13 +240,13 @@ TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {
   // What the cache holds is the reference itself.
   const Scenario sc = load_default_scenario({"simulation.duration_s=8.3333"});
   const SystemModel sys = build_system(sc);
-  const std::vector<JointReference>* cached = ws.sampled_reference(sys.reference, 1000.0, 8333);
+  const SampledReference* cached = ws.sampled_reference(sys.reference, 1000.0, 8333);
   ASSERT_EQ(cached, two) << "the two-cycle entry is still there";
   for (long k : {0L, 1L, 4167L, 5000L, 8333L}) {
     const JointReference direct = sys.reference.joint(static_cast<double>(k) / 1000.0);
-    EXPECT_EQ((*cached)[k].q, direct.q) << "k = " << k;
-    EXPECT_EQ((*cached)[k].dq, direct.dq) << "k = " << k;
-    EXPECT_EQ((*cached)[k].ddq, direct.ddq) << "k = " << k;
+    EXPECT_EQ(cached->at(k).q, direct.q) << "k = " << k;
+    EXPECT_EQ(cached->at(k).dq, direct.dq) << "k = " << k;
+    EXPECT_EQ(cached->at(k).ddq, direct.ddq) << "k = " << k;
   }
   ws.set_reference_cache_capacity(0);
   EXPECT_EQ(ws.sampled_reference(sys.reference, 1000.0, 8333), nullptr) << "capacity 0: no cache";

@@ -81,6 +81,25 @@ class SampleSink {
   virtual void on_event(const Event& e) = 0;
 };
 
+/// The joint reference at the sample instants of a run, packed: per sample
+/// q, dq, ddq (n each), the task-space point (2) and the leg, 3n + 3 doubles
+/// (72 bytes for 2 joints instead of JointReference's 240 with its
+/// fixed-capacity vectors), so that the caches of two threads' workspaces
+/// fit the processor's caches. at(k) gives back the JointReference bit for bit.
+class SampledReference {
+ public:
+  SampledReference(int joints, std::size_t samples);
+  void set(std::size_t k, const JointReference& r);
+  JointReference at(std::size_t k) const;
+  std::size_t size() const { return samples_; }
+  int joints() const { return n_; }
+
+ private:
+  int n_;
+  std::size_t samples_, stride_;
+  std::vector<double> data_;
+};
+
 /// Reusable memory of runs on one thread: the SUNDIALS integrators (context,
 /// memory, vectors) and the flow context. Not thread-safe: one per thread.
 class SimulationWorkspace {
@@ -100,9 +119,10 @@ class SimulationWorkspace {
   /// then reused: a tuner's evaluations all follow one path, and the inverse
   /// kinematics is a fifth of a fast run. Entries are kept first in, first out
   /// within reference_cache_capacity() samples; a longer run gets nullptr (no cache).
-  const std::vector<JointReference>* sampled_reference(const Reference& ref, double rate_hz, long last_sample);
-  /// Samples (about 250 bytes each) the reference cache holds at most: by
-  /// default kReferenceCacheSamples (64 MB), 0 turns the cache off.
+  const SampledReference* sampled_reference(const Reference& ref, double rate_hz, long last_sample);
+  /// Samples ((3n + 3) doubles each: 72 bytes for 2 joints) the reference
+  /// cache holds at most: by default kReferenceCacheSamples (19 MB for 2
+  /// joints), 0 turns the cache off.
   void set_reference_cache_capacity(long samples);
   long reference_cache_capacity() const { return ref_capacity_; }
   /// Samples the reference cache holds now.
@@ -114,7 +134,7 @@ class SimulationWorkspace {
     Reference ref;
     double rate_hz;
     long last_sample;
-    std::vector<JointReference> joint;
+    SampledReference joint;
   };
   std::vector<CachedReference> refs_;
   long cached_samples_ = 0;
