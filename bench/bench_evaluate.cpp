@@ -71,6 +71,20 @@ void run_single(benchmark::State& state, IntegratorKind kind, int phases) {
 
 constexpr int kBatch = 8;  // evaluations per iteration of the batch benchmarks
 
+/// `work` once on each of `threads` std::threads, joined (threads == 1: on
+/// the calling thread itself, no thread is spawned).
+template <class F>
+void run_on(int threads, const F& work) {
+  if (threads == 1) {
+    work();
+    return;
+  }
+  std::vector<std::thread> pool;
+  pool.reserve(threads);
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+  for (std::thread& t : pool) t.join();
+}
+
 /// kBatch evaluations per iteration, split evenly over `threads` std::threads
 /// (threads == 1: run on the benchmark thread itself, no thread is spawned).
 void run_batch(benchmark::State& state, int threads) {
@@ -87,14 +101,7 @@ void run_batch(benchmark::State& state, int threads) {
     }
   };
   for (auto _ : state) {
-    if (threads == 1) {
-      work();
-    } else {
-      std::vector<std::thread> pool;
-      pool.reserve(threads);
-      for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-      for (std::thread& t : pool) t.join();
-    }
+    run_on(threads, work);
     if (failures.load() != 0) {
       state.SkipWithError("an evaluation's status was not ok");
       break;
@@ -118,16 +125,7 @@ void run_plain_batch(benchmark::State& state, int threads) {
   auto work = [&] {
     for (int k = 0; k < per_thread; ++k) job();
   };
-  for (auto _ : state) {
-    if (threads == 1) {
-      work();
-    } else {
-      std::vector<std::thread> pool;
-      pool.reserve(threads);
-      for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-      for (std::thread& t : pool) t.join();
-    }
-  }
+  for (auto _ : state) run_on(threads, work);
   state.counters["jobs/s"] = benchmark::Counter(static_cast<double>(state.iterations()) * per_thread * threads, benchmark::Counter::kIsRate);
 }
 
