@@ -66,8 +66,9 @@ void large_block_release_spares() noexcept {
   release_spares_locked();
 }
 
-void* large_block_allocate(std::size_t bytes) {
-  if (bytes < kLargeBlockBytes) return ::operator new(bytes);
+void* large_block_allocate(std::size_t bytes, std::size_t align) {
+  if (bytes < kLargeBlockBytes)
+    return align > __STDCPP_DEFAULT_NEW_ALIGNMENT__ ? ::operator new(bytes, std::align_val_t{align}) : ::operator new(bytes);
   const std::size_t size = rounded(bytes);
   if (size < bytes || size + kHuge < size) throw std::bad_alloc();
   if (void* p = take_spare(size)) return p;
@@ -87,10 +88,13 @@ void* large_block_allocate(std::size_t bytes) {
   return p;
 }
 
-void large_block_deallocate(void* p, std::size_t bytes) noexcept {
+void large_block_deallocate(void* p, std::size_t bytes, std::size_t align) noexcept {
   if (p == nullptr) return;
   if (bytes < kLargeBlockBytes) {
-    ::operator delete(p);
+    if (align > __STDCPP_DEFAULT_NEW_ALIGNMENT__)
+      ::operator delete(p, std::align_val_t{align});
+    else
+      ::operator delete(p);
     return;
   }
   const std::size_t size = rounded(bytes);

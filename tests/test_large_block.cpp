@@ -91,6 +91,27 @@ TEST(LargeBlockTest, AFreedBlockServesTheNextOfItsSizeOnly) {
   EXPECT_TRUE(vm_flags_of(d).empty()) << "released";
 }
 
+// Over-aligned types (Eigen's fixed-capacity vectors under AVX or AVX-512)
+// get their alignment from small and large blocks alike.
+TEST(LargeBlockTest, OverAlignedTypesGetTheirAlignment) {
+  struct alignas(64) Wide {
+    double x[8];
+  };
+  std::vector<Wide, LargeBlockAllocator<Wide>> v;
+  for (std::size_t n : {std::size_t{1}, std::size_t{3}, kLargeBlockBytes / sizeof(Wide) + 1}) {
+    v.assign(n, Wide{{1, 2, 3, 4, 5, 6, 7, 8}});
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.data()) % 64, 0u) << n;
+    EXPECT_EQ(v.back().x[7], 8.0);
+    v.clear();
+    v.shrink_to_fit();
+  }
+  for (std::size_t align : {std::size_t{32}, std::size_t{64}, std::size_t{256}}) {
+    void* p = switchtune::large_block_allocate(100, align);
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % align, 0u) << align;
+    switchtune::large_block_deallocate(p, 100, align);
+  }
+}
+
 TEST(LargeBlockTest, AVectorGrowingAcrossTheThresholdKeepsItsValues) {
   std::vector<double, LargeBlockAllocator<double>> v;
   std::vector<double> plain;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <future>
 #include <optional>
+#include <tuple>
 #include <utility>
 #include <iostream>
 
@@ -79,34 +80,47 @@ int run_main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
   }
-  // trace.csv is formatted (on two threads) and written piece by piece while
-  // this thread computes the metrics and the summary, which do not read V:
-  // a few 0.3 MB buffers instead of the whole 5 MB text, and no core idle.
-  auto trace_written = std::async(std::launch::async | std::launch::deferred, [&folder, &res] {
-    folder->write_streamed("trace.csv", [&res](const ResultsFolder::PieceWriter& put) { stream_trace_csv(res.trace, put); });
-  });
-  const Metrics m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics, sc.simulation.control_rate_hz);
-  nlohmann::json summary = summary_json(sc, res, m, bound);
-  const auto [plant_check, model_check] = checks.get();
-  auto check_json = [](const ModelCheckResult& c) {
-    return nlohmann::json{{"p1_holds", c.p1_holds},
-                          {"p2_holds", c.p2_holds},
-                          {"min_eigenvalue", c.min_eigenvalue},
-                          {"max_p2_violation", c.max_p2_violation},
-                          {"message", c.message}};
+  // trace.csv is formatted (on two threads) and written piece by piece here
+  // while another thread computes the metrics, the summary and events.csv,
+  // which do not read V: a few 0.3 MB buffers instead of the whole 5 MB text,
+  // and no core idle. Every file is created on this thread (the SIGINT/SIGTERM
+  // cleanup relies on it).
+  struct Rest {
+    Metrics m;
+    ModelCheckResult plant_check, model_check;
+    std::string events, summary;
   };
-  summary["model_check"] = {{"plant", check_json(plant_check)}, {"controller_model", check_json(model_check)}};
-  std::string events = events_csv(res.trace);
-  const std::string summary_text = summary.dump(2) + "\n";
+  auto rest = std::async(std::launch::async | std::launch::deferred, [&] {
+    Rest r;
+    r.m = compute_metrics(res.trace, sc.controller.gamma, sc.controller.epsilon, sc.metrics, sc.simulation.control_rate_hz);
+    nlohmann::json summary = summary_json(sc, res, r.m, bound);
+    std::tie(r.plant_check, r.model_check) = checks.get();
+    auto check_json = [](const ModelCheckResult& c) {
+      return nlohmann::json{{"p1_holds", c.p1_holds},
+                            {"p2_holds", c.p2_holds},
+                            {"min_eigenvalue", c.min_eigenvalue},
+                            {"max_p2_violation", c.max_p2_violation},
+                            {"message", c.message}};
+    };
+    summary["model_check"] = {{"plant", check_json(r.plant_check)}, {"controller_model", check_json(r.model_check)}};
+    r.events = events_csv(res.trace);
+    r.summary = summary.dump(2) + "\n";
+    return r;
+  });
+  std::optional<Rest> done;
   try {
-    trace_written.get();
-    folder->write("events.csv", events);
-    folder->write("summary.json", summary_text);
+    folder->write_streamed("trace.csv", [&res](const ResultsFolder::PieceWriter& put) { stream_trace_csv(res.trace, put); });
+    done.emplace(rest.get());
+    folder->write("events.csv", done->events);
+    folder->write("summary.json", done->summary);
     folder->commit();
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 4;
   }
+  const Metrics& m = done->m;
+  const ModelCheckResult& plant_check = done->plant_check;
+  const ModelCheckResult& model_check = done->model_check;
   if (!quiet) {
     std::printf("scenario %s (%s): %s, %.4f s simulated, %d switches, %d reference events\n", sc.name.c_str(),
                 sc.source.c_str(), std::string(to_string(sc.controller.type)).c_str(), m.duration_s, m.switch_count,

@@ -19,10 +19,11 @@ namespace switchtune {
 /// Blocks of this size or more are mapped apart (2 MiB: one huge page).
 inline constexpr std::size_t kLargeBlockBytes = std::size_t{2} << 20;
 
-/// `bytes` bytes aligned for any type; @throws std::bad_alloc.
-void* large_block_allocate(std::size_t bytes);
-/// Frees a block from large_block_allocate of the same `bytes`.
-void large_block_deallocate(void* p, std::size_t bytes) noexcept;
+/// `bytes` bytes aligned to `align` (a power of two; large blocks are 2 MiB
+/// aligned); @throws std::bad_alloc.
+void* large_block_allocate(std::size_t bytes, std::size_t align = __STDCPP_DEFAULT_NEW_ALIGNMENT__);
+/// Frees a block from large_block_allocate of the same `bytes` and `align`.
+void large_block_deallocate(void* p, std::size_t bytes, std::size_t align = __STDCPP_DEFAULT_NEW_ALIGNMENT__) noexcept;
 /// Unmaps the freed blocks kept for reuse (a process that is done with runs
 /// can give their memory back).
 void large_block_release_spares() noexcept;
@@ -35,10 +36,11 @@ struct LargeBlockAllocator {
   LargeBlockAllocator(const LargeBlockAllocator<U>&) noexcept {}
   T* allocate(std::size_t n) {
     if (n > static_cast<std::size_t>(-1) / sizeof(T)) throw std::bad_array_new_length();
-    static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__);
-    return static_cast<T*>(large_block_allocate(n * sizeof(T)));
+    // Eigen's fixed-capacity vectors are over-aligned with AVX (32) or AVX-512 (64).
+    static_assert(alignof(T) <= kLargeBlockBytes);
+    return static_cast<T*>(large_block_allocate(n * sizeof(T), alignof(T)));
   }
-  void deallocate(T* p, std::size_t n) noexcept { large_block_deallocate(p, n * sizeof(T)); }
+  void deallocate(T* p, std::size_t n) noexcept { large_block_deallocate(p, n * sizeof(T), alignof(T)); }
   template <class U>
   bool operator==(const LargeBlockAllocator<U>&) const noexcept {
     return true;
