@@ -434,9 +434,19 @@ std::string summary_without_timing(const fs::path& p) {
   return j.dump(1);
 }
 
+// The budget of the interrupted tune: long enough to outlast its first
+// progress line (printed after 1 s), short enough for the sanitizer suite,
+// where the tuner runs about 15x slower (700 evaluations took 92-120 s of
+// the 120 s test limit for the three runs below; 150 take > 3 s there).
+#ifdef __SANITIZE_ADDRESS__
+constexpr const char* kInterruptedBudget = "150";
+#else
+constexpr const char* kInterruptedBudget = "700";
+#endif
+
 TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) {
   TempDir tmp;
-  const std::vector<std::string> args{"--quick", "--max-evals", "700", "--no-plots", "--threads", "2"};
+  const std::vector<std::string> args{"--quick", "--max-evals", kInterruptedBudget, "--no-plots", "--threads", "2"};
   auto with_out = [&](std::vector<std::string> a, const std::string& o) {
     a.push_back("--out");
     a.push_back((tmp / o).string());
@@ -452,7 +462,7 @@ TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) 
   ASSERT_EQ(WEXITSTATUS(status), 130) << "the run finished before the interrupt (make it longer) or failed: " << read_text(tmp / "cut.err");
   const nlohmann::json cut = nlohmann::json::parse(read_text(tmp / "cut/summary.json"));
   EXPECT_EQ(cut["interrupted"], true);
-  const CliResult res = run_command(kTuner, tmp, {"--quick", "--max-evals", "700", "--no-plots", "--threads", "1", "--resume",
+  const CliResult res = run_command(kTuner, tmp, {"--quick", "--max-evals", kInterruptedBudget, "--no-plots", "--threads", "1", "--resume",
                                                   (tmp / "cut").string()});
   ASSERT_EQ(res.rc, 0) << res.err;
   for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
