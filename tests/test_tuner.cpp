@@ -121,7 +121,7 @@ TEST_P(SyntheticStageTest, FindsTheKnownOptimum) {
   TunerOptions o = two_d_options();
   Engine E(bowl(), o);
   const ParameterSpace& sp = o.space;
-  const RecordFn f = [](const EvalRecord& r) { return r.objective; };
+  const RecordFn f = [](const RecordHead& r) { return r.objective; };
   // Local stages start away from the optimum: gamma = 5, eps = 0.03.
   Gains start;
   start.gamma = 5.0;
@@ -134,7 +134,7 @@ TEST_P(SyntheticStageTest, FindsTheKnownOptimum) {
   std::size_t best = 0;
   for (std::size_t i = 1; i < E.records().size(); ++i)
     if (E.records()[i].objective < E.records()[best].objective) best = i;
-  const Gains& g = E.records()[best].gains;
+  const Gains g = E.records()[best].gains;
   EXPECT_NEAR(std::log10(g.gamma), std::log10(30.0), c.tol_log10) << c.algorithm << ": " << rep.termination;
   EXPECT_NEAR(std::log10(g.epsilon), -2.5, c.tol_log10) << c.algorithm << ": " << rep.termination;
   EXPECT_LE(E.stage_done(), c.budget) << "the engine enforces the budget";
@@ -150,7 +150,7 @@ INSTANTIATE_TEST_SUITE_P(Stages, SyntheticStageTest,
 TEST(SyntheticStageTest, BudgetIsEnforcedEvenWhenTheAlgorithmWouldOverrun) {
   TunerOptions o = two_d_options();
   Engine E(bowl(), o);
-  const RecordFn f = [](const EvalRecord& r) { return r.objective; };
+  const RecordFn f = [](const RecordHead& r) { return r.objective; };
   const StageReport rep = nlopt_stage(E, o.space, "s", "LN_COBYLA", {0.1, 0.9}, 7, 1, f, nullptr, 0.1);
   EXPECT_EQ(E.records().size(), 7u);
   EXPECT_EQ(rep.termination, "forced_stop (evaluation budget)");
@@ -161,7 +161,7 @@ TEST(SyntheticStageTest, ProgressReportsTheBestObjectiveSoFar) {
   std::vector<std::pair<long, double>> seen;  // (records so far, best reported)
   o.progress = [&](const Progress& p) { seen.emplace_back(p.total, p.best); };
   Engine E(bowl(), o);
-  const RecordFn f = [](const EvalRecord& r) { return r.objective; };
+  const RecordFn f = [](const RecordHead& r) { return r.objective; };
   nlopt_stage(E, o.space, "s", "GN_DIRECT_L", o.space.to_unit(o.space.start()), 60, 1, f);
   ASSERT_EQ(seen.size(), E.records().size());
   double best = INFINITY;
@@ -181,7 +181,7 @@ TEST(SyntheticPipelineTest, WholePipelineFindsTheOptimumAndRecommendsIt) {
   o.grid_n = 5;
   o.sweep_n = 4;
   const TuningRun run = run_tuning(bowl(), o);
-  const Gains& g = run.records[run.recommended].gains;
+  const Gains g = run.records[run.recommended].gains;
   EXPECT_EQ(run.recommendation_rule, "best objective");
   EXPECT_NEAR(std::log10(g.gamma), std::log10(30.0), 0.01);
   EXPECT_NEAR(std::log10(g.epsilon), -2.5, 0.01);
@@ -300,7 +300,7 @@ TEST(PaperTuningTest, SameSeedSameRecordsWhateverTheThreadCount) {
   const TuningRun a = run_tuning(ev, o);
   o.threads = 2;
   const TuningRun b = run_tuning(ev, o);
-  EXPECT_EQ(records_csv(a.records, 2), records_csv(b.records, 2));
+  EXPECT_EQ(records_csv(a.records.all(), 2), records_csv(b.records.all(), 2));
   EXPECT_EQ(a.recommended, b.recommended);
 }
 
@@ -329,9 +329,9 @@ TEST(PaperTuningTest, ResumeAfterAnInterruptGivesTheSameRecords) {
     ASSERT_LT(cut.records.size(), full.records.size()) << at;
     // Resume from the written file (round trip through evaluations.csv).
     TunerOptions orr = o;
-    orr.resume = parse_records_csv(records_csv(cut.records, 2), "evaluations.csv", 2);
+    orr.resume = parse_records_csv(records_csv(cut.records.all(), 2), "evaluations.csv", 2);
     const TuningRun resumed = run_tuning(ev, orr);
-    EXPECT_EQ(records_csv(resumed.records, 2), records_csv(full.records, 2)) << "cut at " << at << " in " << stage_at_stop;
+    EXPECT_EQ(records_csv(resumed.records.all(), 2), records_csv(full.records.all(), 2)) << "cut at " << at << " in " << stage_at_stop;
     EXPECT_EQ(resumed.reused, static_cast<long>(cut.records.size())) << at;
     EXPECT_EQ(resumed.simulations + resumed.reused, full.simulations) << at;
   }
@@ -346,30 +346,29 @@ TEST(PaperTuningTest, RecordsRoundTripThroughTheCsvExactly) {
   o.use_ceres = false;
   o.sensors = "encoder";
   const TuningRun run = run_tuning(ev, o);
-  const std::string csv = records_csv(run.records, 2);
+  const std::string csv = records_csv(run.records.all(), 2);
   EXPECT_EQ(records_csv(parse_records_csv(csv, "e.csv", 2), 2), csv);
   EXPECT_NE(csv.find("e_rms_settled1,e_rms_settled2"), std::string::npos);
   EXPECT_NE(csv.find("\nreference,encoder,10,0.01,30,1,0.2,0.2,ok,"), std::string::npos) << csv.substr(0, 2000);
 
-  // Streamed in pieces (as the tuner writes evaluations.csv): the same text,
-  // with and without extra columns, for any piece size.
-  std::vector<const EvalRecord*> refs;
-  for (const EvalRecord& r : run.records) refs.push_back(&r);
+  // Streamed in pieces from the record file's rows (as the tuner writes
+  // evaluations.csv): the same text, with and without extra columns, for any piece size.
+  const auto row = [&](std::size_t k, std::string& out) { out += run.records.row(k); };
   std::vector<std::vector<std::string>> extra;
   for (std::size_t k = 0; k < run.records.size(); ++k) extra.push_back({std::to_string(k), k % 2 ? "a,b" : ""});
-  const std::string with_extra = records_csv(run.records, 2, {"x", "y"}, extra);
+  const std::string with_extra = records_csv(run.records.all(), 2, {"x", "y"}, extra);
   for (std::size_t per : {0u, 1u, 2u, 5u, 6u, 256u}) {
     std::string joined, joined_extra;
     std::size_t pieces = 0;
-    stream_records_csv(refs, 2, [&](std::string_view p) { joined += p, ++pieces; }, {}, {}, per);
-    stream_records_csv(refs, 2, [&](std::string_view p) { joined_extra += p; }, {"x", "y"}, extra, per);
+    stream_rows_csv(run.records.size(), 2, row, [&](std::string_view p) { joined += p, ++pieces; }, {}, {}, per);
+    stream_rows_csv(run.records.size(), 2, row, [&](std::string_view p) { joined_extra += p; }, {"x", "y"}, extra, per);
     EXPECT_EQ(joined, csv) << per << " rows per piece";
     EXPECT_EQ(joined_extra, with_extra) << per << " rows per piece";
     const std::size_t rows = run.records.size(), p = std::max<std::size_t>(per, 1);
     EXPECT_EQ(pieces, std::max<std::size_t>(1, (rows + p - 1) / p)) << per;
   }
   std::string header_only;
-  stream_records_csv({}, 2, [&](std::string_view p) { header_only += p; });
+  stream_rows_csv(0, 2, row, [&](std::string_view p) { header_only += p; });
   EXPECT_EQ(header_only, records_csv({}, 2));
   EXPECT_EQ(std::count(header_only.begin(), header_only.end(), '\n'), 1);
 }

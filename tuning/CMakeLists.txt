@@ -1,5 +1,5 @@
 # tuning/: the tuner's search (library) and the `tuner` program.
-add_library(switchtune_tuning objective.cpp pareto.cpp tuner.cpp plots.cpp)
+add_library(switchtune_tuning objective.cpp pareto.cpp record_store.cpp tuner.cpp plots.cpp)
 add_library(switchtune::tuning ALIAS switchtune_tuning)
 set_target_properties(switchtune_tuning PROPERTIES EXPORT_NAME tuning)
 target_compile_features(switchtune_tuning PUBLIC cxx_std_20)

@@ -3,6 +3,9 @@
 #include <charconv>
 #include <cmath>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <numeric>
 #include <sstream>
 
@@ -129,15 +132,20 @@ std::string quote(const std::string& s) {
   return q + "\"";
 }
 
-std::vector<Column> columns(int joints) {
+std::vector<Column> make_columns(int joints) {
   std::vector<Column> c;
   auto text = [&](std::string name, std::string EvalRecord::*m) {
     c.push_back({name, [m](const EvalRecord& r) { return quote(r.*m); }, [m](EvalRecord& r, const std::string& s, bool&) { r.*m = s; }});
   };
-  auto real = [&](std::string name, std::function<double&(EvalRecord&)> ref) {
-    c.push_back({name, [ref](const EvalRecord& r) { return num(ref(const_cast<EvalRecord&>(r))); },
+  // `ref` makes room for the value when it sets (a missing per-joint value reads as NaN); `get` only reads.
+  auto real_rw = [&](std::string name, std::function<double(const EvalRecord&)> get, std::function<double&(EvalRecord&)> ref) {
+    c.push_back({name, [get](const EvalRecord& r) { return num(get(r)); },
                  [ref](EvalRecord& r, const std::string& s, bool& ok) { ref(r) = parse_num(s, ok); }});
   };
+  auto real = [&](std::string name, std::function<double&(EvalRecord&)> ref) {
+    real_rw(name, [ref](const EvalRecord& r) { return ref(const_cast<EvalRecord&>(r)); }, ref);  // scalars only: never resizes
+  };
+  auto at = [](const std::vector<double>& v, std::size_t i) { return i < v.size() ? v[i] : std::nan(""); };
   text("stage", &EvalRecord::stage);
   text("sensors", &EvalRecord::sensors);
   real("gamma", [](EvalRecord& r) -> double& { return r.gains.gamma; });
@@ -145,10 +153,12 @@ std::vector<Column> columns(int joints) {
   real("kd", [](EvalRecord& r) -> double& { return r.gains.kd; });
   real("eta", [](EvalRecord& r) -> double& { return r.gains.eta; });
   for (int i = 0; i < joints; ++i)
-    real("mb" + std::to_string(i + 1), [i](EvalRecord& r) -> double& {
-      if (static_cast<int>(r.gains.mb.size()) <= i) r.gains.mb.resize(i + 1, 0.0);
-      return r.gains.mb[i];
-    });
+    real_rw(
+        "mb" + std::to_string(i + 1), [i, at](const EvalRecord& r) { return at(r.gains.mb, i); },
+        [i](EvalRecord& r) -> double& {
+          if (static_cast<int>(r.gains.mb.size()) <= i) r.gains.mb.resize(i + 1, 0.0);
+          return r.gains.mb[i];
+        });
   text("status", &EvalRecord::status);
   using V = std::vector<double> Metrics::*;
   const std::vector<std::pair<const char*, V>> per_joint{
@@ -160,20 +170,24 @@ std::vector<Column> columns(int joints) {
       {"f_max", &Metrics::f_max}, {"ub_t_enter", &Metrics::ub_t_enter}, {"ub_held_share", &Metrics::ub_held_share}};
   for (const auto& [name, m] : per_joint)
     for (int i = 0; i < joints; ++i)
-      real(name + std::to_string(i + 1), [m, i, joints](EvalRecord& r) -> double& {
-        auto& v = r.metrics.*m;
-        if (static_cast<int>(v.size()) < joints) v.resize(joints, std::nan(""));
-        return v[i];
-      });
+      real_rw(
+          name + std::to_string(i + 1), [m, i, at](const EvalRecord& r) { return at(r.metrics.*m, i); },
+          [m, i, joints](EvalRecord& r) -> double& {
+            auto& v = r.metrics.*m;
+            if (static_cast<int>(v.size()) < joints) v.resize(joints, std::nan(""));
+            return v[i];
+          });
   const std::vector<std::pair<const char*, V>> per_axis{
       {"ee_rms", &Metrics::ee_rms}, {"ee_max", &Metrics::ee_max}, {"ee_rms_settled", &Metrics::ee_rms_settled}};
   for (const auto& [name, m] : per_axis)
     for (int a = 0; a < 2; ++a)
-      real(std::string(name) + (a ? "_y" : "_x"), [m, a](EvalRecord& r) -> double& {
-        auto& v = r.metrics.*m;
-        if (v.size() < 2) v.resize(2, std::nan(""));
-        return v[a];
-      });
+      real_rw(
+          std::string(name) + (a ? "_y" : "_x"), [m, a, at](const EvalRecord& r) { return at(r.metrics.*m, a); },
+          [m, a](EvalRecord& r) -> double& {
+            auto& v = r.metrics.*m;
+            if (v.size() < 2) v.resize(2, std::nan(""));
+            return v[a];
+          });
   real("constraint_residual_max", [](EvalRecord& r) -> double& { return r.metrics.constraint_residual_max; });
   c.push_back({"switch_count", [](const EvalRecord& r) { return std::to_string(r.metrics.switch_count); },
                [](EvalRecord& r, const std::string& s, bool& ok) { r.metrics.switch_count = static_cast<int>(parse_num(s, ok)); }});
@@ -198,7 +212,49 @@ std::vector<Column> columns(int joints) {
   return c;
 }
 
+/// The columns for `joints` joints, made once per joint count (the tuner's
+/// record store formats and parses a row per evaluation).
+const std::vector<Column>& columns(int joints) {
+  static std::mutex m;
+  static std::map<int, std::unique_ptr<const std::vector<Column>>> made;
+  const std::lock_guard<std::mutex> lock(m);
+  auto& c = made[joints];
+  if (!c) c = std::make_unique<const std::vector<Column>>(make_columns(joints));
+  return *c;
+}
+
+void append_row(std::string& out, const std::vector<Column>& cols, const EvalRecord& r) {
+  for (std::size_t k = 0; k < cols.size(); ++k) {
+    if (k) out += ',';
+    out += cols[k].get(r);
+  }
+}
+
+/// The record of one row's fields; `where` starts the message ("FILE: line N").
+EvalRecord parse_fields(const std::vector<std::string>& f, const std::vector<Column>& cols, int joints, const std::string& where) {
+  if (f.size() < cols.size())
+    throw InputError(where + ": " + std::to_string(f.size()) + " fields, expected " + std::to_string(cols.size()));
+  EvalRecord r;
+  r.gains.mb.assign(joints, 0.0);
+  for (std::size_t k = 0; k < cols.size(); ++k) {
+    bool ok = true;
+    cols[k].set(r, f[k], ok);
+    if (!ok) throw InputError(where + ", column " + cols[k].name + ": " + f[k] + ": not a number");
+  }
+  return r;
+}
+
 }  // namespace
+
+std::string record_row(const EvalRecord& r, int joints) {
+  std::string out;
+  append_row(out, columns(joints), r);
+  return out;
+}
+
+EvalRecord parse_record_row(const std::string& line, int joints, const std::string& where) {
+  return parse_fields(split_csv_line(line), columns(joints), joints, where);
+}
 
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> f;
@@ -222,25 +278,22 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   return f;
 }
 
-void stream_records_csv(const std::vector<const EvalRecord*>& records, int joints, const std::function<void(std::string_view)>& put,
-                        const std::vector<std::string>& extra_columns, const std::vector<std::vector<std::string>>& extra_values,
-                        std::size_t rows_per_piece) {
-  const std::vector<Column> cols = columns(joints);
+void stream_rows_csv(std::size_t count, int joints, const std::function<void(std::size_t, std::string&)>& row,
+                     const std::function<void(std::string_view)>& put, const std::vector<std::string>& extra_columns,
+                     const std::vector<std::vector<std::string>>& extra_values, std::size_t rows_per_piece) {
+  const std::vector<Column>& cols = columns(joints);
   rows_per_piece = std::max<std::size_t>(rows_per_piece, 1);
   std::string out;
-  out.reserve(std::min(records.size(), rows_per_piece) * 900 + 1000);
+  out.reserve(std::min(count, rows_per_piece) * 900 + 1000);
   for (std::size_t k = 0; k < cols.size(); ++k) out += (k ? "," : "") + cols[k].name;
   for (const auto& e : extra_columns) out += "," + e;
   out += '\n';
-  for (std::size_t r = 0; r < records.size(); ++r) {
-    for (std::size_t k = 0; k < cols.size(); ++k) {
-      if (k) out += ',';
-      out += cols[k].get(*records[r]);
-    }
+  for (std::size_t r = 0; r < count; ++r) {
+    row(r, out);
     if (r < extra_values.size())
       for (const auto& v : extra_values[r]) out += "," + quote(v);
     out += '\n';
-    if ((r + 1) % rows_per_piece == 0 && r + 1 < records.size()) {
+    if ((r + 1) % rows_per_piece == 0 && r + 1 < count) {
       put(out);
       out.clear();
     }
@@ -250,17 +303,16 @@ void stream_records_csv(const std::vector<const EvalRecord*>& records, int joint
 
 std::string records_csv(const std::vector<EvalRecord>& records, int joints, const std::vector<std::string>& extra_columns,
                         const std::vector<std::vector<std::string>>& extra_values) {
-  std::vector<const EvalRecord*> refs;
-  refs.reserve(records.size());
-  for (const EvalRecord& r : records) refs.push_back(&r);
+  const std::vector<Column>& cols = columns(joints);
   std::string out;
-  stream_records_csv(refs, joints, [&out](std::string_view p) { out += p; }, extra_columns, extra_values,
-                     std::max<std::size_t>(records.size(), 1));
+  stream_rows_csv(
+      records.size(), joints, [&](std::size_t r, std::string& o) { append_row(o, cols, records[r]); },
+      [&out](std::string_view p) { out += p; }, extra_columns, extra_values, std::max<std::size_t>(records.size(), 1));
   return out;
 }
 
 std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints) {
-  const std::vector<Column> cols = columns(joints);
+  const std::vector<Column>& cols = columns(joints);
   std::vector<EvalRecord> out;
   std::stringstream ss(text);
   std::string line;
@@ -272,17 +324,7 @@ std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::st
       throw InputError(source + ": line 1: column " + std::to_string(k + 1) + " is '" + head[k] + "', expected '" + cols[k].name + "'");
   for (int ln = 2; std::getline(ss, line); ++ln) {
     if (line.empty()) continue;
-    const std::vector<std::string> f = split_csv_line(line);
-    if (f.size() < cols.size())
-      throw InputError(source + ": line " + std::to_string(ln) + ": " + std::to_string(f.size()) + " fields, expected " + std::to_string(cols.size()));
-    EvalRecord r;
-    r.gains.mb.assign(joints, 0.0);
-    for (std::size_t k = 0; k < cols.size(); ++k) {
-      bool ok = true;
-      cols[k].set(r, f[k], ok);
-      if (!ok) throw InputError(source + ": line " + std::to_string(ln) + ", column " + cols[k].name + ": " + f[k] + ": not a number");
-    }
-    out.push_back(std::move(r));
+    out.push_back(parse_fields(split_csv_line(line), cols, joints, source + ": line " + std::to_string(ln)));
   }
   return out;
 }

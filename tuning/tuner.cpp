@@ -61,7 +61,7 @@ std::vector<double> gains_key(const Gains& g) {
 
 // ----- engine -----
 
-Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(opt), spec_(opt.objective) {
+Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(opt), spec_(opt.objective), records_(opt.record_dir) {
   t0_ = std::chrono::steady_clock::now();
   for (const EvalRecord& r : opt_.resume)
     if (r.sensors == opt_.sensors) resumed_.emplace(gains_key(r.gains), &r);
@@ -84,8 +84,10 @@ void Engine::begin_stage(const std::string& name, long budget) {
 void Engine::set_spec(const ObjectiveSpec& s) {
   spec_ = s;
   best_ = INFINITY;
-  for (EvalRecord& r : records_) {
+  for (std::size_t i = 0; i < records_.size(); ++i) {
+    EvalRecord r = records_[i];
     score(spec_, r);
+    records_.replace(i, r);
     best_ = std::min(best_, r.objective);
   }
 }
@@ -129,11 +131,11 @@ bool Engine::may_add() { return !stopped() && (stage_budget_ < 0 || stage_done_ 
 
 std::size_t Engine::add(EvalRecord r, const std::vector<double>& key, bool simulated) {
   best_ = std::min(best_, r.objective);  // a running best: report() must not rescan every record
-  records_.push_back(std::move(r));
+  const std::size_t i = records_.push(r);
   simulated_.push_back(simulated);
-  cache_.emplace(key, records_.size() - 1);
+  cache_.emplace(key, i);
   report();
-  return records_.size() - 1;
+  return i;
 }
 
 void Engine::report() const {
@@ -148,9 +150,7 @@ void Engine::report() const {
   opt_.progress(p);
 }
 
-void Engine::seed_cache(const std::vector<EvalRecord>& records) {
-  for (const EvalRecord& r : records) seeded_.emplace(gains_key(r.gains), &r);
-}
+void Engine::seed_cache(const Engine& other) { seed_ = &other; }
 
 std::size_t Engine::adopt(const EvalRecord& r, bool simulated) {
   const std::vector<double> key = gains_key(r.gains);
@@ -166,15 +166,17 @@ std::size_t Engine::adopt(const EvalRecord& r, bool simulated) {
 std::size_t Engine::eval(const Gains& g) {
   const std::vector<double> key = gains_key(g);
   if (auto it = cache_.find(key); it != cache_.end()) return it->second;
-  if (auto it = seeded_.find(key); it != seeded_.end()) {
-    // Known to the engine this one continues from: a cache hit, stored here as a
-    // copy (index stable for the caller), not counted as an evaluation.
-    records_.push_back(*it->second);
-    records_.back().stage = "(seeded)";
-    simulated_.push_back(false);
-    cache_.emplace(key, records_.size() - 1);
-    return records_.size() - 1;
-  }
+  if (seed_)
+    if (auto it = seed_->cache_.find(key); it != seed_->cache_.end()) {
+      // Known to the engine this one continues from: a cache hit, stored here as a
+      // copy (index stable for the caller), not counted as an evaluation.
+      EvalRecord r = seed_->records_[it->second];
+      r.stage = "(seeded)";
+      const std::size_t i = records_.push(r);
+      simulated_.push_back(false);
+      cache_.emplace(key, i);
+      return i;
+    }
   if (!may_add()) return npos;
   ++stage_done_;
   if (auto it = resumed_.find(key); it != resumed_.end()) {
@@ -261,22 +263,22 @@ std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
 
 namespace {
 
-double best_feasible(const std::vector<EvalRecord>& rs) {
+double best_feasible(const RecordStore& rs) {
   double b = kNaN;
-  for (const EvalRecord& r : rs)
-    if (r.feasible && !(r.objective >= b)) b = r.objective;
+  for (std::size_t i = 0; i < rs.size(); ++i)
+    if (const RecordHead& r = rs.head(i); r.feasible && !(r.objective >= b)) b = r.objective;
   return b;
 }
 
 /// Index of the lowest objective (feasible first); npos if empty.
-std::size_t best_index(const std::vector<EvalRecord>& rs) {
+std::size_t best_index(const RecordStore& rs) {
   std::size_t b = Engine::npos;
   for (std::size_t i = 0; i < rs.size(); ++i) {
     if (b == Engine::npos) {
       b = i;
       continue;
     }
-    const EvalRecord &x = rs[i], &y = rs[b];
+    const RecordHead &x = rs.head(i), &y = rs.head(b);
     if ((x.feasible && !y.feasible) || (x.feasible == y.feasible && x.objective < y.objective)) b = i;
   }
   return b;
@@ -293,7 +295,7 @@ struct NloptCtx {
 };
 /// The record at a point of the unit cube; null (and NLopt told to stop) when
 /// the engine refuses a new evaluation (budget, time limit, interrupt).
-const EvalRecord* eval_unit(NloptCtx& c, const std::vector<double>& x) {
+const RecordHead* eval_unit(NloptCtx& c, const std::vector<double>& x) {
   std::vector<double> xc(x);
   for (double& v : xc) v = std::clamp(v, 0.0, 1.0);
   const std::size_t i = c.E->eval(c.sp->to_gains(c.sp->from_unit(xc)));
@@ -301,7 +303,7 @@ const EvalRecord* eval_unit(NloptCtx& c, const std::vector<double>& x) {
     c.o->force_stop();
     return nullptr;
   }
-  return &c.E->records()[i];
+  return &c.E->records().head(i);
 }
 
 }  // namespace
@@ -333,7 +335,7 @@ StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& 
   o.set_min_objective(
       [](const std::vector<double>& x, std::vector<double>&, void* data) -> double {
         NloptCtx& c = *static_cast<NloptCtx*>(data);
-        const EvalRecord* r = eval_unit(c, x);
+        const RecordHead* r = eval_unit(c, x);
         return r ? (*c.f)(*r) : 1e9;
       },
       &ctx);
@@ -341,7 +343,7 @@ StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& 
     o.add_inequality_constraint(
         [](const std::vector<double>& x, std::vector<double>&, void* data) -> double {
           NloptCtx& c = *static_cast<NloptCtx*>(data);
-          const EvalRecord* r = eval_unit(c, x);
+          const RecordHead* r = eval_unit(c, x);
           return r ? (*c.g)(*r) : 0.0;
         },
         &ctx, 1e-9);
@@ -375,7 +377,7 @@ class LsFunctor {
     Residuals r;
     const std::size_t i = E_.eval_residuals(sp_.to_gains(sp_.from_unit(u)), r);
     if (i == Engine::npos) refused_ = true;
-    if (i == Engine::npos || !E_.records()[i].ok() || r.tracking.size() != nt_ || r.torque_increments.size() != ni_) return false;
+    if (i == Engine::npos || !E_.records().head(i).ok || r.tracking.size() != nt_ || r.torque_increments.size() != ni_) return false;
     for (std::size_t k = 0; k < nt_; ++k) res[k] = st_ * r.tracking[k];
     for (std::size_t k = 0; k < ni_; ++k) res[nt_ + k] = si_ * r.torque_increments[k];
     return true;
@@ -410,7 +412,7 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   // Normalise by the reference gains' residual norms, weighted as the objective.
   Residuals r0;
   const std::size_t i0 = E.eval_residuals(reference, r0);
-  if (i0 == Engine::npos || !E.records()[i0].ok()) {
+  if (i0 == Engine::npos || !E.records().head(i0).ok) {
     rep.termination = "skipped (reference gains did not simulate)";
     rep.best_after = rep.best_before;
     return rep;
@@ -461,13 +463,10 @@ std::vector<double> logspace(double a, double b, int n) {
   return v;
 }
 
-bool front_eligible(const ObjectiveSpec& spec, const EvalRecord& r) {
-  if (!r.ok() || !std::isfinite(r.track) || !std::isfinite(r.chatter)) return false;
-  if (spec.require_verified && r.verdict != "VERIFIED") return false;
-  if (spec.max_torque)
-    for (double t : r.metrics.tau_max)
-      if (t > *spec.max_torque) return false;
-  return true;
+bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r) {
+  if (!r.ok || !std::isfinite(r.track) || !std::isfinite(r.chatter)) return false;
+  if (spec.require_verified && !r.verified) return false;
+  return !(spec.max_torque && r.tau_max > *spec.max_torque);  // some tau_i above the bound (the bound is > 0)
 }
 
 double rel(double a, double b) { return b != 0.0 ? a / b - 1.0 : kNaN; }
@@ -525,7 +524,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   if (run.reference == Engine::npos) throw InputError("tuner: stopped before the reference gains were evaluated");
   {
     ObjectiveSpec s = E.spec();
-    const EvalRecord& r = E.records()[run.reference];
+    const EvalRecord r = E.records()[run.reference];
     const double ts = r.ok() ? track_sum(r.metrics) : kNaN, cs = r.ok() ? chatter_sum(r.metrics, s.chatter) : kNaN;
     s.ref_track = std::isfinite(ts) && ts > 0 ? ts : 1.0;
     s.ref_chatter = std::isfinite(cs) && cs > 0 ? cs : 1.0;
@@ -565,13 +564,13 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   const long d = static_cast<long>(sp.dimension());
   // Global 40 %, local 20 %, Ceres 10-20 %, the epsilon-constraint runs the rest (at least 20 %).
   const long b_global = B * 2 / 5, b_local = B / 5, b_ceres = B > 0 ? std::min(B / 5, std::max(B / 10, 6 * (2 * d + 1))) : 0;
-  const RecordFn objective = [](const EvalRecord& r) { return r.objective; };
+  const RecordFn objective = [](const RecordHead& r) { return r.objective; };
   auto unit_of = [&](const Gains& g) { return sp.to_unit(sp.from_gains(g)); };
   // The global stage searches the whole box: its start is the box's own start point.
   run.stages.push_back(nlopt_stage(E, sp, "global", opt.global_algorithm, sp.to_unit(sp.start()), b_global, opt.seed, objective));
   auto best_u = [&] {
     const std::size_t b = best_index(E.records());
-    return unit_of(E.records()[b].gains);
+    return unit_of(E.records()[b].gains);  // read back
   };
   {
     // Multi-start local search: the best distinct points (at least 0.05 apart in
@@ -581,7 +580,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     std::vector<std::size_t> order(E.records().size());
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-      const EvalRecord &x = E.records()[a], &y = E.records()[b];
+      const RecordHead &x = E.records().head(a), &y = E.records().head(b);
       if (x.feasible != y.feasible) return x.feasible;
       return x.objective < y.objective;
     });
@@ -605,7 +604,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     for (std::size_t k = 0; k < starts.size(); ++k) {
       engines.push_back(std::make_unique<Engine>(evaluate, sub));
       engines.back()->set_spec(E.spec());
-      engines.back()->seed_cache(E.records());
+      engines.back()->seed_cache(E);
     }
     std::atomic<std::size_t> next{0};
     auto worker = [&] {
@@ -626,9 +625,9 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
       E.begin_stage("local", -1);
       long added = 0;
       for (std::size_t i = 0; i < engines[k]->records().size(); ++i)
-        if (const EvalRecord& r = engines[k]->records()[i]; r.stage != "(seeded)") {
+        if (!engines[k]->records().head(i).seeded) {
           const std::size_t before = E.records().size();
-          E.adopt(r, engines[k]->simulated(i));
+          E.adopt(engines[k]->records()[i], engines[k]->simulated(i));
           added += static_cast<long>(E.records().size() - before);
         }
       rep.evaluations = added;
@@ -643,22 +642,23 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     const long spent = std::accumulate(run.stages.begin(), run.stages.end(), 0L, [](long a, const StageReport& s) { return a + s.evaluations; });
     const long left = std::max(0L, B - spent);
     std::vector<Point2> pts;
-    for (const EvalRecord& r : E.records()) pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+    for (std::size_t i = 0; i < E.records().size(); ++i) {
+      const RecordHead& r = E.records().head(i);
+      pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+    }
     const std::vector<std::size_t> fr = pareto_front(pts);
     const int runs = (fr.size() >= 2 && left > 0) ? opt.epsilon_constraint_runs : 0;
     const double n = static_cast<double>(opt.reference_gains.mb.size());
     for (int k = 0; k < runs; ++k) {
-      const double t0 = E.records()[fr.front()].track, t1 = E.records()[fr.back()].track;
+      const double t0 = E.records().head(fr.front()).track, t1 = E.records().head(fr.back()).track;
       const double tb = t0 + (t1 - t0) * (k + 1.0) / (runs + 1.0);             // normalised track bound
       const double bound_rad = tb * E.spec().ref_track / n;                     // as mean settled RMS [rad]
       // Start from the front point with the largest track still inside the bound.
       std::size_t s = fr.front();
       for (std::size_t i : fr)
-        if (E.records()[i].track <= tb) s = i;
-      const RecordFn chatter = [](const EvalRecord& r) { return r.ok() && std::isfinite(r.chatter) ? r.chatter : 1e6; };
-      const RecordFn cons = [bound_rad, n](const EvalRecord& r) {
-        return r.ok() ? track_sum(r.metrics) / n - bound_rad : 1e3;
-      };
+        if (E.records().head(i).track <= tb) s = i;
+      const RecordFn chatter = [](const RecordHead& r) { return r.ok && std::isfinite(r.chatter) ? r.chatter : 1e6; };
+      const RecordFn cons = [bound_rad, n](const RecordHead& r) { return r.ok ? r.track_sum / n - bound_rad : 1e3; };
       StageReport rep = nlopt_stage(E, sp, "epsilon_constraint", "LN_COBYLA", unit_of(E.records()[s].gains), left / runs,
                                     opt.seed + 10 + k, chatter, &cons, 0.05);
       rep.algorithm += " (mean settled RMS error <= " + num(bound_rad) + " rad)";
@@ -668,10 +668,13 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
 
   // Front, knee, recommendation.
   std::vector<Point2> pts;
-  for (const EvalRecord& r : E.records()) pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+  for (std::size_t i = 0; i < E.records().size(); ++i) {
+    const RecordHead& r = E.records().head(i);
+    pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+  }
   run.front = pareto_front(pts);
   run.best = best_index(E.records());
-  run.any_feasible = E.records()[run.best].feasible;
+  run.any_feasible = E.records().head(run.best).feasible;
   // The knee and distances in log10 coordinates (the terms are ratios that span
   // decades), unless some front coordinate is not positive.
   bool positive = true;
@@ -691,12 +694,12 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     run.recommended = run.knee;
     run.recommendation_rule = "knee";
   }
-  const EvalRecord& ref = E.records()[run.reference];
+  const RecordHead& ref = E.records().head(run.reference);
   run.reference_on_front = std::find(run.front.begin(), run.front.end(), run.reference) != run.front.end();
   for (std::size_t i : run.front) {
-    const EvalRecord& r = E.records()[i];
-    if (r.track <= ref.track && (run.same_track == Engine::npos || r.chatter < E.records()[run.same_track].chatter)) run.same_track = i;
-    if (r.chatter <= ref.chatter && (run.same_chatter == Engine::npos || r.track < E.records()[run.same_chatter].track)) run.same_chatter = i;
+    const RecordHead& r = E.records().head(i);
+    if (r.track <= ref.track && (run.same_track == Engine::npos || r.chatter < E.records().head(run.same_track).chatter)) run.same_track = i;
+    if (r.chatter <= ref.chatter && (run.same_chatter == Engine::npos || r.track < E.records().head(run.same_chatter).track)) run.same_chatter = i;
   }
   if (!run.front.empty() && std::isfinite(ref.track))
     run.reference_to_knee = scaled_distance(kpts, run.front, to_log({ref.track, ref.chatter}), kpts[run.knee]);
@@ -716,9 +719,10 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     }
     E.begin_stage("sensitivity", -1);
     const std::vector<std::size_t> idx = E.eval_batch(gs);
+    const EvalRecord at_rec = E.records()[run.recommended];
     for (std::size_t k = 0; k < moves.size(); ++k)
       if (idx[k] != Engine::npos)
-        run.sensitivity.push_back(move_row(E.records()[run.recommended], E.records()[idx[k]], moves[k].first, moves[k].second, vals[k], idx[k]));
+        run.sensitivity.push_back(move_row(at_rec, E.records()[idx[k]], moves[k].first, moves[k].second, vals[k], idx[k]));
     std::vector<std::pair<std::string, double>> pm{{"gamma", 0.5}, {"gamma", 2.0}, {"epsilon", 0.5}, {"epsilon", 2.0}};
     gs.clear(), vals.clear();
     for (const auto& [p, f] : pm) {
@@ -728,16 +732,17 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     }
     E.begin_stage("paper_moves", -1);
     const std::vector<std::size_t> pidx = E.eval_batch(gs);
+    const EvalRecord at_ref = E.records()[run.reference];
     for (std::size_t k = 0; k < pm.size(); ++k)
       if (pidx[k] != Engine::npos)
-        run.paper_moves.push_back(move_row(E.records()[run.reference], E.records()[pidx[k]], pm[k].first, pm[k].second, vals[k], pidx[k]));
+        run.paper_moves.push_back(move_row(at_ref, E.records()[pidx[k]], pm[k].first, pm[k].second, vals[k], pidx[k]));
   }
-  run.records = E.records();
   run.interrupted = E.interrupted();
   run.time_limited = E.time_limited();
   run.simulations = E.simulations();
   run.reused = E.reused();
   run.wall_s = E.elapsed_s();
+  run.records = E.take_records();
   return run;
 }
 

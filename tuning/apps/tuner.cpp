@@ -132,10 +132,10 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
 }
 
 /// How many of the judged candidates (those with a fast-trace verdict) failed each check.
-std::map<std::string, long> failed_check_counts(const std::vector<EvalRecord>& records, long& judged) {
+std::map<std::string, long> failed_check_counts(const RecordStore& records, long& judged) {
   std::map<std::string, long> counts;
   judged = 0;
-  for (const EvalRecord& r : records) {
+  for (const EvalRecord& r : records) {  // read back one at a time
     if (r.verdict.empty()) continue;
     ++judged;
     for (const auto& c : split(r.failed_checks, ';')) ++counts[c];
@@ -398,6 +398,15 @@ int run_main(int argc, char** argv) {
       std::cerr << "error: --out: " << e.what() << "\n";
       return 4;
     }
+    // The evaluations are kept in an unlinked file (RecordStore) beside the
+    // results, on the disk they go to: the nearest existing folder above --out.
+    {
+      namespace fs = std::filesystem;
+      std::error_code ec;
+      fs::path a = fs::absolute(fs::path(out_dir).lexically_normal(), ec).parent_path();
+      while (!ec && !fs::is_directory(a, ec) && a.has_parent_path() && a.parent_path() != a) a = a.parent_path();
+      base.record_dir = ec ? std::string() : a.string();
+    }
   } catch (const InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;
@@ -467,6 +476,9 @@ int run_main(int argc, char** argv) {
     } catch (const InputError& e) {
       std::cerr << (tty ? "\n" : "") << "error: " << e.what() << "\n";
       return 2;
+    } catch (const RecordFileError& e) {
+      std::cerr << (tty ? "\n" : "") << "error: " << e.what() << "\n";
+      return 4;
     }
     if (tty) std::fprintf(stderr, "\n");
     if (!s.run.records[s.run.reference].ok()) {
@@ -500,7 +512,6 @@ int run_main(int argc, char** argv) {
 
   // ----- outputs (all written together, atomically) -----
   const int joints = static_cast<int>(settings[0].scenario.robot.link_length_m.size());
-  std::vector<const EvalRecord*> all;  // every record, not copied
   std::vector<EvalRecord> front_rows, grid_rows, sg_rows, se_rows;
   std::vector<std::vector<std::string>> front_extra, sg_extra, se_extra;
   nlohmann::json summary;
@@ -521,8 +532,6 @@ int run_main(int argc, char** argv) {
   std::string yaml_out;
   for (const Setting& s : settings) {
     if (s.run.records.empty()) continue;
-    const std::size_t off = all.size();
-    for (const EvalRecord& r : s.run.records) all.push_back(&r);
     total_evals += static_cast<long>(s.run.records.size());
     total_sims += s.run.simulations;
     for (std::size_t i : s.run.front) {
@@ -541,7 +550,6 @@ int run_main(int argc, char** argv) {
         se_rows.push_back(s.run.records[s.run.sweep_epsilon[k]]);
         se_extra.push_back({num(s.run.records[s.run.sweep_epsilon[k]].gains.gamma)});
       }
-    (void)off;
     nlohmann::json j;
     j["sensors"] = s.label;
     j["scenario"] = {{"name", s.scenario.name}, {"source", s.scenario.source}, {"hash", hex(fnv1a(YAML::Dump(to_yaml(s.scenario))))}};
@@ -604,7 +612,7 @@ int run_main(int argc, char** argv) {
   for (const Setting& s : settings) total_reused += s.run.reused;
   summary["timing"] = {{"wall_s", wall}, {"evaluations", total_evals}, {"simulations", total_sims}, {"reused_from_resume", total_reused},
                        {"evaluations_per_s", wall > 0 ? total_sims / wall : 0.0}, {"threads", threads}};
-  // evaluations.csv is streamed (stream_records_csv) into the folder below.
+  // evaluations.csv is streamed (stream_rows_csv, from the record files) into the folder below.
   std::vector<std::pair<std::string, std::string>> files{
       {"pareto.csv", records_csv(front_rows, joints, {"knee", "recommended", "paper"}, front_extra)},
       {"sweep_gamma.csv", records_csv(sg_rows, joints, {"curve_epsilon"}, sg_extra)},
@@ -616,7 +624,13 @@ int run_main(int argc, char** argv) {
   // replaces the results folder as a whole.
   try {
     ResultsFolder folder(out_dir);
-    folder.write_streamed("evaluations.csv", [&](const ResultsFolder::PieceWriter& put) { stream_records_csv(all, joints, put); });
+    // Every setting's rows, as the record files hold them (no record in memory).
+    std::vector<std::pair<const RecordStore*, std::size_t>> rows;
+    for (const Setting& s : settings)
+      for (std::size_t i = 0; i < s.run.records.size(); ++i) rows.emplace_back(&s.run.records, i);
+    folder.write_streamed("evaluations.csv", [&](const ResultsFolder::PieceWriter& put) {
+      stream_rows_csv(rows.size(), joints, [&](std::size_t k, std::string& out) { out += rows[k].first->row(rows[k].second); }, put);
+    });
     for (const auto& [name, content] : files) folder.write(name, content);
     if (!no_plots) {
       std::string msg;

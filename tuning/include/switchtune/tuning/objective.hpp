@@ -77,13 +77,19 @@ void score(const ObjectiveSpec& spec, EvalRecord& r);
 std::string records_csv(const std::vector<EvalRecord>& records, int joints,
                         const std::vector<std::string>& extra_columns = {},
                         const std::vector<std::vector<std::string>>& extra_values = {});
-/// The same text for the records pointed at, handed to `put` in order in
-/// pieces of `rows_per_piece` rows (the first with the header): a long tune's
-/// evaluations.csv is written without its whole text (or a copy of every
-/// record) in memory. The pieces joined are records_csv's text.
-void stream_records_csv(const std::vector<const EvalRecord*>& records, int joints, const std::function<void(std::string_view)>& put,
-                        const std::vector<std::string>& extra_columns = {},
-                        const std::vector<std::vector<std::string>>& extra_values = {}, std::size_t rows_per_piece = 256);
+/// The same file from rows made elsewhere, handed to `put` in order in pieces
+/// of `rows_per_piece` rows (the first with the header): for i < count,
+/// `row(i, out)` appends row i (no newline) to `out`, as record_row makes it.
+/// The tuner streams evaluations.csv this way from its record files, with no
+/// record and not the whole text in memory.
+void stream_rows_csv(std::size_t count, int joints, const std::function<void(std::size_t, std::string&)>& row,
+                     const std::function<void(std::string_view)>& put, const std::vector<std::string>& extra_columns = {},
+                     const std::vector<std::vector<std::string>>& extra_values = {}, std::size_t rows_per_piece = 256);
+/// One record's row of evaluations.csv (no newline), and the record of a row
+/// (exact: parse_record_row(record_row(r)) formats back to the same row).
+/// @throws InputError starting with `where` on a malformed row.
+std::string record_row(const EvalRecord& r, int joints);
+EvalRecord parse_record_row(const std::string& line, int joints, const std::string& where);
 /// Read records back (for --resume). @throws InputError naming the file,
 /// line and column on a malformed file.
 std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);

@@ -21,6 +21,7 @@
 #include "switchtune/parameter_space.hpp"
 #include "switchtune/tuning/objective.hpp"
 #include "switchtune/tuning/pareto.hpp"
+#include "switchtune/tuning/record_store.hpp"
 
 namespace switchtune::tuning {
 
@@ -59,6 +60,7 @@ struct TunerOptions {
   Gains reference_gains;           ///< the scenario's own (paper) gains: normalisers, studies, paper point
   std::string sensors = "ideal";   ///< label of the sensor setting (ideal / encoder)
   std::vector<EvalRecord> resume;  ///< records of an earlier run: reused instead of simulated
+  std::string record_dir;          ///< folder of the record file (RecordStore; "" = $TMPDIR, else /tmp)
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop cleanly
   std::function<void(const Progress&)> progress;
   /// Verdict of a gain set on the nominal trajectory of an in-process (fast) trace,
@@ -85,7 +87,7 @@ struct SensitivityRow {
 
 struct TuningRun {
   std::string sensors;
-  std::vector<EvalRecord> records;        ///< every distinct evaluation, in order
+  RecordStore records;                    ///< every distinct evaluation, in order (read back from the record file)
   std::size_t reference = 0;              ///< the scenario's own (paper) gains
   std::vector<std::size_t> grid, sweep_gamma, sweep_epsilon;  ///< record of each study point, in order
   std::vector<std::size_t> front;         ///< Pareto front (feasible records), by increasing track
@@ -137,11 +139,11 @@ class Engine {
   /// The record of `g` and its least-squares residuals (always simulated;
   /// counts against the stage budget); npos if not allowed.
   std::size_t eval_residuals(const Gains& g, Residuals& out);
-  /// Make these records cache hits without adding them (for a private engine
-  /// that continues from a snapshot of another one). Keeps pointers, not
-  /// copies (each parallel local start would copy every record): `records`
-  /// must stay in place while this engine evaluates.
-  void seed_cache(const std::vector<EvalRecord>& records);
+  /// Make the records of `other` cache hits without adding them (for a private
+  /// engine that continues from a snapshot of another one). Looks them up in
+  /// `other`'s cache and store, copies nothing: `other` must not change while
+  /// this engine evaluates (several private engines may share it).
+  void seed_cache(const Engine& other);
   /// Take over a record found by a private engine (if its gains are new here);
   /// `simulated` says whether it cost a simulation. @returns its index here.
   std::size_t adopt(const EvalRecord& r, bool simulated);
@@ -149,8 +151,9 @@ class Engine {
   std::vector<std::size_t> eval_batch(const std::vector<Gains>& gs);
   bool stopped() const;                    ///< stop request or time limit
   long stage_done() const { return stage_done_; }
-  const std::vector<EvalRecord>& records() const { return records_; }
-  std::vector<EvalRecord>& records() { return records_; }
+  const RecordStore& records() const { return records_; }
+  /// The records, taken out (the engine is done).
+  RecordStore take_records() { return std::move(records_); }
   const ObjectiveSpec& spec() const { return spec_; }
   void set_spec(const ObjectiveSpec& s);
   long simulations() const { return sims_; }
@@ -169,9 +172,9 @@ class Engine {
   EvalFn fn_;
   const TunerOptions& opt_;
   ObjectiveSpec spec_;
-  std::vector<EvalRecord> records_;
+  RecordStore records_;
   std::map<std::vector<double>, std::size_t> cache_;
-  std::map<std::vector<double>, const EvalRecord*> seeded_;  ///< into the seeding engine's records
+  const Engine* seed_ = nullptr;  ///< the engine this one continues from (seed_cache)
   std::vector<bool> simulated_;
   std::map<std::vector<double>, const EvalRecord*> resumed_;
   std::string stage_;
@@ -181,8 +184,8 @@ class Engine {
   std::chrono::steady_clock::time_point t0_;
 };
 
-/// A function of an evaluation record that a stage minimises (or constrains, <= 0).
-using RecordFn = std::function<double(const EvalRecord&)>;
+/// A function of an evaluation record (its head) that a stage minimises (or constrains, <= 0).
+using RecordFn = std::function<double(const RecordHead&)>;
 /// One NLopt run (algorithm by name) in the unit cube of the free parameters
 /// from `u0`, with at most `budget` new evaluations; `constraint` (<= 0) for
 /// algorithms that support it. NLopt's roundoff_limited and forced_stop are
