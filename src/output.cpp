@@ -623,6 +623,10 @@ void ResultsFolder::commit() {
 }
 
 int guarded_main(const char* program, int argc, char** argv, int (*body)(int, char**)) {
+  // Past a file-size limit (ulimit -f) a write then fails with EFBIG, reported
+  // with the file's name and the program's I/O exit code, instead of SIGXFSZ
+  // killing the process in the middle of a write with its staging folder left.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     return body(argc, argv);
   } catch (const std::bad_alloc&) {

@@ -252,4 +252,26 @@ TEST(ResultsFolderTest, CommandsRefuseAForeignFolderBeforeAnyWork) {
   }
 }
 
+// A file-size limit (ulimit -f, as a quota would) makes a write fail: each
+// program reports the file and exits 4 (cannot write results), with neither
+// the results folder nor its staging folder left; SIGXFSZ does not kill it
+// mid-write. The tuner meets the limit first in its record file (the
+// evaluations it keeps on disk), the others in their results.
+TEST(ResultsFolderTest, AFileSizeLimitIsAnIoErrorWithNothingLeftBehind) {
+  const std::vector<std::pair<std::string, std::string>> runs{
+      {SWITCHTUNE_SIMULATE_EXE, "--quiet --set simulation.integrator=fast"},
+      {SWITCHTUNE_VERIFIER_EXE, "--quiet"},
+      {SWITCHTUNE_TUNER_EXE, "--quick --no-plots"}};
+  for (const auto& [exe, args] : runs) {
+    TempDir tmp;
+    fs::create_directories(tmp / "work");
+    const std::string out = (tmp / "work" / "out").string();
+    // 64 KiB: under a paper cycle's trace, the verifier's report and 100 evaluations.
+    const CliResult r = run_command("/bin/bash", tmp, {"-c", "ulimit -f 64; exec " + quoted(exe) + " " + args + " --out " + quoted(out)});
+    EXPECT_EQ(r.rc, 4) << exe << ": " << r.err;
+    EXPECT_TRUE(matches(r.err, "^error: .*File too large")) << exe << ": " << r.err;
+    EXPECT_EQ(names_in(tmp / "work"), std::vector<std::string>{}) << exe << ": the results or their staging folder were left";
+  }
+}
+
 }  // namespace

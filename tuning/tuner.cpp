@@ -70,7 +70,7 @@ Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(op
 double Engine::elapsed_s() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count(); }
 bool Engine::interrupted() const { return opt_.stop && opt_.stop->load(); }
 bool Engine::stopped() const {
-  if (interrupted()) return true;
+  if (interrupted() || failure_) return true;
   if (opt_.time_limit_s > 0.0 && elapsed_s() > opt_.time_limit_s) time_limited_ = true;
   return time_limited_;
 }
@@ -129,9 +129,21 @@ EvalFn evaluator_function(const Evaluator& ev, const TunerOptions& opt) {
 
 bool Engine::may_add() { return !stopped() && (stage_budget_ < 0 || stage_done_ < stage_budget_); }
 
+void Engine::check() const {
+  if (failure_) std::rethrow_exception(failure_);
+}
+
 std::size_t Engine::add(EvalRecord r, const std::vector<double>& key, bool simulated) {
+  std::size_t i = npos;
+  try {
+    i = records_.push(r);
+  } catch (const RecordFileError&) {
+    // Not thrown through NLopt or Ceres (or out of a worker thread): the engine
+    // refuses from now on, and check() rethrows once the stage has returned.
+    failure_ = std::current_exception();
+    return npos;
+  }
   best_ = std::min(best_, r.objective);  // a running best: report() must not rescan every record
-  const std::size_t i = records_.push(r);
   simulated_.push_back(simulated);
   cache_.emplace(key, i);
   report();
@@ -166,16 +178,22 @@ std::size_t Engine::adopt(const EvalRecord& r, bool simulated) {
 std::size_t Engine::eval(const Gains& g) {
   const std::vector<double> key = gains_key(g);
   if (auto it = cache_.find(key); it != cache_.end()) return it->second;
+  if (failure_) return npos;
   if (seed_)
     if (auto it = seed_->cache_.find(key); it != seed_->cache_.end()) {
       // Known to the engine this one continues from: a cache hit, stored here as a
       // copy (index stable for the caller), not counted as an evaluation.
-      EvalRecord r = seed_->records_[it->second];
-      r.stage = "(seeded)";
-      const std::size_t i = records_.push(r);
-      simulated_.push_back(false);
-      cache_.emplace(key, i);
-      return i;
+      try {
+        EvalRecord r = seed_->records_[it->second];
+        r.stage = "(seeded)";
+        const std::size_t i = records_.push(r);
+        simulated_.push_back(false);
+        cache_.emplace(key, i);
+        return i;
+      } catch (const RecordFileError&) {
+        failure_ = std::current_exception();
+        return npos;
+      }
     }
   if (!may_add()) return npos;
   ++stage_done_;
@@ -521,6 +539,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   // The reference (paper) gains: the normalisers of the objective.
   E.begin_stage("reference", -1);
   run.reference = E.eval(opt.reference_gains);
+  E.check();
   if (run.reference == Engine::npos) throw InputError("tuner: stopped before the reference gains were evaluated");
   {
     ObjectiveSpec s = E.spec();
@@ -556,6 +575,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     run.sweep_gamma = E.eval_batch(sg);
     E.begin_stage("sweep_epsilon", -1);
     run.sweep_epsilon = E.eval_batch(se);
+    E.check();
   }
 
   // Search: global -> local -> Ceres -> epsilon-constraint runs.
@@ -568,6 +588,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   auto unit_of = [&](const Gains& g) { return sp.to_unit(sp.from_gains(g)); };
   // The global stage searches the whole box: its start is the box's own start point.
   run.stages.push_back(nlopt_stage(E, sp, "global", opt.global_algorithm, sp.to_unit(sp.start()), b_global, opt.seed, objective));
+  E.check();
   auto best_u = [&] {
     const std::size_t b = best_index(E.records());
     return unit_of(E.records()[b].gains);  // read back
@@ -617,6 +638,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
     worker();
     for (auto& th : pool) th.join();
+    for (const auto& e : engines) e->check();
     for (std::size_t k = 0; k < starts.size(); ++k) {
       StageReport rep = reps[k];
       rep.name = "local";
@@ -634,8 +656,10 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
       rep.best_after = best_feasible(E.records());
       run.stages.push_back(rep);
     }
+    E.check();
   }
   if (opt.use_ceres) run.stages.push_back(ceres_stage(E, sp, opt.reference_gains, best_u(), b_ceres));
+  E.check();
   {
     // epsilon-constraint: minimise chatter subject to mean settled RMS error <= b, for
     // bounds spread over the current front's tracking range.
@@ -663,6 +687,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
                                     opt.seed + 10 + k, chatter, &cons, 0.05);
       rep.algorithm += " (mean settled RMS error <= " + num(bound_rad) + " rad)";
       run.stages.push_back(rep);
+      E.check();
     }
   }
 
@@ -737,6 +762,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
       if (pidx[k] != Engine::npos)
         run.paper_moves.push_back(move_row(at_ref, E.records()[pidx[k]], pm[k].first, pm[k].second, vals[k], pidx[k]));
   }
+  E.check();
   run.interrupted = E.interrupted();
   run.time_limited = E.time_limited();
   run.simulations = E.simulations();

@@ -69,7 +69,9 @@ void defer_termination(std::atomic<bool>* flag, std::atomic<int>* signal);
 /// by design, out of memory): one line "error: PROGRAM: internal error: ..." on stderr.
 inline constexpr int kExitInternalError = 70;
 /// Runs a program's body so that no exception leaves main: anything that
-/// escapes it is reported on one line and exits kExitInternalError.
+/// escapes it is reported on one line and exits kExitInternalError. Ignores
+/// SIGXFSZ: a write past a file-size limit fails (EFBIG) and is reported as an
+/// I/O error instead of killing the program mid-write.
 int guarded_main(const char* program, int argc, char** argv, int (*body)(int, char**));
 
 /// The file every results folder holds: it marks a folder that a later run may

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <map>
 #include <optional>
@@ -149,7 +150,10 @@ class Engine {
   std::size_t adopt(const EvalRecord& r, bool simulated);
   /// Several gain sets, simulated in parallel; same order as `gs`.
   std::vector<std::size_t> eval_batch(const std::vector<Gains>& gs);
-  bool stopped() const;                    ///< stop request or time limit
+  bool stopped() const;                    ///< stop request, time limit or a record-file failure
+  /// Rethrows the RecordFileError that made the engine refuse (a full disk):
+  /// the stages never see it, the caller checks after each stage.
+  void check() const;
   long stage_done() const { return stage_done_; }
   const RecordStore& records() const { return records_; }
   /// The records, taken out (the engine is done).
@@ -180,6 +184,7 @@ class Engine {
   std::string stage_;
   long stage_budget_ = -1, stage_done_ = 0, sims_ = 0, reused_ = 0;
   double best_ = INFINITY;  ///< smallest objective of records_ (for progress)
+  std::exception_ptr failure_;  ///< the record file failed: no further evaluation
   mutable bool time_limited_ = false;
   std::chrono::steady_clock::time_point t0_;
 };
