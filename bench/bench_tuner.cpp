@@ -141,6 +141,6 @@ BENCHMARK(BM_TunerQuick)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()
 BENCHMARK(BM_TunerDefault)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_TunerPaperStudy)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_SimulatePeakRss)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
-BENCHMARK(BM_TunerPeakRss)->ArgName("max_evals")->Arg(20)->Arg(1200)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_TunerPeakRss)->ArgName("max_evals")->Arg(150)->Arg(600)->Arg(2400)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -1,7 +1,8 @@
 // tuner: recommended gains that trade tracking against chattering (SPEC section 7).
 // Exit codes: 0 done; 1 --require verified and no candidate verified (results
 // still written); 2 bad input (nothing written); 3 the reference gains did not
-// simulate; 4 cannot write results; 130 interrupted (everything found so far written).
+// simulate; 4 cannot write results (or the record file beside them); 130 interrupted
+// (everything found so far written).
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
