@@ -133,15 +133,6 @@ std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::si
 }
 }  // namespace
 
-std::string trace_csv(const Trace& tr) {
-  // Long traces are formatted in chunks of rows on up to 4 threads and joined
-  // in order: the text is the same whatever the number of threads
-  // (FastPathTest.TraceCsvIsTheSameTextInAnyNumberOfChunks); on 2 cores a
-  // paper cycle's trace takes about half the time.
-  const std::size_t rows = tr.samples.size();
-  return trace_csv(tr, std::min<std::size_t>({trace_csv_threads(), 4, std::max<std::size_t>(1, rows / 2048)}));
-}
-
 std::size_t trace_csv_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
 namespace {
@@ -153,29 +144,6 @@ std::string trace_header(int n) {
   return header;
 }
 }  // namespace
-
-std::string trace_csv(const Trace& tr, std::size_t chunks) {
-  std::string header = trace_header(tr.n);
-  const std::size_t rows = tr.samples.size();
-  chunks = std::clamp<std::size_t>(chunks, 1, std::clamp<std::size_t>(rows, 1, 64));
-  if (chunks == 1) return trace_rows(std::move(header), tr, 0, rows);
-  auto bound = [&](std::size_t c) { return rows * c / chunks; };
-  std::vector<std::future<std::string>> rest;
-  for (std::size_t c = 1; c < chunks; ++c)
-    // async | deferred: where no thread can be started the chunk runs at get().
-    rest.push_back(std::async(std::launch::async | std::launch::deferred,
-                              [&tr, b = bound(c), e = bound(c + 1)] { return trace_rows({}, tr, b, e); }));
-  std::string out = trace_rows(std::move(header), tr, 0, bound(1));
-  std::vector<std::string> parts;
-  std::size_t total = out.size();
-  for (auto& f : rest) {
-    parts.push_back(f.get());
-    total += parts.back().size();
-  }
-  out.reserve(total);
-  for (const std::string& p : parts) out += p;
-  return out;
-}
 
 void stream_trace_csv(const Trace& tr, const std::function<void(std::string_view)>& put, std::size_t threads,
                       std::size_t chunk_rows) {
@@ -217,6 +185,18 @@ void stream_trace_csv(const Trace& tr, const std::function<void(std::string_view
     put(s);  // may throw: the futures left finish in their destructors
     spare.push_back(std::move(s));
   }
+}
+
+std::string trace_csv(const Trace& tr, std::size_t threads) {
+  std::string out;
+  stream_trace_csv(
+      tr,
+      [&out, &tr](std::string_view p) {
+        if (out.empty()) out.reserve(p.size() * (tr.samples.size() / kTraceCsvChunkRows + 1) + p.size() / 8);  // the first piece's rate
+        out += p;
+      },
+      threads);
+  return out;
 }
 
 std::string events_csv(const Trace& tr) {

@@ -253,20 +253,23 @@ TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {
 }
 
 // ---------------------------------------------------------------------------
-// trace.csv formatted in chunks on several threads
+// trace.csv formatted on several threads
 // ---------------------------------------------------------------------------
 
-TEST(FastPathTest, TraceCsvIsTheSameTextInAnyNumberOfChunks) {
+TEST(FastPathTest, TraceCsvIsTheSameTextOnAnyNumberOfThreads) {
   const Scenario sc = load_default_scenario({"simulation.integrator=fast", "simulation.duration_s=4.1667"});
   SimulationResult r = simulate(build_system(sc), sc.simulation, initial_state(sc));
   ASSERT_TRUE(r.ok()) << r.message;
   const std::string one = trace_csv(r.trace, 1);
   EXPECT_EQ(std::count(one.begin(), one.end(), '\n'), 4169) << "header + 4168 rows";
-  for (std::size_t c : {2u, 3u, 4u, 7u, 64u, 100000u}) EXPECT_EQ(trace_csv(r.trace, c), one) << c << " chunks";
-  EXPECT_EQ(trace_csv(r.trace), one) << "the default chunking";
-  // Fewer rows than chunks, and no rows at all.
+  EXPECT_EQ(one.substr(0, 8), "t,sigma,");
+  for (std::size_t t : {2u, 3u, 4u, 7u, 64u, 100000u}) EXPECT_EQ(trace_csv(r.trace, t), one) << t << " threads";
+  EXPECT_EQ(trace_csv(r.trace), one) << "the default threads";
+  // Fewer rows than a piece, and no rows at all.
   r.trace.samples.resize(3);
-  EXPECT_EQ(trace_csv(r.trace, 7), trace_csv(r.trace, 1));
+  const std::string three = trace_csv(r.trace, 7);
+  EXPECT_EQ(three, trace_csv(r.trace, 1));
+  EXPECT_EQ(std::count(three.begin(), three.end(), '\n'), 4);
   r.trace.samples.clear();
   EXPECT_EQ(trace_csv(r.trace, 4), trace_csv(r.trace, 1));
   const std::string header_only = trace_csv(r.trace, 4);
