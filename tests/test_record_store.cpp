@@ -2,7 +2,7 @@
 // awkward numbers (NaN, infinities, -0, subnormals, extremes) and awkward text
 // (commas, quotes, newlines), 1 to 5 joints, failed runs with no metrics:
 // each row is the record's row, each record read back formats to it and keeps
-// every number bit for bit, each head is what the search would have read of
+// every number bit for bit and every vector's length (empty stays empty), each head is what the search would have read of
 // the whole record; replace, concurrent reads, moves, nothing left on disk,
 // and the errors (a missing folder, a record of another joint count).
 #include <gtest/gtest.h>
@@ -49,6 +49,14 @@ std::string awkward_text(std::mt19937_64& rng) {
   return s;
 }
 
+// Every metric vector of a record: per joint, then per axis (x, y).
+std::vector<std::vector<double>*> per_joint_vectors(Metrics& m) {
+  return {&m.e_rms, &m.e_max, &m.e_rms_settled, &m.e_max_settled, &m.tv_tau, &m.hf_power_share, &m.switch_rate,
+          &m.tv_tau_events, &m.tv_tau_event_share, &m.switch_rate_events, &m.tv_tau_total, &m.tau_rms, &m.tau_max,
+          &m.f_max, &m.ub_t_enter, &m.ub_held_share};
+}
+std::vector<std::vector<double>*> per_axis_vectors(Metrics& m) { return {&m.ee_rms, &m.ee_max, &m.ee_rms_settled}; }
+
 EvalRecord random_record(std::mt19937_64& rng, int joints) {
   EvalRecord r;
   const bool ok = std::uniform_int_distribution<int>(0, 4)(rng) != 0;
@@ -65,11 +73,8 @@ EvalRecord random_record(std::mt19937_64& rng, int joints) {
       for (int i = 0; i < n; ++i) v.push_back(nasty(rng));
   };
   Metrics& m = r.metrics;
-  for (auto* v : {&m.e_rms, &m.e_max, &m.e_rms_settled, &m.e_max_settled, &m.tv_tau, &m.hf_power_share, &m.switch_rate,
-                  &m.tv_tau_events, &m.tv_tau_event_share, &m.switch_rate_events, &m.tv_tau_total, &m.tau_rms, &m.tau_max,
-                  &m.f_max, &m.ub_t_enter, &m.ub_held_share})
-    fill(*v, joints);
-  for (auto* v : {&m.ee_rms, &m.ee_max, &m.ee_rms_settled}) fill(*v, 2);
+  for (auto* v : per_joint_vectors(m)) fill(*v, joints);
+  for (auto* v : per_axis_vectors(m)) fill(*v, 2);
   m.constraint_residual_max = nasty(rng);
   m.switch_count = std::uniform_int_distribution<int>(0, 100000)(rng);
   m.reference_event_count = std::uniform_int_distribution<int>(0, 1000)(rng);
@@ -86,10 +91,10 @@ EvalRecord random_record(std::mt19937_64& rng, int joints) {
 // The same double, bit for bit (any NaN equals any NaN: the text has no payload).
 bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
-void expect_same_vector(const std::vector<double>& orig, const std::vector<double>& back, std::size_t n, const std::string& what) {
-  ASSERT_EQ(back.size(), n) << what;
-  for (std::size_t i = 0; i < n; ++i)
-    EXPECT_TRUE(i < orig.size() ? same(orig[i], back[i]) : std::isnan(back[i])) << what << "[" << i << "]: " << back[i];
+// The same length (a failed run's empty vectors stay empty) and the same numbers.
+void expect_same_vector(const std::vector<double>& orig, const std::vector<double>& back, const std::string& what) {
+  ASSERT_EQ(back.size(), orig.size()) << what;
+  for (std::size_t i = 0; i < orig.size(); ++i) EXPECT_TRUE(same(orig[i], back[i])) << what << "[" << i << "]: " << back[i];
 }
 
 void expect_same_head(const RecordHead& a, const RecordHead& b, const std::string& what) {
@@ -136,14 +141,18 @@ TEST(RecordStoreTest, RandomRecordsReadBackExactlyWithTheirRowsAndHeads) {
                                  {o.metrics.constraint_residual_max, b.metrics.constraint_residual_max},
                                  {o.metrics.settled_share, b.metrics.settled_share}, {o.metrics.duration_s, b.metrics.duration_s}})
         EXPECT_TRUE(same(x, y)) << what << ": " << x << " read back as " << y;
-      expect_same_vector(o.gains.mb, b.gains.mb, joints, what + " mb");
-      expect_same_vector(o.metrics.e_rms_settled, b.metrics.e_rms_settled, joints, what + " e_rms_settled");
-      expect_same_vector(o.metrics.tau_max, b.metrics.tau_max, joints, what + " tau_max");
-      expect_same_vector(o.metrics.ub_held_share, b.metrics.ub_held_share, joints, what + " ub_held_share");
-      expect_same_vector(o.metrics.ee_rms_settled, b.metrics.ee_rms_settled, 2, what + " ee_rms_settled");
+      expect_same_vector(o.gains.mb, b.gains.mb, what + " mb");
+      EvalRecord oc = o, bc = b;
+      for (int axis = 0; axis < 2; ++axis) {
+        const auto ov = axis ? per_axis_vectors(oc.metrics) : per_joint_vectors(oc.metrics);
+        const auto bv = axis ? per_axis_vectors(bc.metrics) : per_joint_vectors(bc.metrics);
+        for (std::size_t k = 0; k < ov.size(); ++k)
+          expect_same_vector(*ov[k], *bv[k], what + (axis ? " per-axis metric " : " per-joint metric ") + std::to_string(k));
+      }
       EXPECT_EQ(b.metrics.switch_count, o.metrics.switch_count) << what;
       EXPECT_EQ(b.metrics.phases, o.metrics.phases) << what;
       expect_same_head(store.head(i), RecordHead::of(o), what);
+      expect_same_head(RecordHead::of(b), RecordHead::of(o), what + " (read back)");
     }
     // The record file has no name: nothing in the folder, whatever ends the process.
     EXPECT_TRUE(std::filesystem::is_empty(tmp.path())) << "the record file must be unlinked";

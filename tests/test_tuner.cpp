@@ -8,7 +8,6 @@
 #include <nlohmann/json.hpp>
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -197,51 +196,6 @@ TEST(SyntheticPipelineTest, WholePipelineFindsTheOptimumAndRecommendsIt) {
 
 // A trade-off: track falls and chatter rises with gamma; the knee is at gamma = 10
 // (track = 1 + (10/gamma)^4, chatter = 1 + (gamma/10)^4 on log axes bends at 10).
-// The record file fails (a file-size limit: a full disk) at any point of the
-// run: in the studies, inside an NLopt or the Ceres stage, in a private local
-// engine on a worker thread. run_tuning throws the RecordFileError, never
-// through NLopt or Ceres and never out of a thread (which would abort).
-TEST(SyntheticPipelineTest, ARecordFileFailureAnywhereEndsTheRunWithItsError) {
-  TunerOptions o = two_d_options();
-  o.studies = true;
-  o.grid_n = 4;
-  o.sweep_n = 3;
-  o.max_evals = 200;
-  o.threads = 2;
-  TempDir tmp;
-  o.record_dir = tmp.path().string();
-  const TuningRun full = run_tuning(bowl(), o);
-  const double bytes = static_cast<double>(full.records.file_bytes());
-  ASSERT_GT(full.records.size(), 100u);
-  struct sigaction ignore {}, old {};
-  ignore.sa_handler = SIG_IGN;
-  sigaction(SIGXFSZ, &ignore, &old);
-  rlimit saved{};
-  getrlimit(RLIMIT_FSIZE, &saved);
-  std::vector<std::string> outcomes;
-  // Limits from inside the first records to past the private engines' files.
-  for (double share : {0.0005, 0.02, 0.1, 0.3, 0.5, 0.7, 0.9, 0.99}) {
-    rlimit lim = saved;
-    lim.rlim_cur = static_cast<rlim_t>(share * bytes);
-    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &lim), 0);
-    std::string outcome;
-    try {
-      const TuningRun run = run_tuning(bowl(), o);
-      outcome = "finished with " + std::to_string(run.records.size()) + " records";
-    } catch (const RecordFileError& e) {
-      outcome = e.what();
-    } catch (const std::exception& e) {
-      outcome = std::string("another error: ") + e.what();
-    }
-    setrlimit(RLIMIT_FSIZE, &saved);
-    outcomes.push_back(outcome);
-    EXPECT_NE(outcome.find(o.record_dir + ": cannot write the tuner's record file: File too large"), std::string::npos)
-        << "limit at " << share << " of the file: " << outcome;
-  }
-  sigaction(SIGXFSZ, &old, nullptr);
-  EXPECT_TRUE(std::filesystem::is_empty(tmp.path()));
-}
-
 TEST(SyntheticPipelineTest, KneeOfASymmetricTradeOff) {
   TunerOptions o = two_d_options();
   o.space.fix("epsilon", 0.01);
@@ -375,7 +329,7 @@ TEST(PaperTuningTest, ResumeAfterAnInterruptGivesTheSameRecords) {
     ASSERT_LT(cut.records.size(), full.records.size()) << at;
     // Resume from the written file (round trip through evaluations.csv).
     TunerOptions orr = o;
-    orr.resume = parse_records_csv(records_csv(cut.records.all(), 2), "evaluations.csv", 2);
+    orr.resume = std::make_shared<const std::vector<EvalRecord>>(parse_records_csv(records_csv(cut.records.all(), 2), "evaluations.csv", 2));
     const TuningRun resumed = run_tuning(ev, orr);
     EXPECT_EQ(records_csv(resumed.records.all(), 2), records_csv(full.records.all(), 2)) << "cut at " << at << " in " << stage_at_stop;
     EXPECT_EQ(resumed.reused, static_cast<long>(cut.records.size())) << at;

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -132,6 +133,21 @@ std::string quote(const std::string& s) {
   return q + "\"";
 }
 
+// The metric vectors, in column order: one column per joint, or per axis (x, y).
+using MetricVector = std::vector<double> Metrics::*;
+constexpr std::pair<const char*, MetricVector> kPerJoint[] = {
+    {"e_rms", &Metrics::e_rms}, {"e_max", &Metrics::e_max}, {"e_rms_settled", &Metrics::e_rms_settled},
+    {"e_max_settled", &Metrics::e_max_settled}, {"tv_tau", &Metrics::tv_tau}, {"hf_power_share", &Metrics::hf_power_share},
+    {"switch_rate", &Metrics::switch_rate}, {"tv_tau_events", &Metrics::tv_tau_events},
+    {"tv_tau_event_share", &Metrics::tv_tau_event_share}, {"switch_rate_events", &Metrics::switch_rate_events},
+    {"tv_tau_total", &Metrics::tv_tau_total}, {"tau_rms", &Metrics::tau_rms}, {"tau_max", &Metrics::tau_max},
+    {"f_max", &Metrics::f_max}, {"ub_t_enter", &Metrics::ub_t_enter}, {"ub_held_share", &Metrics::ub_held_share}};
+constexpr std::pair<const char*, MetricVector> kPerAxis[] = {
+    {"ee_rms", &Metrics::ee_rms}, {"ee_max", &Metrics::ee_max}, {"ee_rms_settled", &Metrics::ee_rms_settled}};
+constexpr std::size_t kMetricVectors = std::size(kPerJoint) + std::size(kPerAxis);
+static_assert(kMetricVectors <= 32, "empty_metric_vectors' mask has 32 bits");
+MetricVector metric_vector(std::size_t k) { return k < std::size(kPerJoint) ? kPerJoint[k].second : kPerAxis[k - std::size(kPerJoint)].second; }
+
 std::vector<Column> make_columns(int joints) {
   std::vector<Column> c;
   auto text = [&](std::string name, std::string EvalRecord::*m) {
@@ -160,15 +176,7 @@ std::vector<Column> make_columns(int joints) {
           return r.gains.mb[i];
         });
   text("status", &EvalRecord::status);
-  using V = std::vector<double> Metrics::*;
-  const std::vector<std::pair<const char*, V>> per_joint{
-      {"e_rms", &Metrics::e_rms}, {"e_max", &Metrics::e_max}, {"e_rms_settled", &Metrics::e_rms_settled},
-      {"e_max_settled", &Metrics::e_max_settled}, {"tv_tau", &Metrics::tv_tau}, {"hf_power_share", &Metrics::hf_power_share},
-      {"switch_rate", &Metrics::switch_rate}, {"tv_tau_events", &Metrics::tv_tau_events},
-      {"tv_tau_event_share", &Metrics::tv_tau_event_share}, {"switch_rate_events", &Metrics::switch_rate_events},
-      {"tv_tau_total", &Metrics::tv_tau_total}, {"tau_rms", &Metrics::tau_rms}, {"tau_max", &Metrics::tau_max},
-      {"f_max", &Metrics::f_max}, {"ub_t_enter", &Metrics::ub_t_enter}, {"ub_held_share", &Metrics::ub_held_share}};
-  for (const auto& [name, m] : per_joint)
+  for (const auto& [name, m] : kPerJoint)
     for (int i = 0; i < joints; ++i)
       real_rw(
           name + std::to_string(i + 1), [m, i, at](const EvalRecord& r) { return at(r.metrics.*m, i); },
@@ -177,9 +185,7 @@ std::vector<Column> make_columns(int joints) {
             if (static_cast<int>(v.size()) < joints) v.resize(joints, std::nan(""));
             return v[i];
           });
-  const std::vector<std::pair<const char*, V>> per_axis{
-      {"ee_rms", &Metrics::ee_rms}, {"ee_max", &Metrics::ee_max}, {"ee_rms_settled", &Metrics::ee_rms_settled}};
-  for (const auto& [name, m] : per_axis)
+  for (const auto& [name, m] : kPerAxis)
     for (int a = 0; a < 2; ++a)
       real_rw(
           std::string(name) + (a ? "_y" : "_x"), [m, a, at](const EvalRecord& r) { return at(r.metrics.*m, a); },
@@ -245,6 +251,18 @@ EvalRecord parse_fields(const std::vector<std::string>& f, const std::vector<Col
 }
 
 }  // namespace
+
+std::uint32_t empty_metric_vectors(const Metrics& m) {
+  std::uint32_t mask = 0;
+  for (std::size_t k = 0; k < kMetricVectors; ++k)
+    if ((m.*metric_vector(k)).empty()) mask |= 1u << k;
+  return mask;
+}
+
+void clear_metric_vectors(Metrics& m, std::uint32_t mask) {
+  for (std::size_t k = 0; k < kMetricVectors; ++k)
+    if (mask & (1u << k)) (m.*metric_vector(k)).clear();
+}
 
 std::string record_row(const EvalRecord& r, int joints) {
   std::string out;

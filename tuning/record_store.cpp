@@ -29,10 +29,10 @@ RecordHead RecordHead::of(const EvalRecord& r) {
 
 RecordStore::RecordStore(std::string dir) : dir_(std::move(dir)) {}
 
+// A moved-from store is an empty store of the same folder.
 RecordStore::RecordStore(RecordStore&& o) noexcept
-    : dir_(std::move(o.dir_)), fd_(std::exchange(o.fd_, -1)), joints_(o.joints_), end_(o.end_),
+    : dir_(o.dir_), fd_(std::exchange(o.fd_, -1)), joints_(std::exchange(o.joints_, -1)), end_(std::exchange(o.end_, 0)),
       heads_(std::move(o.heads_)), places_(std::move(o.places_)) {
-  o.end_ = 0;
   o.heads_.clear();
   o.places_.clear();
 }
@@ -40,9 +40,9 @@ RecordStore::RecordStore(RecordStore&& o) noexcept
 RecordStore& RecordStore::operator=(RecordStore&& o) noexcept {
   if (this != &o) {
     if (fd_ >= 0) ::close(fd_);
-    dir_ = std::move(o.dir_);
+    dir_ = o.dir_;
     fd_ = std::exchange(o.fd_, -1);
-    joints_ = o.joints_;
+    joints_ = std::exchange(o.joints_, -1);
     end_ = std::exchange(o.end_, 0);
     heads_ = std::move(o.heads_);
     places_ = std::move(o.places_);
@@ -56,12 +56,14 @@ RecordStore::~RecordStore() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+std::string RecordStore::where() const {
+  if (!dir_.empty()) return dir_;
+  const char* t = std::getenv("TMPDIR");
+  return t && *t ? t : "/tmp";
+}
+
 void RecordStore::open_file() {
-  std::string dir = dir_;
-  if (dir.empty()) {
-    const char* t = std::getenv("TMPDIR");
-    dir = t && *t ? t : "/tmp";
-  }
+  const std::string dir = where();
   int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
   if (fd < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
     // No O_TMPFILE on this file system: a named file, unlinked at once.
@@ -88,11 +90,11 @@ RecordStore::Place RecordStore::write_row(const EvalRecord& r) {
     const ssize_t w = ::pwrite(fd_, text.data() + done, text.size() - done, static_cast<off_t>(end_ + done));
     if (w < 0 && errno == EINTR) continue;
     if (w <= 0)
-      throw RecordFileError((dir_.empty() ? std::string("$TMPDIR or /tmp") : dir_) + ": cannot write the tuner's record file: " +
+      throw RecordFileError(where() + ": cannot write the tuner's record file: " +
                             std::strerror(w < 0 ? errno : ENOSPC));
     done += static_cast<std::size_t>(w);
   }
-  const Place p{end_, static_cast<std::uint32_t>(text.size())};
+  const Place p{end_, static_cast<std::uint32_t>(text.size()), empty_metric_vectors(r.metrics)};
   end_ += text.size();
   return p;
 }
@@ -117,7 +119,7 @@ std::string RecordStore::row(std::size_t i) const {
     const ssize_t n = ::pread(fd_, text.data() + done, text.size() - done, static_cast<off_t>(p.offset + done));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0)
-      throw RecordFileError("the tuner's record file: cannot read record " + std::to_string(i) + ": " +
+      throw RecordFileError(where() + ": the tuner's record file: cannot read record " + std::to_string(i) + ": " +
                             (n < 0 ? std::strerror(errno) : "the file is shorter than written"));
     done += static_cast<std::size_t>(n);
   }
@@ -125,7 +127,9 @@ std::string RecordStore::row(std::size_t i) const {
 }
 
 EvalRecord RecordStore::operator[](std::size_t i) const {
-  return parse_record_row(row(i), joints_, "the tuner's record file, record " + std::to_string(i));
+  EvalRecord r = parse_record_row(row(i), joints_, where() + ": the tuner's record file, record " + std::to_string(i));
+  clear_metric_vectors(r.metrics, places_.at(i).empty);
+  return r;
 }
 
 std::vector<EvalRecord> RecordStore::all() const {

@@ -63,8 +63,9 @@ std::vector<double> gains_key(const Gains& g) {
 
 Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(opt), spec_(opt.objective), records_(opt.record_dir) {
   t0_ = std::chrono::steady_clock::now();
-  for (const EvalRecord& r : opt_.resume)
-    if (r.sensors == opt_.sensors) resumed_.emplace(gains_key(r.gains), &r);
+  if (opt_.resume)
+    for (const EvalRecord& r : *opt_.resume)
+      if (r.sensors == opt_.sensors) resumed_.emplace(gains_key(r.gains), &r);
 }
 
 double Engine::elapsed_s() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count(); }
@@ -72,7 +73,7 @@ bool Engine::interrupted() const { return opt_.stop && opt_.stop->load(); }
 bool Engine::stopped() const {
   if (interrupted() || failure_) return true;
   if (opt_.time_limit_s > 0.0 && elapsed_s() > opt_.time_limit_s) time_limited_ = true;
-  return time_limited_;
+  return time_limited_.load();
 }
 
 void Engine::begin_stage(const std::string& name, long budget) {
@@ -162,7 +163,16 @@ void Engine::report() const {
   opt_.progress(p);
 }
 
-void Engine::seed_cache(const Engine& other) { seed_ = &other; }
+void Engine::seed_cache(const Engine& other) {
+  seed_ = &other;
+  resumed_.clear();  // the same records: looked up in the other engine's map (resumed_record)
+}
+
+const EvalRecord* Engine::resumed_record(const std::vector<double>& key) const {
+  const auto& m = seed_ ? seed_->resumed_ : resumed_;
+  const auto it = m.find(key);
+  return it == m.end() ? nullptr : it->second;
+}
 
 std::size_t Engine::adopt(const EvalRecord& r, bool simulated) {
   const std::vector<double> key = gains_key(r.gains);
@@ -197,8 +207,8 @@ std::size_t Engine::eval(const Gains& g) {
     }
   if (!may_add()) return npos;
   ++stage_done_;
-  if (auto it = resumed_.find(key); it != resumed_.end()) {
-    EvalRecord r = *it->second;
+  if (const EvalRecord* resumed = resumed_record(key)) {
+    EvalRecord r = *resumed;
     r.stage = stage_;
     score(spec_, r);
     ++reused_;
@@ -243,7 +253,7 @@ std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
   std::vector<std::optional<EvalRecord>> done(todo.size());
   std::vector<const EvalRecord*> from_resume(todo.size(), nullptr);
   for (std::size_t s = 0; s < todo.size(); ++s)
-    if (auto it = resumed_.find(gains_key(gs[todo[s]])); it != resumed_.end()) from_resume[s] = it->second;
+    from_resume[s] = resumed_record(gains_key(gs[todo[s]]));
   std::atomic<std::size_t> next{0};
   auto worker = [&] {
     for (std::size_t s; (s = next.fetch_add(1)) < todo.size();) {

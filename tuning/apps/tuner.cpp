@@ -390,7 +390,7 @@ int run_main(int argc, char** argv) {
                            (old.contains(it.key()) ? old[it.key()].dump() : "absent") + ", now " + it.value().dump());
       std::stringstream ss;
       ss << ev.rdbuf();
-      base.resume = parse_records_csv(ss.str(), resume_dir + "/evaluations.csv", joints);
+      base.resume = std::make_shared<const std::vector<EvalRecord>>(parse_records_csv(ss.str(), resume_dir + "/evaluations.csv", joints));
     }
     // Can the folder be written (and replaced as a whole)? Check before any work.
     try {
@@ -404,7 +404,9 @@ int run_main(int argc, char** argv) {
     {
       namespace fs = std::filesystem;
       std::error_code ec;
-      fs::path a = fs::absolute(fs::path(out_dir).lexically_normal(), ec).parent_path();
+      fs::path o = fs::path(out_dir).lexically_normal();
+      if (!o.has_filename()) o = o.parent_path();  // "out/": the folder is "out", its parent is where the file goes
+      fs::path a = fs::absolute(o, ec).parent_path();
       while (!ec && !fs::is_directory(a, ec) && a.has_parent_path() && a.parent_path() != a) a = a.parent_path();
       base.record_dir = ec ? std::string() : a.string();
     }
@@ -496,8 +498,9 @@ int run_main(int argc, char** argv) {
       // Try the next best candidates the fast trace called verified.
       std::vector<std::size_t> cand;
       for (std::size_t i = 0; i < s.run.records.size(); ++i)
-        if (s.run.records[i].feasible && i != s.recommended) cand.push_back(i);
-      std::stable_sort(cand.begin(), cand.end(), [&](std::size_t a, std::size_t b) { return s.run.records[a].objective < s.run.records[b].objective; });
+        if (s.run.records.head(i).feasible && i != s.recommended) cand.push_back(i);
+      std::stable_sort(cand.begin(), cand.end(),
+                       [&](std::size_t a, std::size_t b) { return s.run.records.head(a).objective < s.run.records.head(b).objective; });
       for (std::size_t k = 0; k < cand.size() && k < 5; ++k) {
         const Check c = verify_gains(s.scenario, s.run.records[cand[k]].gains, 0);
         if (c.verdict == "VERIFIED") {
@@ -658,6 +661,17 @@ int run_main(int argc, char** argv) {
   }
   return rc;
 }
+
+/// The record file can also fail after the search, when a record is read back
+/// (an I/O error): that is exit 4 as well, with nothing written.
+int run_main_records(int argc, char** argv) {
+  try {
+    return run_main(argc, argv);
+  } catch (const RecordFileError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 4;
+  }
+}
 }  // namespace
 
-int main(int argc, char** argv) { return switchtune::guarded_main("tuner", argc, argv, run_main); }
+int main(int argc, char** argv) { return switchtune::guarded_main("tuner", argc, argv, run_main_records); }

@@ -90,6 +90,12 @@ void stream_rows_csv(std::size_t count, int joints, const std::function<void(std
 /// @throws InputError starting with `where` on a malformed row.
 std::string record_row(const EvalRecord& r, int joints);
 EvalRecord parse_record_row(const std::string& line, int joints, const std::string& where);
+/// A row cannot tell an empty metric vector (a failed run has none) from one
+/// of NaNs: parse_record_row gives NaNs. Bit k of the mask says that the k-th
+/// metric vector of the columns is empty; clear_metric_vectors empties those
+/// again (the record store keeps the mask beside each row).
+std::uint32_t empty_metric_vectors(const Metrics& m);
+void clear_metric_vectors(Metrics& m, std::uint32_t mask);
 /// Read records back (for --resume). @throws InputError naming the file,
 /// line and column on a malformed file.
 std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);

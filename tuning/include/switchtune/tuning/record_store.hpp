@@ -43,8 +43,8 @@ struct RecordHead {
 
 class RecordStore {
  public:
-  /// @param dir the folder of the record file ("" = $TMPDIR, else /tmp); it is
-  /// created at the first push.
+  /// @param dir the folder of the record file ("" = $TMPDIR, else /tmp), which
+  /// must exist; the file is created there at the first push.
   explicit RecordStore(std::string dir = "");
   RecordStore(RecordStore&& o) noexcept;
   RecordStore& operator=(RecordStore&& o) noexcept;
@@ -63,7 +63,7 @@ class RecordStore {
   EvalRecord operator[](std::size_t i) const;
   EvalRecord front() const { return (*this)[0]; }
   EvalRecord back() const { return (*this)[size() - 1]; }
-  const RecordHead& head(std::size_t i) const { return heads_[i]; }
+  const RecordHead& head(std::size_t i) const { return heads_.at(i); }
   /// Record i's evaluations.csv row (record_row's text, no newline).
   std::string row(std::size_t i) const;
   /// Every record, read back (tests and small runs).
@@ -97,8 +97,10 @@ class RecordStore {
   struct Place {
     std::uint64_t offset;
     std::uint32_t length;
+    std::uint32_t empty;  ///< empty_metric_vectors of the record (its row cannot say)
   };
   void open_file();
+  std::string where() const;  ///< the folder, for messages
   Place write_row(const EvalRecord& r);
   std::string dir_;
   int fd_ = -1;

@@ -14,6 +14,7 @@
 #include <exception>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -60,7 +61,9 @@ struct TunerOptions {
   std::vector<double> sweep_gammas{3.0, 10.0, 30.0};      ///< sweep_epsilon at these gammas
   Gains reference_gains;           ///< the scenario's own (paper) gains: normalisers, studies, paper point
   std::string sensors = "ideal";   ///< label of the sensor setting (ideal / encoder)
-  std::vector<EvalRecord> resume;  ///< records of an earlier run: reused instead of simulated
+  /// Records of an earlier run, reused instead of simulated (shared, not
+  /// copied, by every copy of the options: the private engines' included).
+  std::shared_ptr<const std::vector<EvalRecord>> resume;
   std::string record_dir;          ///< folder of the record file (RecordStore; "" = $TMPDIR, else /tmp)
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop cleanly
   std::function<void(const Progress&)> progress;
@@ -143,7 +146,8 @@ class Engine {
   /// Make the records of `other` cache hits without adding them (for a private
   /// engine that continues from a snapshot of another one). Looks them up in
   /// `other`'s cache and store, copies nothing: `other` must not change while
-  /// this engine evaluates (several private engines may share it).
+  /// this engine evaluates (several private engines may share it). Its
+  /// resumed records are looked up there too.
   void seed_cache(const Engine& other);
   /// Take over a record found by a private engine (if its gains are new here);
   /// `simulated` says whether it cost a simulation. @returns its index here.
@@ -164,13 +168,14 @@ class Engine {
   /// Whether record i was simulated by this engine (not resumed, seeded or adopted from a resume).
   bool simulated(std::size_t i) const { return i < simulated_.size() && simulated_[i]; }
   long reused() const { return reused_; }
-  bool time_limited() const { return time_limited_; }
+  bool time_limited() const { return time_limited_.load(); }
   bool interrupted() const;
   double elapsed_s() const;
 
  private:
   EvalRecord simulate_one(const Gains& g, Residuals* residuals = nullptr) const;
   bool may_add();
+  const EvalRecord* resumed_record(const std::vector<double>& key) const;  ///< of opt_.resume, this setting's; null if none
   std::size_t add(EvalRecord r, const std::vector<double>& key, bool simulated);
   void report() const;
   EvalFn fn_;
@@ -185,7 +190,7 @@ class Engine {
   long stage_budget_ = -1, stage_done_ = 0, sims_ = 0, reused_ = 0;
   double best_ = INFINITY;  ///< smallest objective of records_ (for progress)
   std::exception_ptr failure_;  ///< the record file failed: no further evaluation
-  mutable bool time_limited_ = false;
+  mutable std::atomic<bool> time_limited_{false};  ///< set by stopped(), which the batch workers call
   std::chrono::steady_clock::time_point t0_;
 };
 

@@ -1,0 +1,136 @@
+// The tuner when its record file fails (a full disk, a file-size limit, an
+// I/O error), at every write of a run: in the studies, inside the NLopt and
+// Ceres stages, in the private engines of the local starts on worker threads.
+// run_tuning must throw the RecordFileError with its message, never through
+// NLopt or Ceres and never out of a thread (which would abort), and leave no
+// file. The failures are injected by this test binary's own pwrite, which
+// forwards to the C library's unless a failure is armed; a real file-size
+// limit (EFBIG) is checked too.
+#include <gtest/gtest.h>
+
+#include <dlfcn.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include "cli_support.hpp"
+#include "switchtune/tuning/tuner.hpp"
+
+namespace {
+std::atomic<long> g_writes{0};        // pwrite calls since the last reset
+std::atomic<long> g_fail_at{0};       // fail the call with this number (1-based); 0: never
+std::atomic<bool> g_failed_off_main{false};
+std::thread::id g_main_thread;
+}  // namespace
+
+// Interposes the C library's pwrite for this test binary (the record store's only write call).
+extern "C" ssize_t pwrite(int fd, const void* buf, size_t n, off_t offset) {
+  using Fn = ssize_t (*)(int, const void*, size_t, off_t);
+  static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "pwrite"));
+  const long k = ++g_writes;
+  if (k == g_fail_at.load()) {
+    if (std::this_thread::get_id() != g_main_thread) g_failed_off_main = true;
+    errno = ENOSPC;
+    return -1;
+  }
+  return real(fd, buf, n, offset);
+}
+
+namespace {
+
+using namespace switchtune;
+using namespace switchtune::tuning;
+using switchtune_test::TempDir;
+
+// A smooth synthetic objective with its optimum inside the box, and residuals for Ceres.
+EvalFn valley() {
+  return [](const Gains& g, EvalRecord& r, Residuals* res) {
+    const double a = std::log10(g.gamma / 20.0), b = std::log10(g.epsilon) + 2.0;
+    r.status = "ok";
+    r.metrics.e_rms_settled = {1.0 + a * a, b * b};
+    r.metrics.tv_tau = {1.0 + b * b, 1.0};
+    r.metrics.hf_power_share = r.metrics.switch_rate = {0.0, 0.0};
+    r.metrics.tau_max = r.metrics.f_max = {2.0, 2.0};
+    if (res) res->tracking = {a, b}, res->torque_increments = {b, 1.0};
+  };
+}
+
+TunerOptions small_run(const std::string& dir) {
+  TunerOptions o;
+  for (const char* p : {"kd", "eta", "mb"}) o.space.fix(p, o.space.spec(p).value);
+  o.grid_n = 3;
+  o.sweep_n = 3;
+  o.max_evals = 90;
+  o.threads = 2;
+  o.record_dir = dir;
+  return o;
+}
+
+TEST(RecordFaultTest, AFailedWriteAnywhereEndsTheRunWithItsError) {
+  g_main_thread = std::this_thread::get_id();
+  TempDir tmp;
+  const TunerOptions o = small_run(tmp.path().string());
+  g_writes = 0;
+  const TuningRun full = run_tuning(valley(), o);
+  const long writes = g_writes.load();
+  ASSERT_GT(writes, static_cast<long>(full.records.size())) << "the private engines write too";
+  bool ceres = false, local = false;
+  for (const StageReport& s : full.stages) {
+    ceres = ceres || (s.name == "ceres" && s.evaluations > 0);
+    local = local || (s.name == "local" && s.evaluations > 0);
+  }
+  ASSERT_TRUE(ceres && local) << "the run must reach the Ceres and the local stages";
+  // Every write of the run fails once, in its own run.
+  long failed = 0;
+  for (long k = 1; k <= writes; ++k) {
+    g_writes = 0;
+    g_fail_at = k;
+    std::string outcome;
+    try {
+      const TuningRun run = run_tuning(valley(), o);
+      outcome = "finished with " + std::to_string(run.records.size()) + " records";
+    } catch (const RecordFileError& e) {
+      outcome = e.what();
+      ++failed;
+    } catch (const std::exception& e) {
+      outcome = std::string("another error: ") + e.what();
+    }
+    g_fail_at = 0;
+    EXPECT_EQ(outcome, o.record_dir + ": cannot write the tuner's record file: No space left on device") << "write " << k << " of " << writes;
+  }
+  EXPECT_EQ(failed, writes);
+  EXPECT_TRUE(g_failed_off_main.load()) << "no failure landed in a private engine on a worker thread";
+  EXPECT_TRUE(std::filesystem::is_empty(tmp.path()));
+}
+
+TEST(RecordFaultTest, AFileSizeLimitIsTheSameError) {
+  TempDir tmp;
+  const TunerOptions o = small_run(tmp.path().string());
+  struct sigaction ignore {}, old {};
+  ignore.sa_handler = SIG_IGN;
+  sigaction(SIGXFSZ, &ignore, &old);
+  rlimit saved{};
+  getrlimit(RLIMIT_FSIZE, &saved);
+  rlimit lim = saved;
+  lim.rlim_cur = 20'000;  // bytes: a few dozen rows
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &lim), 0);
+  std::string outcome;
+  try {
+    const TuningRun run = run_tuning(valley(), o);
+    outcome = "finished with " + std::to_string(run.records.size()) + " records";
+  } catch (const RecordFileError& e) {
+    outcome = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &saved);
+  sigaction(SIGXFSZ, &old, nullptr);
+  EXPECT_EQ(outcome, o.record_dir + ": cannot write the tuner's record file: File too large");
+}
+
+}  // namespace
