@@ -73,6 +73,19 @@ TunerOptions small_run(const std::string& dir) {
   return o;
 }
 
+// What a run ends with: the RecordFileError's message, or how it ended otherwise.
+std::string outcome_of(const TunerOptions& o, long* record_errors = nullptr) {
+  try {
+    const TuningRun run = run_tuning(valley(), o);
+    return "finished with " + std::to_string(run.records.size()) + " records";
+  } catch (const RecordFileError& e) {
+    if (record_errors) ++*record_errors;
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("another error: ") + e.what();
+  }
+}
+
 TEST(RecordFaultTest, AFailedWriteAnywhereEndsTheRunWithItsError) {
   g_main_thread = std::this_thread::get_id();
   TempDir tmp;
@@ -92,16 +105,7 @@ TEST(RecordFaultTest, AFailedWriteAnywhereEndsTheRunWithItsError) {
   for (long k = 1; k <= writes; ++k) {
     g_writes = 0;
     g_fail_at = k;
-    std::string outcome;
-    try {
-      const TuningRun run = run_tuning(valley(), o);
-      outcome = "finished with " + std::to_string(run.records.size()) + " records";
-    } catch (const RecordFileError& e) {
-      outcome = e.what();
-      ++failed;
-    } catch (const std::exception& e) {
-      outcome = std::string("another error: ") + e.what();
-    }
+    const std::string outcome = outcome_of(o, &failed);
     g_fail_at = 0;
     EXPECT_EQ(outcome, o.record_dir + ": cannot write the tuner's record file: No space left on device") << "write " << k << " of " << writes;
   }
@@ -121,13 +125,7 @@ TEST(RecordFaultTest, AFileSizeLimitIsTheSameError) {
   rlimit lim = saved;
   lim.rlim_cur = 20'000;  // bytes: a few dozen rows
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &lim), 0);
-  std::string outcome;
-  try {
-    const TuningRun run = run_tuning(valley(), o);
-    outcome = "finished with " + std::to_string(run.records.size()) + " records";
-  } catch (const RecordFileError& e) {
-    outcome = e.what();
-  }
+  const std::string outcome = outcome_of(o);
   setrlimit(RLIMIT_FSIZE, &saved);
   sigaction(SIGXFSZ, &old, nullptr);
   EXPECT_EQ(outcome, o.record_dir + ": cannot write the tuner's record file: File too large");
