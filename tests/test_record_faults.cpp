@@ -1,6 +1,7 @@
 // The tuner when its record file fails (a full disk, a file-size limit, an
 // I/O error), at every write of a run: in the studies, inside the NLopt and
-// Ceres stages, in the private engines of the local starts on worker threads.
+// Ceres stages, in the private engines of the local starts (each with its own
+// record file, run on worker threads when the scheduler gives them one).
 // run_tuning must throw the RecordFileError with its message, never through
 // NLopt or Ceres and never out of a thread (which would abort), and leave no
 // file. The failures are injected by this test binary's own pwrite, which
@@ -18,7 +19,6 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
-#include <thread>
 
 #include "cli_support.hpp"
 #include "switchtune/tuning/tuner.hpp"
@@ -26,8 +26,8 @@
 namespace {
 std::atomic<long> g_writes{0};        // pwrite calls since the last reset
 std::atomic<long> g_fail_at{0};       // fail the call with this number (1-based); 0: never
-std::atomic<bool> g_failed_off_main{false};
-std::thread::id g_main_thread;
+std::atomic<int> g_first_fd{-1};       // the file of a run's first write: the main engine's
+std::atomic<bool> g_failed_private{false};  // a failure landed in another file: a private engine's
 }  // namespace
 
 // Interposes the C library's pwrite for this test binary (the record store's only write call).
@@ -35,8 +35,9 @@ extern "C" ssize_t pwrite(int fd, const void* buf, size_t n, off_t offset) {
   using Fn = ssize_t (*)(int, const void*, size_t, off_t);
   static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "pwrite"));
   const long k = ++g_writes;
+  if (k == 1) g_first_fd = fd;
   if (k == g_fail_at.load()) {
-    if (std::this_thread::get_id() != g_main_thread) g_failed_off_main = true;
+    if (fd != g_first_fd.load()) g_failed_private = true;
     errno = ENOSPC;
     return -1;
   }
@@ -87,7 +88,6 @@ std::string outcome_of(const TunerOptions& o, long* record_errors = nullptr) {
 }
 
 TEST(RecordFaultTest, AFailedWriteAnywhereEndsTheRunWithItsError) {
-  g_main_thread = std::this_thread::get_id();
   TempDir tmp;
   const TunerOptions o = small_run(tmp.path().string());
   g_writes = 0;
@@ -110,7 +110,7 @@ TEST(RecordFaultTest, AFailedWriteAnywhereEndsTheRunWithItsError) {
     EXPECT_EQ(outcome, o.record_dir + ": cannot write the tuner's record file: No space left on device") << "write " << k << " of " << writes;
   }
   EXPECT_EQ(failed, writes);
-  EXPECT_TRUE(g_failed_off_main.load()) << "no failure landed in a private engine on a worker thread";
+  EXPECT_TRUE(g_failed_private.load()) << "no failure landed in a private engine of the local starts";
   EXPECT_TRUE(std::filesystem::is_empty(tmp.path()));
 }
 
