@@ -269,7 +269,7 @@ TEST(ResultsFolderTest, AFileSizeLimitIsAnIoErrorWithNothingLeftBehind) {
     // 64 KiB: under a paper cycle's trace, the verifier's report and 100 evaluations.
     const CliResult r = run_command("/bin/bash", tmp, {"-c", "ulimit -f 64; exec " + quoted(exe) + " " + args + " --out " + quoted(out)});
     EXPECT_EQ(r.rc, 4) << exe << ": " << r.err;
-    EXPECT_TRUE(matches(r.err, "^error: .*File too large")) << exe << ": " << r.err;
+    EXPECT_TRUE(matches(r.err, "(^|\n)error: [^\n]*File too large")) << exe << ": " << r.err;  // after any progress lines
     EXPECT_EQ(names_in(tmp / "work"), std::vector<std::string>{}) << exe << ": the results or their staging folder were left";
   }
 }
