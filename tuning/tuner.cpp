@@ -497,6 +497,17 @@ bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r) {
   return !(spec.max_torque && r.tau_max > *spec.max_torque);  // some tau_i above the bound (the bound is > 0)
 }
 
+/// (track, chatter) of every record, NaN for those the front may not hold.
+std::vector<Point2> front_points(const Engine& E) {
+  std::vector<Point2> pts;
+  pts.reserve(E.records().size());
+  for (std::size_t i = 0; i < E.records().size(); ++i) {
+    const RecordHead& r = E.records().head(i);
+    pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+  }
+  return pts;
+}
+
 double rel(double a, double b) { return b != 0.0 ? a / b - 1.0 : kNaN; }
 double vmax(const std::vector<double>& v) { return v.empty() ? kNaN : *std::max_element(v.begin(), v.end()); }
 
@@ -675,12 +686,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     // bounds spread over the current front's tracking range.
     const long spent = std::accumulate(run.stages.begin(), run.stages.end(), 0L, [](long a, const StageReport& s) { return a + s.evaluations; });
     const long left = std::max(0L, B - spent);
-    std::vector<Point2> pts;
-    for (std::size_t i = 0; i < E.records().size(); ++i) {
-      const RecordHead& r = E.records().head(i);
-      pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
-    }
-    const std::vector<std::size_t> fr = pareto_front(pts);
+    const std::vector<std::size_t> fr = pareto_front(front_points(E));
     const int runs = (fr.size() >= 2 && left > 0) ? opt.epsilon_constraint_runs : 0;
     const double n = static_cast<double>(opt.reference_gains.mb.size());
     for (int k = 0; k < runs; ++k) {
@@ -702,11 +708,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   }
 
   // Front, knee, recommendation.
-  std::vector<Point2> pts;
-  for (std::size_t i = 0; i < E.records().size(); ++i) {
-    const RecordHead& r = E.records().head(i);
-    pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
-  }
+  const std::vector<Point2> pts = front_points(E);
   run.front = pareto_front(pts);
   run.best = best_index(E.records());
   run.any_feasible = E.records().head(run.best).feasible;

@@ -62,15 +62,12 @@ class RecordStore {
   /// Record i, read back. @throws RecordFileError.
   EvalRecord operator[](std::size_t i) const;
   EvalRecord front() const { return (*this)[0]; }
-  EvalRecord back() const { return (*this)[size() - 1]; }
   const RecordHead& head(std::size_t i) const { return heads_.at(i); }
   /// Record i's evaluations.csv row (record_row's text, no newline).
   std::string row(std::size_t i) const;
   /// Every record, read back (tests and small runs).
   std::vector<EvalRecord> all() const;
   int joints() const { return joints_; }
-  /// Bytes of the record file (rows written, replaced ones included).
-  std::uint64_t file_bytes() const { return end_; }
 
   /// Records by value, in order (range-for).
   class iterator {
