@@ -483,7 +483,7 @@ void defer_termination(std::atomic<bool>* flag, std::atomic<int>* signal) {
   g_defer_flag.store(flag);
 }
 
-void check_results_folder(const std::string& dir) {
+std::string check_results_folder(const std::string& dir) {
   namespace fs = std::filesystem;
   if (dir.empty()) throw std::runtime_error("the output folder name is empty");
   const fs::path d(dir);
@@ -494,6 +494,7 @@ void check_results_folder(const std::string& dir) {
   while (!fs::exists(a, ec) && a.has_parent_path() && a.parent_path() != a) a = a.parent_path();
   if (!fs::is_directory(a, ec)) throw std::runtime_error(dir + ": cannot create the output folder: " + a.string() + " is not a folder");
   if (::access(a.c_str(), W_OK | X_OK) != 0) throw std::runtime_error(dir + ": cannot create the output folder in " + a.string() + ": " + os_reason());
+  return a.string();
 }
 
 ResultsFolder::ResultsFolder(std::string dir) : dir_(std::move(dir)) {

@@ -393,22 +393,13 @@ int run_main(int argc, char** argv) {
       base.resume = std::make_shared<const std::vector<EvalRecord>>(parse_records_csv(ss.str(), resume_dir + "/evaluations.csv", joints));
     }
     // Can the folder be written (and replaced as a whole)? Check before any work.
+    // The evaluations are kept in an unlinked file (RecordStore) beside the
+    // results, on the disk they go to: the nearest existing folder above --out.
     try {
-      check_results_folder(out_dir);
+      base.record_dir = check_results_folder(out_dir);
     } catch (const std::exception& e) {
       std::cerr << "error: --out: " << e.what() << "\n";
       return 4;
-    }
-    // The evaluations are kept in an unlinked file (RecordStore) beside the
-    // results, on the disk they go to: the nearest existing folder above --out.
-    {
-      namespace fs = std::filesystem;
-      std::error_code ec;
-      fs::path o = fs::path(out_dir).lexically_normal();
-      if (!o.has_filename()) o = o.parent_path();  // "out/": the folder is "out", its parent is where the file goes
-      fs::path a = fs::absolute(o, ec).parent_path();
-      while (!ec && !fs::is_directory(a, ec) && a.has_parent_path() && a.parent_path() != a) a = a.parent_path();
-      base.record_dir = ec ? std::string() : a.string();
     }
   } catch (const InputError& e) {
     std::cerr << "error: " << e.what() << "\n";

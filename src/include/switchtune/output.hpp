@@ -117,8 +117,10 @@ class ResultsFolder {
 };
 
 /// Checks that `dir` could be a results folder (see ResultsFolder) without
-/// creating anything. @throws std::runtime_error naming the folder and reason.
-void check_results_folder(const std::string& dir);
+/// creating anything. @returns the nearest existing folder above it (where
+/// the missing folders and the staging folder will be created), checked
+/// writable. @throws std::runtime_error naming the folder and reason.
+std::string check_results_folder(const std::string& dir);
 
 /// Write `files` as the whole content of the results folder `dir`.
 void write_results_folder(const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files);
