@@ -491,7 +491,9 @@ std::string check_results_folder(const std::string& dir) {
   // The nearest existing ancestor must be a folder we may create entries in.
   fs::path a = parent_of(d);
   std::error_code ec;
-  while (!fs::exists(a, ec) && a.has_parent_path() && a.parent_path() != a) a = a.parent_path();
+  // A relative path whose first folder is missing ("results/x/y" with no
+  // results/) is created in the working folder.
+  while (!fs::exists(a, ec) && a != fs::path(".")) a = a.has_parent_path() && a.parent_path() != a ? a.parent_path() : fs::path(".");
   if (!fs::is_directory(a, ec)) throw std::runtime_error(dir + ": cannot create the output folder: " + a.string() + " is not a folder");
   if (::access(a.c_str(), W_OK | X_OK) != 0) throw std::runtime_error(dir + ": cannot create the output folder in " + a.string() + ": " + os_reason());
   return a.string();

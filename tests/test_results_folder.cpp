@@ -252,6 +252,28 @@ TEST(ResultsFolderTest, CommandsRefuseAForeignFolderBeforeAnyWork) {
   }
 }
 
+// From an empty working folder, a relative --out whose folders do not exist
+// yet ("a/b/out"), and the default results/<scenario>/... folder, are created
+// there (they used to exit 4 with "a is not a folder": the nearest existing
+// folder was looked for among the path's own ancestors only).
+TEST(ResultsFolderTest, ARelativeOutputFolderIsCreatedInTheWorkingFolder) {
+  const std::vector<std::pair<std::string, std::string>> runs{
+      {SWITCHTUNE_SIMULATE_EXE, "--quiet --set simulation.integrator=fast --set simulation.duration_s=0.3"},
+      {SWITCHTUNE_VERIFIER_EXE, "--quiet --trajectories 0 --set simulation.duration_s=0.5"},
+      {SWITCHTUNE_TUNER_EXE, "--quick --no-plots --max-evals 5 --grid 2 --sweep 2"}};
+  for (const auto& [exe, args] : runs) {
+    for (const std::string out : {" --out a/b/out", ""}) {
+      TempDir tmp;
+      fs::create_directories(tmp / "work");
+      const CliResult r = run_command("/bin/bash", tmp, {"-c", "cd " + quoted((tmp / "work").string()) + " && exec " + quoted(exe) + " " + args + out});
+      EXPECT_TRUE(r.rc == 0 || r.rc == 1) << exe << out << ": " << r.err;  // 1: a verdict or requirement, not an I/O error
+      const std::vector<std::string> top = names_in(tmp / "work");
+      EXPECT_EQ(top, std::vector<std::string>{out.empty() ? "results" : "a"}) << exe << out;
+      if (!out.empty()) EXPECT_TRUE(fs::exists(tmp / "work/a/b/out" / kResultsMarker)) << exe;
+    }
+  }
+}
+
 // A file-size limit (ulimit -f, as a quota would) makes a write fail: each
 // program reports the file and exits 4 (cannot write results), with neither
 // the results folder nor its staging folder left; SIGXFSZ does not kill it
