@@ -451,14 +451,23 @@ int run_main(int argc, char** argv) {
       const json &pp = st["paper_point"], &rec = st["recommendation"];
       const std::string label = st["sensors"].get<std::string>() == "ideal" ? "ideal sensors" : "20-bit encoders, differenced velocity";
       R.h(3, label + " (" + st["scenario"]["name"].get<std::string>() + ")");
-      R.table({"gains", "gamma", "eps", "settled e_rms [rad]", "tv_tau [N m/s]", "track", "chatter", "verifier"},
+      R.table({"gains", "gamma", "eps", "settled e_rms [rad]", "tv_tau [N m/s]", "track", "chatter", "tau_max [N m]", "f_max [N m]", "verifier"},
               {{"paper", fmt_json(pp["gains"]["gamma"]), fmt_json(pp["gains"]["epsilon"]), pair(pp["e_rms_settled"]), pair(pp["tv_tau"]),
-                fmt_json(pp["track"]), fmt_json(pp["chatter"]), pp["verifier"]["verdict"].get<std::string>()},
+                fmt_json(pp["track"]), fmt_json(pp["chatter"]), pair(pp["tau_max"]), pair(pp["f_max"]), pp["verifier"]["verdict"].get<std::string>()},
                {"recommended (" + rec["rule"].get<std::string>() + ")", fmt_json(rec["gains"]["gamma"]), fmt_json(rec["gains"]["epsilon"]),
-                pair(rec["e_rms_settled"]), pair(rec["tv_tau"]), fmt_json(rec["track"]), fmt_json(rec["chatter"]),
-                rec["verifier"]["verdict"].get<std::string>()}});
-      std::string where = std::string("The paper's point is ") + (pp["on_pareto_front"].get<bool>() ? "on" : "not on") +
-                          " the Pareto front; its scaled distance to the knee is " + fmt_json(pp["scaled_distance_to_knee"], 3) + ".";
+                pair(rec["e_rms_settled"]), pair(rec["tv_tau"]), fmt_json(rec["track"]), fmt_json(rec["chatter"]), pair(rec["tau_max"]),
+                pair(rec["f_max"]), rec["verifier"]["verdict"].get<std::string>()}});
+      // The tuner's own wording (on the front, within x %, or x % inside it) and the knee per term.
+      std::string where = "The " + pp["wording"].get<std::string>() + ".";
+      if (!pp["knee_vs_paper"]["d_track"].is_null())
+        where += " The knee against the paper's point: track " + fmt(100.0 * pp["knee_vs_paper"]["d_track"].get<double>(), 3) +
+                 " %, chatter " + fmt(100.0 * pp["knee_vs_paper"]["d_chatter"].get<double>(), 3) + " % (scaled distance " +
+                 fmt_json(pp["scaled_distance_to_knee"], 3) + ").";
+      if (!rec["at_bound"].empty()) {
+        std::string b;
+        for (const json& x : rec["at_bound"]) b += (b.empty() ? "" : ", ") + x.get<std::string>();
+        where += " The recommendation sits at its bound: " + b + ".";
+      }
       if (!pp["best_at_its_tracking"].is_null())
         where += " At no worse tracking the front reaches chatter " + fmt_json(pp["best_at_its_tracking"]["chatter"]) + " (gamma " +
                  fmt_json(pp["best_at_its_tracking"]["gains"]["gamma"]) + ", eps " + fmt_json(pp["best_at_its_tracking"]["gains"]["epsilon"]) + ");";

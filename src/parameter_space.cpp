@@ -182,6 +182,33 @@ std::vector<double> ParameterSpace::from_unit(const std::vector<double>& u) cons
   return x;
 }
 
+bool ParameterSpace::contains(const Gains& g) const {
+  if (static_cast<int>(g.mb.size()) != joints_) return false;
+  for (const ParameterSpec& s : specs_) {
+    auto inside = [&](double v) { return s.fixed ? v == s.value : (v >= s.lower && v <= s.upper); };
+    if (s.name == "gamma" ? !inside(g.gamma)
+        : s.name == "epsilon" ? !inside(g.epsilon)
+        : s.name == "kd"      ? !inside(g.kd)
+        : s.name == "eta"     ? !inside(g.eta)
+                              : false)
+      return false;
+    if (s.name == "mb") {
+      for (double m : g.mb)
+        if (m != g.mb[0] || !inside(m)) return false;
+    } else if (is_mb(s.name) && !inside(g.mb[std::stoi(s.name.substr(2)) - 1])) {
+      return false;
+    }
+  }
+  return true;
+}
+
+Gains ParameterSpace::project(const Gains& g) const {
+  std::vector<double> x = from_gains(g);
+  const auto fs = free_specs();
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = std::clamp(x[i], fs[i]->lower, fs[i]->upper);
+  return to_gains(x);
+}
+
 std::vector<double> ParameterSpace::start() const {
   std::vector<double> x;
   for (const ParameterSpec* s : free_specs()) x.push_back(std::clamp(s->value, s->lower, s->upper));

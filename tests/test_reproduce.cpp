@@ -4,6 +4,8 @@
 // opens in headless chromium with every figure loaded; bad output folder and a
 // missing gnuplot / failed sub-run are reported as documented.
 #include <gtest/gtest.h>
+
+#include <sstream>
 #include <zlib.h>
 
 #include <nlohmann/json.hpp>
@@ -12,6 +14,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -22,6 +25,7 @@
 #include <set>
 
 #include "cli_support.hpp"
+#include "switchtune/tuning/objective.hpp"
 
 namespace {
 
@@ -185,15 +189,34 @@ TEST_F(ReproduceTest, ReportNumbersAreThoseOfTheSummaryFiles) {
   for (const json& st : t["settings"]) {
     char b[64];
     std::snprintf(b, sizeof b, "%.3g", st["paper_point"]["scaled_distance_to_knee"].get<double>());
-    EXPECT_NE(md.find(std::string("scaled distance to the knee is ") + b + "."), std::string::npos) << b;
+    EXPECT_NE(md.find("The " + st["paper_point"]["wording"].get<std::string>() + "."), std::string::npos);
+    EXPECT_NE(md.find(std::string("(scaled distance ") + b + ")."), std::string::npos) << b;
     EXPECT_NE(md.find("| recommended (" + st["recommendation"]["rule"].get<std::string>() + ") | " +
                       fmt4(st["recommendation"]["gains"]["gamma"].get<double>()) + " |"),
               std::string::npos);
   }
-  // The switch table comes from switches.csv.
-  const std::string sw = read_text(*dir_ / "paper/verification/switches.csv");
-  EXPECT_NE(md.find("| 1 -> 2 |"), std::string::npos) << "switch rows";
-  EXPECT_NE(sw.find("\n0,"), std::string::npos);
+  // The switch table comes from switches.csv: every nominal switch's row, with
+  // its time, sigma, V-, V+ and dV as the file has them.
+  std::istringstream sw(read_text(*dir_ / "paper/verification/switches.csv"));
+  std::string line;
+  std::getline(sw, line);
+  const std::vector<std::string> head = switchtune::tuning::split_csv_line(line);
+  auto col = [&](const std::string& n) { return static_cast<std::size_t>(std::find(head.begin(), head.end(), n) - head.begin()); };
+  auto g = [](const std::string& v, int digits) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.*g", digits, std::stod(v));
+    return std::string(b);
+  };
+  int nominal = 0;
+  while (std::getline(sw, line)) {
+    const std::vector<std::string> f = switchtune::tuning::split_csv_line(line);
+    if (f.empty() || f[col("trajectory")] != "0") continue;
+    ++nominal;
+    const std::string row = "| " + g(f[col("t")], 6) + " | " + f[col("sigma_from")] + " -> " + f[col("sigma_to")] + " | " +
+                            g(f[col("V_minus")], 7) + " | " + g(f[col("V_plus")], 7) + " | " + g(f[col("dV")], 3) + " |";
+    EXPECT_NE(md.find(row), std::string::npos) << row;
+  }
+  EXPECT_GE(nominal, 2) << "the paper run switches at least twice";
 }
 
 TEST_F(ReproduceTest, FigureCsvMatchesTheTraceItCameFrom) {

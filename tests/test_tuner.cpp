@@ -11,9 +11,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include "cli_support.hpp"
@@ -289,8 +292,13 @@ TEST(PaperTuningTest, SearchBeatsThePaperGainsOnTheChosenObjective) {
   EXPECT_NE(rec.stage, "reference") << "a search stage found the recommendation";
   EXPECT_TRUE(rec.feasible);
   EXPECT_LT(rec.objective, ref.objective);
-  EXPECT_NEAR(ref.track, 1.0, 1e-12);
-  EXPECT_NEAR(ref.chatter, 1.0, 1e-12);
+  // The terms are normalised by an independent evaluation of the paper's gains.
+  EvaluationOptions eo;
+  eo.integrator = IntegratorKind::fast;
+  const Evaluation paper = ev.evaluate(Gains{}, eo);
+  ASSERT_TRUE(paper.ok());
+  EXPECT_DOUBLE_EQ(rec.track, track_sum(rec.metrics) / track_sum(paper.metrics));
+  EXPECT_DOUBLE_EQ(rec.chatter, chatter_sum(rec.metrics, ChatterMetric::tv_tau) / chatter_sum(paper.metrics, ChatterMetric::tv_tau));
 }
 
 TEST(PaperTuningTest, SameSeedSameRecordsWhateverTheThreadCount) {
@@ -387,17 +395,69 @@ TEST(TunerCliTest, QuickRunWritesEveryFileAndAVerifierReadableGainsFile) {
     EXPECT_TRUE(fs::exists(tmp / "t" / f)) << f;
   const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
   const auto& set = s.at("settings").at(0);
-  EXPECT_TRUE(set.at("recommendation").at("verifier").at("verdict") == "VIOLATED" ||
-              set.at("recommendation").at("verifier").at("verdict") == "VERIFIED");
+  // The paper scenario's reference has velocity jumps: no gain set can pass reference_continuity.
+  EXPECT_EQ(set.at("recommendation").at("verifier").at("verdict"), "VIOLATED");
+  const auto& failed = set.at("recommendation").at("verifier").at("failed_checks");
+  EXPECT_NE(std::find(failed.begin(), failed.end(), "reference_continuity"), failed.end());
   EXPECT_EQ(set.at("paper_point").at("gains").at("gamma"), 10.0);
   EXPECT_EQ(set.at("paper_point").at("moves").size(), 4u);
-  EXPECT_GE(set.at("sensitivity").size(), 10u);
-  // The gains file is exactly what the verifier reads.
-  const CliResult v = run_command(SWITCHTUNE_VERIFIER_EXE, tmp, {"--gains", out + "/recommended_gains.yaml", "--trajectories", "0",
-                                                                  "--quiet", "--out", (tmp / "v").string()});
-  EXPECT_TRUE(v.rc == 0 || v.rc == 1) << v.err;
+  // 5 free parameters x 2 moves, less the one a bound cancels for each parameter at its bound.
+  EXPECT_EQ(set.at("sensitivity").size() + set.at("recommendation").at("at_bound").size(), 10u);
+  // The gains file is exactly what the verifier reads, and its replay command
+  // gives the recorded verdict (GainsFileReplayGivesTheRecordedVerdict).
   EXPECT_TRUE(matches(r.out, "recommended +gamma"));
   EXPECT_TRUE(matches(r.out, "paper gains +gamma 10 "));
+  EXPECT_TRUE(matches(r.out, "tau_max \\[[0-9.e+-]+, [0-9.e+-]+\\] N m  f_max \\["));
+}
+
+/// The words of a shell-quoted-free command line.
+std::vector<std::string> words(const std::string& cmd) {
+  std::istringstream in(cmd);
+  std::vector<std::string> w;
+  for (std::string x; in >> x;) w.push_back(x);
+  return w;
+}
+
+// A9: the gains file states what was checked and the command that reproduces
+// that verdict; running it gives the same verdict and failed checks. Once on
+// a scenario whose recommendation verifies, once on one that does not.
+TEST(TunerCliTest, GainsFileReplayGivesTheRecordedVerdict) {
+  struct Case {
+    std::vector<std::string> args;
+  };
+  const std::vector<Case> cases{
+      {{"--quick", "--max-evals", "20"}},
+      {{kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--tune", "epsilon", "--bounds", "epsilon=0.03:0.1", "--fix", "mb=20",
+        "--require", "verified", "--quick"}}};
+  std::set<std::string> verdicts;
+  for (const Case& c : cases) {
+    TempDir tmp;
+    std::vector<std::string> args = c.args;
+    args.insert(args.end(), {"--no-plots", "--out", (tmp / "t").string()});
+    const CliResult r = run_command(kTuner, tmp, args);
+    ASSERT_EQ(r.rc, 0) << r.err;
+    const nlohmann::json set = nlohmann::json::parse(read_text(tmp / "t/summary.json"))["settings"][0];
+    const auto& ver = set["recommendation"]["verifier"];
+    const std::string gains = read_text(tmp / "t/recommended_gains.yaml");
+    EXPECT_NE(gains.find("# Checked: the verifier with the accurate integrator on the nominal trajectory only"), std::string::npos);
+    const std::string replay = ver["replay"].get<std::string>();
+    EXPECT_NE(gains.find("#   " + replay + "\n"), std::string::npos) << "the file gives the command";
+    EXPECT_TRUE(fs::exists(tmp / "t/tuned_scenario.yaml"));
+    std::vector<std::string> w = words(replay);
+    ASSERT_EQ(w.at(0), "verifier");
+    w.erase(w.begin());
+    // The command's paths are inside the results folder.
+    for (std::size_t k = 0; k + 1 < w.size(); ++k)
+      if (w[k] == "--scenario" || w[k] == "--gains") w[k + 1] = (tmp / "t" / w[k + 1]).string();
+    w.insert(w.end(), {"--quiet", "--out", (tmp / "v").string()});
+    const CliResult v = run_command(SWITCHTUNE_VERIFIER_EXE, tmp, w);
+    const nlohmann::json rep = nlohmann::json::parse(read_text(tmp / "v/report.json"));
+    EXPECT_EQ(rep["verdict"], ver["verdict"]) << replay;
+    EXPECT_EQ(rep["violated_checks"], ver["failed_checks"]) << replay;
+    EXPECT_EQ(v.rc, ver["verdict"] == "VERIFIED" ? 0 : ver["verdict"] == "VIOLATED" ? 1 : 5) << v.err;
+    verdicts.insert(ver["verdict"].get<std::string>());
+  }
+  EXPECT_EQ(verdicts, (std::set<std::string>{"VERIFIED", "VIOLATED"})) << "one case each way";
 }
 
 TEST(TunerCliTest, RequireVerifiedFindsAVerifiedSetWhereOneExists) {
@@ -624,3 +684,79 @@ TEST(TunerCliTest, ResumeFromADifferentSetupSaysWhatDiffers) {
 }
 
 }  // namespace
+
+// A4: the Ceres stage respects the hard bounds (hinge residuals). A synthetic
+// least-squares problem whose unconstrained optimum (gamma = 1: chatter
+// residual log10 gamma = 0) breaks the tracking bound 10-fold: with the
+// hinge, Ceres stays near the bound (gamma = 10); without it, it runs to 1.
+TEST(PaperTuningTest, CeresStageRespectsTheTrackingBound) {
+  const EvalFn fn = [](const Gains& g, EvalRecord& r, Residuals* res) {
+    const double x = std::log10(g.gamma);
+    r.status = "ok";
+    r.metrics.e_rms_settled = {1.0 / g.gamma, 0.0};  // mean settled RMS = 0.5 / gamma
+    r.metrics.tv_tau = {x * x + 1e-3, 0.0};
+    r.metrics.hf_power_share = {0.0, 0.0};
+    r.metrics.switch_rate = {0.0, 0.0};
+    r.metrics.tau_max = {1.0, 1.0};
+    r.metrics.f_max = {1.0, 1.0};
+    if (res) {
+      res->tracking = {1.0 / g.gamma};
+      res->torque_increments = {x};
+    }
+  };
+  TunerOptions o = two_d_options();
+  o.space.fix("epsilon", 0.01);
+  o.objective.kind = ObjectiveKind::constrained;
+  o.objective.max_track = 0.05;  // 0.5 / gamma <= 0.05: gamma >= 10
+  Engine E(fn, o);
+  Gains start;
+  start.gamma = 30.0;
+  // Normalised at the start (not at gamma = 10, which would be a feasible record on the bound from the outset).
+  const StageReport rep = ceres_stage(E, o.space, start, o.space.to_unit(o.space.from_gains(start)), 200);
+  // The best feasible point the stage found (trial steps it rejected are records too).
+  double best_obj = INFINITY, best_gamma = NAN;
+  long ceres = 0, infeasible = 0;
+  for (const EvalRecord& r : E.records().all()) {
+    if (r.stage != "ceres") continue;
+    ++ceres;
+    infeasible += !r.feasible;
+    if (r.feasible && r.objective < best_obj) best_obj = r.objective, best_gamma = r.gains.gamma;
+  }
+  std::cout << "[ measured ] synthetic constrained Ceres: best feasible gamma " << best_gamma << ", " << infeasible << " of " << ceres
+            << " records infeasible; " << rep.termination << "\n";
+  ASSERT_GT(ceres, 3);
+  EXPECT_GE(best_gamma, 10.0);
+  EXPECT_LT(best_gamma, 11.0) << "the hinge leads Ceres to the bound gamma = 10 (without it, to gamma = 1 and no feasible point near 10)";
+  EXPECT_TRUE(std::isfinite(rep.best_after));
+}
+
+// On the paper scenario (--objective constrained --max-track 2e-4): the stage
+// starts on the bound, where half of its central differences fall outside;
+// measured 24 of 42 infeasible with the hinges, 27 of 34 without.
+TEST(PaperTuningTest, CeresStageOnThePaperScenarioRespectsTheBound) {
+  const Evaluator ev = paper_evaluator();
+  TunerOptions o = paper_options();
+  o.objective.kind = ObjectiveKind::constrained;
+  o.objective.max_track = 2e-4;
+  o.user_weights = true;
+  o.studies = false;
+  o.max_evals = 250;
+  o.epsilon_constraint_runs = 0;
+  const TuningRun run = run_tuning(ev, o);
+  long ceres = 0, infeasible = 0;
+  for (const EvalRecord& r : run.records.all())
+    if (r.stage == "ceres") ++ceres, infeasible += !r.feasible;
+  std::cout << "[ measured ] Ceres stage, constrained, max_track 2e-4: " << infeasible << " of " << ceres << " records infeasible\n";
+  ASSERT_GT(ceres, 20);
+  EXPECT_LT(infeasible * 10, ceres * 7) << "fewer than 70 % (79 % without the hinges)";
+  EXPECT_TRUE(run.records[run.recommended].feasible);
+}
+
+TEST(PaperTuningTest, CeresStageIsSkippedUnderRequireVerified) {
+  TunerOptions o = two_d_options();
+  o.objective.require_verified = true;
+  Engine E(bowl(), o);
+  const StageReport rep = ceres_stage(E, o.space, Gains{}, o.space.to_unit(o.space.start()), 50);
+  EXPECT_EQ(rep.termination, "skipped (the verifier's verdict is a hard constraint that least squares cannot respect)");
+  EXPECT_EQ(rep.evaluations, 0);
+}

@@ -293,9 +293,24 @@ TEST(PhaseTest, PhaseAveragingIsTheMeanOfRunsAtShiftedReferences) {
     EXPECT_EQ(both.metrics.f_max[i], std::max(p0.metrics.f_max[i], p1.metrics.f_max[i]));
   }
   EXPECT_EQ(both.min_switch_sample_distance_s, std::min(p0.min_switch_sample_distance_s, p1.min_switch_sample_distance_s));
-  // The shifted reference's vertices are off the sample grid.
-  EXPECT_NE(p0.metrics.settled_share, 0.0);
   const std::vector<ReferenceEvent> base = ev.system().reference.events(5.5);
+  {
+    // The settled share, counted independently: the samples at least
+    // settle_window_s after the last reference vertex (or t = 0). A sample on
+    // a window's edge may go either way (round-off of k Ts): one per window.
+    const double w = sc.metrics.settle_window_s;
+    int settled = 0, K = 0;
+    for (int k = 0; k * 1e-3 <= 5.5 + 1e-9; ++k, ++K) {
+      const double t = k * 1e-3;
+      double last = 0.0;
+      for (const ReferenceEvent& v : base)
+        if (v.t <= t) last = std::max(last, v.t);
+      if (t >= last + w) ++settled;
+    }
+    ASSERT_GT(base.size(), 3u);
+    EXPECT_NEAR(p0.metrics.settled_share, static_cast<double>(settled) / K, (base.size() + 1.0) / K);
+    EXPECT_LT(p0.metrics.settled_share, 1.0 - 3 * w / 5.5 + 1e-9) << "at least three windows left out";
+  }
   const std::vector<ReferenceEvent> shifted = ev.system().reference.with_time_offset(0.0005).events(5.5);
   ASSERT_EQ(base.size(), shifted.size());
   int on_grid = 0;
@@ -534,8 +549,19 @@ TEST(EvaluatorTest, ResidualsSquareToTheSettledMetrics) {
   for (double v : e.metrics.e_rms_settled) expect += v * v;
   // e_rms_settled is averaged as RMS per phase, the residuals as squares: equal within the phases' spread.
   EXPECT_NEAR(rt, expect, 0.02 * expect);
-  EXPECT_GT(ri, 0.0);
   EXPECT_FALSE(e.residuals.tracking.empty());
+  // The torque increments are (tau_k+1 - tau_k) / sqrt(N) over the N settled
+  // sample pairs per joint; tv_tau is sum |tau_k+1 - tau_k| over those pairs per
+  // settled second (N Ts). So, with one phase, sum |r| = Ts sqrt(N) sum_i tv_tau_i.
+  const Evaluation one = ev.evaluate(g, EvaluationOptions{1, false, true, IntegratorKind::fast});
+  ASSERT_TRUE(one.ok());
+  const double n_pairs = static_cast<double>(one.residuals.torque_increments.size()) / 2.0;
+  double abs_sum = 0.0, tv_sum = 0.0;
+  for (double r : one.residuals.torque_increments) abs_sum += std::abs(r);
+  for (double v : one.metrics.tv_tau) tv_sum += v;
+  const double ts = 1.0 / ev.simulation().control_rate_hz;
+  EXPECT_GT(tv_sum, 0.0);
+  EXPECT_NEAR(abs_sum, ts * std::sqrt(n_pairs) * tv_sum, 0.01 * ts * std::sqrt(n_pairs) * tv_sum);
 }
 
 TEST(EvaluatorTest, BadGainsAndOptionsNameTheParameter) {

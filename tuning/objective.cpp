@@ -60,14 +60,17 @@ double chatter_sum(const Metrics& m, ChatterMetric c) {
 }
 
 void score(const ObjectiveSpec& spec, EvalRecord& r) {
-  r.reason.clear();
   if (!r.ok()) {
     r.track = r.chatter = std::nan("");
     r.objective = 1e6;
     r.feasible = false;
-    r.reason = "simulation " + r.status;
+    // The failure's own message stays (a fresh one is prefixed once): scoring
+    // again, after a resume or a new normaliser, must not lose it.
+    const std::string prefix = "simulation " + r.status;
+    if (r.reason.rfind(prefix, 0) != 0) r.reason = r.reason.empty() ? prefix : prefix + ": " + r.reason;
     return;
   }
+  r.reason.clear();
   const double ts = track_sum(r.metrics), cs = chatter_sum(r.metrics, spec.chatter);
   r.track = ts / spec.ref_track;
   r.chatter = cs / spec.ref_chatter;

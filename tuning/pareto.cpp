@@ -49,7 +49,9 @@ Scale scale_of(const std::vector<Point2>& pts, const std::vector<std::size_t>& f
     tmin = std::min(tmin, pts[i].track), tmax = std::max(tmax, pts[i].track);
     cmin = std::min(cmin, pts[i].chatter), cmax = std::max(cmax, pts[i].chatter);
   }
-  return {tmin, cmin, tmax > tmin ? tmax - tmin : 1.0, cmax > cmin ? cmax - cmin : 1.0};
+  // A range below one unit counts as one (kMinAxisRange): a front that spans
+  // 1 % of chatter is not stretched to the size of one spanning decades.
+  return {tmin, cmin, std::max(tmax - tmin, kMinAxisRange), std::max(cmax - cmin, kMinAxisRange)};
 }
 }  // namespace
 

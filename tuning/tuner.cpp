@@ -104,9 +104,7 @@ EvalRecord Engine::simulate_one(const Gains& g, Residuals* residuals) const {
     r.status = "invalid";
     r.reason = err.what();
   }
-  const std::string why = r.reason;
-  score(spec_, r);
-  if (!r.ok() && !why.empty()) r.reason = "simulation " + r.status + ": " + why;
+  score(spec_, r);  // a failure's message becomes "simulation STATUS: message"
   return r;
 }
 
@@ -146,6 +144,7 @@ std::size_t Engine::add(EvalRecord r, const std::vector<double>& key, bool simul
   }
   best_ = std::min(best_, r.objective);  // a running best: report() must not rescan every record
   simulated_.push_back(simulated);
+  in_space_.push_back(opt_.space.contains(r.gains));
   cache_.emplace(key, i);
   report();
   return i;
@@ -198,6 +197,7 @@ std::size_t Engine::eval(const Gains& g) {
         r.stage = "(seeded)";
         const std::size_t i = records_.push(r);
         simulated_.push_back(false);
+        in_space_.push_back(seed_->in_space(it->second));
         cache_.emplace(key, i);
         return i;
       } catch (const RecordFileError&) {
@@ -291,17 +291,22 @@ std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
 
 namespace {
 
-double best_feasible(const RecordStore& rs) {
+/// The lowest objective of the feasible in-space records (NaN if none).
+double best_feasible(const Engine& E) {
+  const RecordStore& rs = E.records();
   double b = kNaN;
   for (std::size_t i = 0; i < rs.size(); ++i)
-    if (const RecordHead& r = rs.head(i); r.feasible && !(r.objective >= b)) b = r.objective;
+    if (const RecordHead& r = rs.head(i); E.in_space(i) && r.feasible && !(r.objective >= b)) b = r.objective;
   return b;
 }
 
-/// Index of the lowest objective (feasible first); npos if empty.
-std::size_t best_index(const RecordStore& rs) {
+/// Index of the lowest objective among the in-space records (feasible first);
+/// npos if there is none.
+std::size_t best_index(const Engine& E) {
+  const RecordStore& rs = E.records();
   std::size_t b = Engine::npos;
   for (std::size_t i = 0; i < rs.size(); ++i) {
+    if (!E.in_space(i)) continue;
     if (b == Engine::npos) {
       b = i;
       continue;
@@ -342,7 +347,7 @@ StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& 
   StageReport rep;
   rep.name = name;
   rep.algorithm = alg;
-  rep.best_before = best_feasible(E.records());
+  rep.best_before = best_feasible(E);
   const std::size_t before = E.records().size();
   E.begin_stage(name, budget);
   const unsigned d = static_cast<unsigned>(u.size());
@@ -388,17 +393,21 @@ StageReport nlopt_stage(Engine& E, const ParameterSpace& sp, const std::string& 
     rep.termination = std::string("failure: ") + e.what();
   }
   rep.evaluations = static_cast<long>(E.records().size() - before);
-  rep.best_after = best_feasible(E.records());
+  rep.best_after = best_feasible(E);
   return rep;
 }
 
 namespace {
 /// Ceres least-squares stage on the evaluator's residuals (tracking and torque
-/// increments over the settled window), bounded to the unit cube.
+/// increments over the settled window), bounded to the unit cube, with a hinge
+/// residual per hard bound (max_track, max_torque): sqrt(penalty) times the
+/// relative excess, zero inside the bound, so that the least-squares optimum
+/// respects them as the scalar objective's penalty does.
 class LsFunctor {
  public:
   LsFunctor(Engine& E, const ParameterSpace& sp, double st, double si, std::size_t nt, std::size_t ni)
       : E_(E), sp_(sp), st_(st), si_(si), nt_(nt), ni_(ni) {}
+  std::size_t residuals() const { return nt_ + ni_ + (E_.spec().max_track ? 1 : 0) + (E_.spec().max_torque ? 1 : 0); }
   bool operator()(double const* const* params, double* res) const {  // NOLINT: Ceres' interface
     std::vector<double> u(params[0], params[0] + sp_.dimension());
     for (double& v : u) v = std::clamp(v, 0.0, 1.0);
@@ -408,6 +417,15 @@ class LsFunctor {
     if (i == Engine::npos || !E_.records().head(i).ok || r.tracking.size() != nt_ || r.torque_increments.size() != ni_) return false;
     for (std::size_t k = 0; k < nt_; ++k) res[k] = st_ * r.tracking[k];
     for (std::size_t k = 0; k < ni_; ++k) res[nt_ + k] = si_ * r.torque_increments[k];
+    const ObjectiveSpec& spec = E_.spec();
+    const RecordHead& h = E_.records().head(i);
+    const double w = std::sqrt(spec.penalty);
+    std::size_t k = nt_ + ni_;
+    if (spec.max_track) {
+      const double n = static_cast<double>(sp_.joints());
+      res[k++] = w * std::max(0.0, h.track_sum / n - *spec.max_track) / *spec.max_track;
+    }
+    if (spec.max_torque) res[k++] = w * std::max(0.0, h.tau_max - *spec.max_torque) / *spec.max_torque;
     return true;
   }
 
@@ -428,12 +446,17 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   StageReport rep;
   rep.name = "ceres";
   rep.algorithm = "ceres LM (central differences), bounded";
-  rep.best_before = best_feasible(E.records());
+  rep.best_before = best_feasible(E);
   const std::size_t before = E.records().size();
   E.begin_stage("ceres", budget);
   const int d = static_cast<int>(u.size());
   if (d == 0 || budget <= 2 * d + 2) {
     rep.termination = d == 0 ? "skipped (no free parameter)" : "skipped (budget below one Jacobian)";
+    rep.best_after = rep.best_before;
+    return rep;
+  }
+  if (E.spec().require_verified) {
+    rep.termination = "skipped (the verifier's verdict is a hard constraint that least squares cannot respect)";
     rep.best_after = rep.best_before;
     return rep;
   }
@@ -460,7 +483,7 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   auto* functor = new LsFunctor(E, sp, st, si, r0.tracking.size(), r0.torque_increments.size());
   auto* cf = new ceres::DynamicNumericDiffCostFunction<LsFunctor, ceres::CENTRAL>(functor, ceres::TAKE_OWNERSHIP, nd);
   cf->AddParameterBlock(d);
-  cf->SetNumResiduals(static_cast<int>(r0.tracking.size() + r0.torque_increments.size()));
+  cf->SetNumResiduals(static_cast<int>(functor->residuals()));
   ceres::Problem problem;
   problem.AddResidualBlock(cf, nullptr, u.data());
   for (int k = 0; k < d; ++k) {
@@ -476,10 +499,16 @@ StageReport ceres_stage(Engine& E, const ParameterSpace& sp, const Gains& refere
   so.function_tolerance = 1e-8;
   ceres::Solver::Summary sum;
   ceres::Solve(so, &problem, &sum);
-  rep.termination = std::string(ceres::TerminationTypeToString(sum.termination_type)) +
-                    (functor->refused() ? " (the engine refused further evaluations: budget, time limit or interrupt)" : "") + ": " + sum.message;
+  // Refused evaluations look like failed steps to Ceres, which then reports
+  // CONVERGENCE of a shrunken trust region: say what really stopped it.
+  const std::string ceres_said = std::string(ceres::TerminationTypeToString(sum.termination_type)) + ": " + sum.message;
+  rep.termination = functor->refused() ? std::string(E.interrupted() ? "stopped (interrupted)"
+                                                     : E.time_limited() ? "stopped (time limit)"
+                                                                        : "stopped (evaluation budget exhausted)") +
+                                             " after " + std::to_string(sum.iterations.size()) + " iterations; Ceres then said " + ceres_said
+                                       : ceres_said;
   rep.evaluations = static_cast<long>(E.records().size() - before);
-  rep.best_after = best_feasible(E.records());
+  rep.best_after = best_feasible(E);
   return rep;
 }
 
@@ -488,6 +517,8 @@ std::vector<double> logspace(double a, double b, int n) {
   std::vector<double> v(n);
   for (int i = 0; i < n; ++i)
     v[i] = n == 1 ? a : std::pow(10.0, std::log10(a) + (std::log10(b) - std::log10(a)) * i / (n - 1));
+  if (n >= 1) v.front() = a;  // the exact bounds (pow's round-off could put an end outside the space)
+  if (n >= 2) v.back() = b;
   return v;
 }
 
@@ -497,13 +528,14 @@ bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r) {
   return !(spec.max_torque && r.tau_max > *spec.max_torque);  // some tau_i above the bound (the bound is > 0)
 }
 
-/// (track, chatter) of every record, NaN for those the front may not hold.
+/// (track, chatter) of every record, NaN for those the front may not hold
+/// (outside the search space, failed, or against a hard constraint).
 std::vector<Point2> front_points(const Engine& E) {
   std::vector<Point2> pts;
   pts.reserve(E.records().size());
   for (std::size_t i = 0; i < E.records().size(); ++i) {
     const RecordHead& r = E.records().head(i);
-    pts.push_back(front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
+    pts.push_back(E.in_space(i) && front_eligible(E.spec(), r) ? Point2{r.track, r.chatter} : Point2{kNaN, kNaN});
   }
   return pts;
 }
@@ -525,21 +557,146 @@ SensitivityRow move_row(const EvalRecord& base, const EvalRecord& moved, const s
   return s;
 }
 
-/// g with the named parameter scaled by f.
+/// g with the named parameter set to v (mb: every joint; mb1, mb2, ...: one).
+Gains with_value(Gains g, const std::string& p, double v) {
+  if (p == "gamma") g.gamma = v;
+  else if (p == "epsilon") g.epsilon = v;
+  else if (p == "kd") g.kd = v;
+  else if (p == "eta") g.eta = v;
+  else if (p == "mb") std::fill(g.mb.begin(), g.mb.end(), v);
+  else g.mb[static_cast<std::size_t>(std::stoi(p.substr(2)) - 1)] = v;
+  return g;
+}
+/// The named parameter of g (mb: the largest joint's).
+double value_of(const Gains& g, const std::string& p) {
+  if (p == "gamma") return g.gamma;
+  if (p == "epsilon") return g.epsilon;
+  if (p == "kd") return g.kd;
+  if (p == "eta") return g.eta;
+  if (p == "mb") return g.mb.empty() ? kNaN : *std::max_element(g.mb.begin(), g.mb.end());
+  return g.mb[static_cast<std::size_t>(std::stoi(p.substr(2)) - 1)];
+}
+
+/// g with the named parameter scaled by f (mb: every joint's).
 Gains scaled(Gains g, const std::string& p, double f, double* value) {
-  double* x = p == "gamma" ? &g.gamma : p == "epsilon" ? &g.epsilon : p == "kd" ? &g.kd : p == "eta" ? &g.eta : nullptr;
-  if (x) {
-    *x *= f;
-    *value = *x;
-  } else if (p == "mb") {
+  if (p == "mb") {
     for (double& m : g.mb) m *= f;
     *value = g.mb.empty() ? kNaN : g.mb[0];
-  } else {  // mb1, mb2, ...
-    const std::size_t j = static_cast<std::size_t>(std::stoi(p.substr(2)) - 1);
-    g.mb[j] *= f;
-    *value = g.mb[j];
+    return g;
   }
-  return g;
+  *value = value_of(g, p) * f;
+  return with_value(g, p, *value);
+}
+
+/// How many times the front may move under the sensitivity probes before the
+/// tuner stops probing (the rows then say they are at an earlier point).
+constexpr int kSensitivityRounds = 8;
+/// A recommendation that moved by less than this (relative, in both terms)
+/// from the last probed one ends the probing.
+constexpr double kSensitivitySame = 1e-3;
+/// A front point this close (relative, in both terms) to a point still counts
+/// it as "on the front within" the gap.
+constexpr double kOnFrontTolerance = 0.01;
+
+/// +/-10 % of each free parameter at record `at`, clamped to the bounds
+/// (a move that the bound cancels is left out: the parameter is at its bound).
+std::vector<SensitivityRow> sensitivity(Engine& E, const ParameterSpace& sp, std::size_t at) {
+  const Gains rec = E.records()[at].gains;
+  struct Move {
+    std::string p;
+    double f, requested, value;
+  };
+  std::vector<Move> moves;
+  std::vector<Gains> gs;
+  for (const std::string& p : sp.free_names()) {
+    const ParameterSpec& ps = sp.spec(p);
+    const double v0 = value_of(rec, p);
+    for (double f : {0.9, 1.1}) {
+      const double want = v0 * f, v = std::clamp(want, ps.lower, ps.upper);
+      if (v == v0) continue;  // at the bound: nothing to move
+      moves.push_back({p, f, want, v});
+      gs.push_back(with_value(rec, p, v));
+    }
+  }
+  E.begin_stage("sensitivity", -1);
+  const std::vector<std::size_t> idx = E.eval_batch(gs);
+  const EvalRecord base = E.records()[at];
+  std::vector<SensitivityRow> rows;
+  for (std::size_t k = 0; k < moves.size(); ++k) {
+    if (idx[k] == Engine::npos) continue;
+    SensitivityRow r = move_row(base, E.records()[idx[k]], moves[k].p, moves[k].f, moves[k].value, idx[k]);
+    r.requested = moves[k].requested;
+    r.clamped = moves[k].requested != moves[k].value;
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+/// The front, best, knee and recommendation of the records so far (in-space
+/// records only), and where the reference gains lie against them.
+void decide(const Engine& E, const TunerOptions& opt, TuningRun& run) {
+  const ParameterSpace& sp = opt.space;
+  const std::vector<Point2> pts = front_points(E);
+  run.front = pareto_front(pts);
+  run.best = best_index(E);
+  run.any_feasible = run.best != Engine::npos && E.records().head(run.best).feasible;
+  // The knee and distances in log10 coordinates (the terms are ratios that span
+  // decades), unless some front coordinate is not positive.
+  bool positive = true;
+  for (std::size_t i : run.front) positive = positive && pts[i].track > 0.0 && pts[i].chatter > 0.0;
+  auto to_log = [positive](Point2 p) {
+    return positive && p.track > 0.0 && p.chatter > 0.0 ? Point2{std::log10(p.track), std::log10(p.chatter)}
+           : positive ? Point2{kNaN, kNaN} : p;
+  };
+  std::vector<Point2> kpts;
+  for (const Point2& p : pts) kpts.push_back(to_log(p));
+  run.knee_space = positive ? "log10" : "linear";
+  run.knee = run.front.empty() ? Engine::npos : knee(kpts, run.front);
+  if (opt.user_weights || run.front.empty()) {
+    run.recommended = run.best;
+    run.recommendation_rule = "best objective";
+  } else {
+    run.recommended = run.knee;
+    run.recommendation_rule = "knee";
+  }
+  run.at_bound.clear();
+  if (run.recommended != Engine::npos) {
+    const Gains g = E.records()[run.recommended].gains;
+    const std::vector<std::string> names = sp.free_names();
+    const std::vector<double> x = sp.from_gains(g);
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const ParameterSpec& ps = sp.spec(names[k]);
+      if (x[k] <= ps.lower) run.at_bound.push_back(names[k] + "=lower");
+      else if (x[k] >= ps.upper) run.at_bound.push_back(names[k] + "=upper");
+    }
+  }
+  const RecordHead& ref = E.records().head(run.reference);
+  run.reference_on_front = std::find(run.front.begin(), run.front.end(), run.reference) != run.front.end();
+  run.same_track = run.same_chatter = Engine::npos;
+  run.reference_front_gap = kNaN;
+  run.reference_within_front_tolerance = false;
+  for (std::size_t i : run.front) {
+    const RecordHead& r = E.records().head(i);
+    if (r.track <= ref.track && (run.same_track == Engine::npos || r.chatter < E.records().head(run.same_track).chatter)) run.same_track = i;
+    if (r.chatter <= ref.chatter && (run.same_chatter == Engine::npos || r.track < E.records().head(run.same_chatter).track)) run.same_chatter = i;
+    // The front's gap to the reference: min over front points of the larger of
+    // the two ratios, minus 1 (< 0: some front point is better in both terms by that much).
+    if (ref.ok && ref.track > 0.0 && ref.chatter > 0.0) {
+      const double g = std::max(r.track / ref.track, r.chatter / ref.chatter) - 1.0;
+      if (!(g >= run.reference_front_gap)) run.reference_front_gap = g;
+    }
+  }
+  run.reference_within_front_tolerance =
+      run.reference_on_front || (std::isfinite(run.reference_front_gap) && run.reference_front_gap >= -kOnFrontTolerance);
+  run.on_front_tolerance = kOnFrontTolerance;
+  run.reference_to_knee = kNaN;
+  run.reference_knee_d_track = run.reference_knee_d_chatter = kNaN;
+  if (run.knee != Engine::npos && std::isfinite(ref.track) && std::isfinite(ref.chatter)) {
+    run.reference_to_knee = scaled_distance(kpts, run.front, to_log({ref.track, ref.chatter}), kpts[run.knee]);
+    const RecordHead& k = E.records().head(run.knee);
+    run.reference_knee_d_track = rel(k.track, ref.track);
+    run.reference_knee_d_chatter = rel(k.chatter, ref.chatter);
+  }
 }
 
 }  // namespace
@@ -562,6 +719,11 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   run.reference = E.eval(opt.reference_gains);
   E.check();
   if (run.reference == Engine::npos) throw InputError("tuner: stopped before the reference gains were evaluated");
+  // The reference moved into the space (itself, when it is inside): an
+  // in-space record whatever the budget.
+  E.begin_stage("reference_in_space", -1);
+  E.eval(sp.project(opt.reference_gains));
+  E.check();
   {
     ObjectiveSpec s = E.spec();
     const EvalRecord r = E.records()[run.reference];
@@ -571,27 +733,42 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     E.set_spec(s);
   }
 
-  // Trade-off studies over (gamma, epsilon) at the reference's other gains.
+  // Trade-off studies over (gamma, epsilon), inside the search space: the
+  // other gains at the reference's values moved into the space (fixed values
+  // held, bounds clipped); a fixed gamma or epsilon is one value, not a range.
   if (opt.studies) {
+    const Gains base = sp.project(opt.reference_gains);
     const ParameterSpec &G = sp.spec("gamma"), &Ep = sp.spec("epsilon");
-    const double g0 = G.fixed ? 1.0 : G.lower, g1 = G.fixed ? 100.0 : G.upper;
-    const double e0 = Ep.fixed ? 1e-4 : Ep.lower, e1 = Ep.fixed ? 0.1 : Ep.upper;
+    const std::vector<double> gammas = G.fixed ? std::vector<double>{G.value} : logspace(G.lower, G.upper, opt.grid_n);
+    const std::vector<double> epsilons = Ep.fixed ? std::vector<double>{Ep.value} : logspace(Ep.lower, Ep.upper, opt.grid_n);
     auto at = [&](double g, double e) {
-      Gains x = opt.reference_gains;
+      Gains x = base;
       x.gamma = g;
       x.epsilon = e;
       return x;
     };
     std::vector<Gains> grid;
-    for (double g : logspace(g0, g1, opt.grid_n))
-      for (double e : logspace(e0, e1, opt.grid_n)) grid.push_back(at(g, e));
+    for (double g : gammas)
+      for (double e : epsilons) grid.push_back(at(g, e));
     E.begin_stage("grid", -1);
     run.grid = E.eval_batch(grid);
+    // The sweeps: along a free parameter only, at the requested values of the
+    // other clipped into its bounds (or at its fixed value), each value once.
+    auto curve_values = [](const ParameterSpec& p, const std::vector<double>& wanted) {
+      std::vector<double> v;
+      for (double w : p.fixed ? std::vector<double>{p.value} : wanted) {
+        const double c = p.fixed ? w : std::clamp(w, p.lower, p.upper);
+        if (std::find(v.begin(), v.end(), c) == v.end()) v.push_back(c);
+      }
+      return v;
+    };
     std::vector<Gains> sg, se;
-    for (double e : opt.sweep_epsilons)
-      for (double g : logspace(g0, g1, opt.sweep_n)) sg.push_back(at(g, e));
-    for (double g : opt.sweep_gammas)
-      for (double e : logspace(e0, e1, opt.sweep_n)) se.push_back(at(g, e));
+    if (!G.fixed) run.sweep_epsilons = curve_values(Ep, opt.sweep_epsilons);
+    if (!Ep.fixed) run.sweep_gammas = curve_values(G, opt.sweep_gammas);
+    for (double e : run.sweep_epsilons)
+      for (double g : logspace(G.lower, G.upper, opt.sweep_n)) sg.push_back(at(g, e));
+    for (double g : run.sweep_gammas)
+      for (double e : logspace(Ep.lower, Ep.upper, opt.sweep_n)) se.push_back(at(g, e));
     E.begin_stage("sweep_gamma", -1);
     run.sweep_gamma = E.eval_batch(sg);
     E.begin_stage("sweep_epsilon", -1);
@@ -611,7 +788,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   run.stages.push_back(nlopt_stage(E, sp, "global", opt.global_algorithm, sp.to_unit(sp.start()), b_global, opt.seed, objective));
   E.check();
   auto best_u = [&] {
-    const std::size_t b = best_index(E.records());
+    const std::size_t b = best_index(E);
     return unit_of(E.records()[b].gains);  // read back
   };
   {
@@ -629,6 +806,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     std::vector<std::vector<double>> starts;
     for (std::size_t i : order) {
       if (static_cast<int>(starts.size()) >= std::max(1, opt.local_starts)) break;
+      if (!E.in_space(i)) continue;
       const std::vector<double> u = unit_of(E.records()[i].gains);
       bool far = true;
       for (const auto& v : starts) {
@@ -664,7 +842,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
       StageReport rep = reps[k];
       rep.name = "local";
       rep.algorithm += " (start " + std::to_string(k + 1) + " of " + std::to_string(starts.size()) + ")";
-      rep.best_before = best_feasible(E.records());
+      rep.best_before = best_feasible(E);
       E.begin_stage("local", -1);
       long added = 0;
       for (std::size_t i = 0; i < engines[k]->records().size(); ++i)
@@ -674,7 +852,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
           added += static_cast<long>(E.records().size() - before);
         }
       rep.evaluations = added;
-      rep.best_after = best_feasible(E.records());
+      rep.best_after = best_feasible(E);
       run.stages.push_back(rep);
     }
     E.check();
@@ -707,61 +885,12 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     }
   }
 
-  // Front, knee, recommendation.
-  const std::vector<Point2> pts = front_points(E);
-  run.front = pareto_front(pts);
-  run.best = best_index(E.records());
-  run.any_feasible = E.records().head(run.best).feasible;
-  // The knee and distances in log10 coordinates (the terms are ratios that span
-  // decades), unless some front coordinate is not positive.
-  bool positive = true;
-  for (std::size_t i : run.front) positive = positive && pts[i].track > 0.0 && pts[i].chatter > 0.0;
-  auto to_log = [positive](Point2 p) {
-    return positive && p.track > 0.0 && p.chatter > 0.0 ? Point2{std::log10(p.track), std::log10(p.chatter)}
-           : positive ? Point2{kNaN, kNaN} : p;
-  };
-  std::vector<Point2> kpts;
-  for (const Point2& p : pts) kpts.push_back(to_log(p));
-  run.knee_space = positive ? "log10" : "linear";
-  if (!run.front.empty()) run.knee = knee(kpts, run.front);
-  if (opt.user_weights || run.front.empty()) {
-    run.recommended = run.best;
-    run.recommendation_rule = "best objective";
-  } else {
-    run.recommended = run.knee;
-    run.recommendation_rule = "knee";
-  }
-  const RecordHead& ref = E.records().head(run.reference);
-  run.reference_on_front = std::find(run.front.begin(), run.front.end(), run.reference) != run.front.end();
-  for (std::size_t i : run.front) {
-    const RecordHead& r = E.records().head(i);
-    if (r.track <= ref.track && (run.same_track == Engine::npos || r.chatter < E.records().head(run.same_track).chatter)) run.same_track = i;
-    if (r.chatter <= ref.chatter && (run.same_chatter == Engine::npos || r.track < E.records().head(run.same_chatter).track)) run.same_chatter = i;
-  }
-  if (!run.front.empty() && std::isfinite(ref.track))
-    run.reference_to_knee = scaled_distance(kpts, run.front, to_log({ref.track, ref.chatter}), kpts[run.knee]);
-
-  // Sensitivity at the recommendation (+/-10 %) and the paper point's moves (x0.5, x2).
+  // The paper point's moves (x0.5, x2 of gamma and epsilon): where the
+  // scenario's own gains lie. Out of the space they stay off the front.
   {
-    const Gains rec = E.records()[run.recommended].gains;
-    std::vector<std::pair<std::string, double>> moves;
-    for (const std::string& p : sp.free_names())
-      for (double f : {0.9, 1.1}) moves.emplace_back(p, f);
+    std::vector<std::pair<std::string, double>> pm{{"gamma", 0.5}, {"gamma", 2.0}, {"epsilon", 0.5}, {"epsilon", 2.0}};
     std::vector<Gains> gs;
     std::vector<double> vals;
-    for (const auto& [p, f] : moves) {
-      double v = 0.0;
-      gs.push_back(scaled(rec, p, f, &v));
-      vals.push_back(v);
-    }
-    E.begin_stage("sensitivity", -1);
-    const std::vector<std::size_t> idx = E.eval_batch(gs);
-    const EvalRecord at_rec = E.records()[run.recommended];
-    for (std::size_t k = 0; k < moves.size(); ++k)
-      if (idx[k] != Engine::npos)
-        run.sensitivity.push_back(move_row(at_rec, E.records()[idx[k]], moves[k].first, moves[k].second, vals[k], idx[k]));
-    std::vector<std::pair<std::string, double>> pm{{"gamma", 0.5}, {"gamma", 2.0}, {"epsilon", 0.5}, {"epsilon", 2.0}};
-    gs.clear(), vals.clear();
     for (const auto& [p, f] : pm) {
       double v = 0.0;
       gs.push_back(scaled(opt.reference_gains, p, f, &v));
@@ -775,6 +904,42 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
         run.paper_moves.push_back(move_row(at_ref, E.records()[pidx[k]], pm[k].first, pm[k].second, vals[k], pidx[k]));
   }
   E.check();
+
+  // Front, knee and recommendation from every in-space record, after the last
+  // stage; the sensitivity at the recommendation adds records that may move
+  // them, so: decide, probe the recommendation's neighbours, decide again,
+  // until the recommendation is a point already probed (a few rounds).
+  // The probes walk along flat directions (a move of epsilon or eta that
+  // changes both terms by 1e-6 can dominate the knee), so the loop also stops
+  // when the recommendation moved by less than kSensitivitySame in both terms:
+  // the rows are then at that neighbour, and say so.
+  std::vector<std::size_t> probed;
+  for (int round = 0;; ++round) {
+    decide(E, opt, run);
+    if (run.recommended == Engine::npos) break;
+    if (std::find(probed.begin(), probed.end(), run.recommended) != probed.end()) break;
+    if (!probed.empty()) {
+      const RecordHead &now = E.records().head(run.recommended), &was = E.records().head(probed.back());
+      if (std::abs(now.track / was.track - 1.0) < kSensitivitySame && std::abs(now.chatter / was.chatter - 1.0) < kSensitivitySame) break;
+    }
+    if (round == kSensitivityRounds || E.stopped()) break;
+    probed.push_back(run.recommended);
+    run.sensitivity = sensitivity(E, sp, run.recommended);
+    run.sensitivity_record = run.recommended;
+    run.sensitivity_rounds = round + 1;
+    E.check();
+  }
+  run.sensitivity_at_recommendation = !probed.empty() && run.sensitivity_record == run.recommended;
+  if (!probed.empty() && !run.sensitivity_at_recommendation) {
+    const RecordHead &now = E.records().head(run.recommended), &was = E.records().head(run.sensitivity_record);
+    run.notes.push_back("the sensitivity rows are at record " + std::to_string(run.sensitivity_record) +
+                        ", the recommendation before its own probes moved the front (after " + std::to_string(run.sensitivity_rounds) +
+                        " rounds); the recommendation differs from it by " + num(100.0 * (now.track / was.track - 1.0)) + " % in track and " +
+                        num(100.0 * (now.chatter / was.chatter - 1.0)) + " % in chatter");
+  }
+  E.check();
+  run.in_space.resize(E.records().size());
+  for (std::size_t i = 0; i < E.records().size(); ++i) run.in_space[i] = E.in_space(i);
   run.interrupted = E.interrupted();
   run.time_limited = E.time_limited();
   run.simulations = E.simulations();

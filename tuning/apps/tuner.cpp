@@ -93,7 +93,8 @@ nlohmann::json record_json(const EvalRecord& r) {
 nlohmann::json rows_json(const std::vector<SensitivityRow>& rows) {
   nlohmann::json a = nlohmann::json::array();
   for (const SensitivityRow& s : rows)
-    a.push_back({{"parameter", s.parameter}, {"factor", s.factor}, {"value", s.value}, {"d_track", nanable(s.d_track)},
+    a.push_back({{"parameter", s.parameter}, {"factor", s.factor}, {"value", s.value}, {"requested", s.requested},
+                 {"clamped", s.clamped}, {"d_track", nanable(s.d_track)},
                  {"d_chatter", nanable(s.d_chatter)}, {"d_tau_max", nanable(s.d_tau_max)}, {"d_f_max", nanable(s.d_f_max)}});
   return a;
 }
@@ -155,6 +156,25 @@ struct Setting {
   bool verified_found = false;
 };
 
+/// Where the paper gains lie against the front, in words (docs/tuning.md).
+std::string paper_point_wording(const TuningRun& run) {
+  char b[256];
+  const bool in_space = run.reference < run.in_space.size() && run.in_space[run.reference];
+  const std::string where = in_space ? "" : " (they lie outside the search space: the front holds only points inside it)";
+  if (run.reference_on_front) return "are on the Pareto front" + where;
+  if (!std::isfinite(run.reference_front_gap)) return "are not on the Pareto front (no comparable front point)" + where;
+  if (run.reference_front_gap >= 0.0) {
+    std::snprintf(b, sizeof b, "are not on the Pareto front but no front point beats them in both terms (gap %+.2f %%)",
+                  100.0 * run.reference_front_gap);
+  } else if (run.reference_within_front_tolerance) {
+    std::snprintf(b, sizeof b, "are on the Pareto front within %.2f %% (a front point is %.2f %% better in both terms; tolerance %.3g %%)",
+                  -100.0 * run.reference_front_gap, -100.0 * run.reference_front_gap, 100.0 * run.on_front_tolerance);
+  } else {
+    std::snprintf(b, sizeof b, "are not on the Pareto front: a front point is %.2f %% better in both terms", -100.0 * run.reference_front_gap);
+  }
+  return b + where;
+}
+
 void print_table(const Setting& s, bool require_verified) {
   const EvalRecord& rec = s.run.records[s.recommended];
   const EvalRecord& ref = s.run.records[s.run.reference];
@@ -165,14 +185,24 @@ void print_table(const Setting& s, bool require_verified) {
     for (std::size_t i = 0; i < r.metrics.e_rms_settled.size(); ++i) std::printf("%s%.3e", i ? ", " : "", r.metrics.e_rms_settled[i]);
     std::printf("] rad  tv_tau [");
     for (std::size_t i = 0; i < r.metrics.tv_tau.size(); ++i) std::printf("%s%.4g", i ? ", " : "", r.metrics.tv_tau[i]);
-    std::printf("] N m/s  track %.4g  chatter %.4g\n  %-12s verifier (accurate, nominal): %s%s%s\n", r.track, r.chatter, "",
-                c.verdict.c_str(), c.failed.empty() ? "" : " — failed: ", join(c.failed, ", ").c_str());
+    std::printf("] N m/s  track %.4g  chatter %.4g\n  %-12s tau_max [", r.track, r.chatter, "");
+    for (std::size_t i = 0; i < r.metrics.tau_max.size(); ++i) std::printf("%s%.4g", i ? ", " : "", r.metrics.tau_max[i]);
+    std::printf("] N m  f_max [");
+    for (std::size_t i = 0; i < r.metrics.f_max.size(); ++i) std::printf("%s%.4g", i ? ", " : "", r.metrics.f_max[i]);
+    std::printf("] N m\n  %-12s verifier (accurate, nominal): %s%s%s\n", "", c.verdict.c_str(), c.failed.empty() ? "" : " — failed: ",
+                join(c.failed, ", ").c_str());
   };
   std::printf("[%s] %s (%s)\n", s.label.c_str(), s.scenario.name.c_str(), s.run.recommendation_rule.c_str());
   row("recommended", rec, s.rec_check);
+  if (!s.run.at_bound.empty())
+    std::printf("  %-12s AT ITS BOUND: %s (the search space may be too small there; widen it with --bounds)\n", "",
+                join(s.run.at_bound, ", ").c_str());
   row("paper gains", ref, s.ref_check);
-  std::printf("  paper gains %s the Pareto front; scaled distance to the knee %.3g\n",
-              s.run.reference_on_front ? "are on" : "are not on", s.run.reference_to_knee);
+  std::printf("  paper gains %s\n", paper_point_wording(s.run).c_str());
+  if (s.run.knee != Engine::npos && std::isfinite(s.run.reference_knee_d_track))
+    std::printf("  the knee against the paper gains: track %+.1f %%, chatter %+.1f %% (scaled distance %.3g)\n",
+                100.0 * s.run.reference_knee_d_track, 100.0 * s.run.reference_knee_d_chatter, s.run.reference_to_knee);
+  for (const std::string& n : s.run.notes) std::printf("  note: %s\n", n.c_str());
   auto front_pt = [&](const char* what, std::size_t i) {
     if (i == Engine::npos) return;
     const EvalRecord& r = s.run.records[i];
@@ -200,8 +230,8 @@ void print_table(const Setting& s, bool require_verified) {
     std::printf("  sensitivity at the recommendation (relative change):\n    %-8s %6s %10s %10s %10s %10s\n", "param", "factor",
                 "track", "chatter", "tau_max", "f_max");
     for (const SensitivityRow& r : s.run.sensitivity)
-      std::printf("    %-8s %6.2f %+10.3f %+10.3f %+10.3f %+10.3f\n", r.parameter.c_str(), r.factor, r.d_track, r.d_chatter,
-                  r.d_tau_max, r.d_f_max);
+      std::printf("    %-8s %6.2f %+10.3f %+10.3f %+10.3f %+10.3f%s\n", r.parameter.c_str(), r.factor, r.d_track, r.d_chatter,
+                  r.d_tau_max, r.d_f_max, r.clamped ? ("  (clamped to the bound " + num(r.value) + ")").c_str() : "");
   }
 }
 
@@ -489,7 +519,7 @@ int run_main(int argc, char** argv) {
       // Try the next best candidates the fast trace called verified.
       std::vector<std::size_t> cand;
       for (std::size_t i = 0; i < s.run.records.size(); ++i)
-        if (s.run.records.head(i).feasible && i != s.recommended) cand.push_back(i);
+        if (s.run.in_space[i] && s.run.records.head(i).feasible && i != s.recommended) cand.push_back(i);
       std::stable_sort(cand.begin(), cand.end(),
                        [&](std::size_t a, std::size_t b) { return s.run.records.head(a).objective < s.run.records.head(b).objective; });
       for (std::size_t k = 0; k < cand.size() && k < 5; ++k) {
@@ -517,14 +547,16 @@ int run_main(int argc, char** argv) {
                           {"max_torque_nm", base.objective.max_torque ? nlohmann::json(*base.objective.max_torque) : nlohmann::json(nullptr)},
                           {"require_verified", base.objective.require_verified},
                           {"normalisation", "track = sum_i e_rms_settled_i / same at the scenario's own gains; chatter likewise"}};
-  summary["knee_rule"] = "Pareto front of (track, chatter) over every feasible evaluation; on log10 of both terms (linear if a term is "
-                         "not positive), scaled to [0,1] by the front's extremes, the knee is the front point farthest below the chord "
-                         "between the two extremes. Recommended = knee, unless weights or a "
-                         "tracking bound were given (then the lowest objective).";
+  summary["knee_rule"] = "Pareto front of (track, chatter) over every feasible evaluation inside the search space (bounds and --fix), "
+                         "after the last stage; on log10 of both terms (linear if a term is not positive), each axis divided by "
+                         "max(the front's range, 1) (one decade, or one paper value), the knee is the front point farthest below the "
+                         "chord between the two extremes (with one or two points: the smaller track + chatter). Recommended = knee, "
+                         "unless weights or a tracking bound were given (then the lowest objective).";
   summary["interrupted"] = g_stop.load();
   nlohmann::json sets_j = nlohmann::json::array();
   long total_evals = 0, total_sims = 0;
-  std::string yaml_out;
+  std::vector<std::pair<std::string, std::string>> gains_files;  // per setting: recommended gains and the tuned scenario
+  std::vector<std::pair<std::string, std::string>> replays;      // per setting: the verifier command of the recorded verdict
   for (const Setting& s : settings) {
     if (s.run.records.empty()) continue;
     total_evals += static_cast<long>(s.run.records.size());
@@ -564,6 +596,7 @@ int run_main(int argc, char** argv) {
     }
     j["recommendation"] = record_json(s.run.records[s.recommended]);
     j["recommendation"]["rule"] = s.run.recommendation_rule;
+    j["recommendation"]["at_bound"] = s.run.at_bound;
     j["recommendation"]["verifier"] = {{"verdict", s.rec_check.verdict}, {"failed_checks", s.rec_check.failed}, {"note", s.rec_check.error},
                                        {"integrator", "accurate"}, {"trajectories", "nominal only"}};
     j["no_verified_candidate"] = base.objective.require_verified && !s.verified_found;
@@ -580,26 +613,59 @@ int run_main(int argc, char** argv) {
     j["pareto_front_size"] = s.run.front.size();
     j["paper_point"] = record_json(s.run.records[s.run.reference]);
     j["paper_point"]["on_pareto_front"] = s.run.reference_on_front;
-    j["paper_point"]["scaled_distance_to_knee"] = s.run.reference_to_knee;
+    j["paper_point"]["scaled_distance_to_knee"] = nanable(s.run.reference_to_knee);
+    j["paper_point"]["knee_vs_paper"] = {{"d_track", nanable(s.run.reference_knee_d_track)},
+                                         {"d_chatter", nanable(s.run.reference_knee_d_chatter)}};
+    j["paper_point"]["in_search_space"] = static_cast<bool>(s.run.in_space[s.run.reference]);
+    j["paper_point"]["front_gap"] = nanable(s.run.reference_front_gap);
+    j["paper_point"]["on_front_within_tolerance"] = s.run.reference_within_front_tolerance;
+    j["paper_point"]["on_front_tolerance"] = s.run.on_front_tolerance;
+    j["paper_point"]["wording"] = "paper gains " + paper_point_wording(s.run);
     j["knee_space"] = s.run.knee_space;
     j["paper_point"]["moves"] = rows_json(s.run.paper_moves);
     j["paper_point"]["best_at_its_tracking"] = s.run.same_track == Engine::npos ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.same_track]);
     j["paper_point"]["best_at_its_chatter"] = s.run.same_chatter == Engine::npos ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.same_chatter]);
     j["paper_point"]["verifier"] = {{"verdict", s.ref_check.verdict}, {"failed_checks", s.ref_check.failed}, {"note", s.ref_check.error}};
     j["sensitivity"] = rows_json(s.run.sensitivity);
+    j["sensitivity_rounds"] = s.run.sensitivity_rounds;
+    j["sensitivity_at_recommendation"] = s.run.sensitivity_at_recommendation;
+    j["sensitivity_record_gains"] = s.run.sensitivity_record == Engine::npos ? nlohmann::json(nullptr)
+                                                                             : gains_json(s.run.records[s.run.sensitivity_record].gains);
+    j["notes"] = s.run.notes;
     j["evaluations"] = s.run.records.size();
     j["time_limited"] = s.run.time_limited;
-    sets_j.push_back(j);
-    if (yaml_out.empty()) {
+    {
+      // The gains file of this setting, and the scenario it was checked on,
+      // with the command that gives the recorded verdict again.
+      const bool many = settings.size() > 1;
+      const std::string gname = many ? "recommended_gains_" + s.label + ".yaml" : "recommended_gains.yaml";
+      const std::string sname = many ? "tuned_scenario_" + s.label + ".yaml" : "tuned_scenario.yaml";
+      // Paths inside the results folder: the same files wherever --out is.
+      const std::string replay = "verifier --scenario " + sname + " --gains " + gname + " --trajectories 0";
       const EvalRecord& r = s.run.records[s.recommended];
+      const std::string hash = hex(fnv1a(YAML::Dump(to_yaml(s.scenario))));
       std::string src = "tuner " + std::string(SWITCHTUNE_VERSION) + ": " + objective + " objective (track=" + num(base.objective.w_track) +
                         ", chatter=" + num(base.objective.w_chatter) + ", " + chatter_metric + "), " + s.run.recommendation_rule +
-                        ", scenario " + s.scenario.name + " (hash " + hex(fnv1a(YAML::Dump(to_yaml(s.scenario)))) + "), seed " +
-                        std::to_string(seed) + ", " + std::to_string(s.run.records.size()) + " evaluations; verifier " + s.rec_check.verdict;
-      yaml_out = "# Recommended gains (switchtune tuner). Check them with: verifier --gains THIS_FILE\n" +
-                 gains_yaml(std::string(to_string(s.scenario.controller.type)), r.gains.gamma, r.gains.epsilon, r.gains.kd, r.gains.eta,
-                            r.gains.mb, src);
+                        ", scenario " + s.scenario.name + " (hash " + hash + "), seed " + std::to_string(seed) + ", " +
+                        std::to_string(s.run.records.size()) + " evaluations; verifier " + s.rec_check.verdict;
+      const std::string head = "# Recommended gains (switchtune tuner, " + s.label + " sensors).\n"
+                               "# Checked: the verifier with the accurate integrator on the nominal trajectory only (no perturbed\n"
+                               "# trajectories) of the tuned scenario " + sname + " (hash " + hash + ", every --set applied),\n"
+                               "# verdict " + s.rec_check.verdict + ". The same check again, inside this results folder:\n"
+                               "#   " + replay + "\n"
+                               "# (more trajectories, e.g. --trajectories 32, is a stronger check than the one recorded).\n";
+      gains_files.emplace_back(gname, head + gains_yaml(std::string(to_string(s.scenario.controller.type)), r.gains.gamma,
+                                                      r.gains.epsilon, r.gains.kd, r.gains.eta, r.gains.mb, src));
+      YAML::Emitter em;
+      em << to_yaml(s.scenario);
+      gains_files.emplace_back(sname, "# The scenario the tuner evaluated and verified (" + s.scenario.source + ", every --set applied).\n" +
+                                          std::string(em.c_str()) + "\n");
+      j["recommendation"]["verifier"]["replay"] = replay;
+      replays.emplace_back(s.label, replay);
+      j["recommendation"]["verifier"]["gains_file"] = gname;
+      j["recommendation"]["verifier"]["scenario_file"] = sname;
     }
+    sets_j.push_back(j);
   }
   summary["settings"] = sets_j;
   // Everything that depends on how the run went (time, threads, resume) is here, and only here.
@@ -613,8 +679,8 @@ int run_main(int argc, char** argv) {
       {"sweep_gamma.csv", records_csv(sg_rows, joints, {"curve_epsilon"}, sg_extra)},
       {"sweep_epsilon.csv", records_csv(se_rows, joints, {"curve_gamma"}, se_extra)},
       {"grid_gamma_epsilon.csv", records_csv(grid_rows, joints)},
-      {"recommended_gains.yaml", yaml_out},
       {"summary.json", summary.dump(2) + "\n"}};
+  files.insert(files.end(), gains_files.begin(), gains_files.end());
   // The data, then the figures drawn from it, into a private folder that then
   // replaces the results folder as a whole.
   try {
@@ -633,8 +699,8 @@ int run_main(int argc, char** argv) {
       ps.sensors.clear();
       for (const Setting& s : settings)
         if (!s.run.records.empty()) ps.sensors.push_back(s.label);
-      ps.sweep_epsilons = base.sweep_epsilons;
-      ps.sweep_gammas = base.sweep_gammas;
+      ps.sweep_epsilons = settings[0].run.sweep_epsilons;  // the curves inside the space (every setting has the same)
+      ps.sweep_gammas = settings[0].run.sweep_gammas;
       if (!draw_tuning_plots(folder.staging(), ps, &msg)) std::cerr << "warning: " << msg << "\n";
     }
     folder.commit();
@@ -644,8 +710,11 @@ int run_main(int argc, char** argv) {
   }
   for (const Setting& s : settings)
     if (!s.run.records.empty()) print_table(s, base.objective.require_verified);
-  std::printf("wrote %s/{evaluations.csv,pareto.csv,sweep_gamma.csv,sweep_epsilon.csv,grid_gamma_epsilon.csv,recommended_gains.yaml,summary.json}%s\n",
-              out_dir.c_str(), no_plots ? "" : " and figures");
+  std::printf("wrote %s/{evaluations.csv,pareto.csv,sweep_gamma.csv,sweep_epsilon.csv,grid_gamma_epsilon.csv,summary.json", out_dir.c_str());
+  for (const auto& [name, content] : gains_files) std::printf(",%s", name.c_str());
+  std::printf("}%s\n", no_plots ? "" : " and figures");
+  for (const auto& [label, cmd] : replays)
+    std::printf("the recorded verdict again [%s]: cd %s && %s\n", label.c_str(), tuning::shell_quote(out_dir).c_str(), cmd.c_str());
   if (g_stop.load()) {
     std::fprintf(stderr, "tuner: interrupted; everything found so far is written (summary.json: interrupted = true)\n");
     return 128 + (g_signal.load() ? g_signal.load() : SIGINT);  // 130 for SIGINT, 143 for SIGTERM

@@ -38,6 +38,7 @@ class ParameterSpace {
   void set_log_scale(const std::string& name, bool on);
   const std::vector<ParameterSpec>& all() const { return specs_; }
   bool mb_per_joint() const { return mb_per_joint_; }
+  int joints() const { return joints_; }
   /// Names of the searched (not fixed) parameters, in order.
   std::vector<std::string> free_names() const;
   int dimension() const { return static_cast<int>(free_names().size()); }
@@ -56,6 +57,13 @@ class ParameterSpace {
   std::vector<double> from_unit(const std::vector<double>& u) const;
   /// Start point of the free parameters (their `value`, clipped into the box).
   std::vector<double> start() const;
+  /// Whether `g` lies in the space: every fixed parameter at its value
+  /// exactly, every free one inside its bounds, a shared MB equal on every
+  /// joint. What the front and the recommendation may hold (docs/tuning.md).
+  bool contains(const Gains& g) const;
+  /// `g` moved into the space: fixed parameters set to their values, free
+  /// ones clipped into their bounds (a shared MB: the largest joint's, clipped).
+  Gains project(const Gains& g) const;
 
  private:
   std::vector<ParameterSpec> specs_;

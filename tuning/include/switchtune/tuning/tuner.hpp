@@ -84,7 +84,9 @@ struct StageReport {
 struct SensitivityRow {
   std::string parameter;
   double factor = 1.0;       ///< e.g. 0.9, 1.1 (or 0.5, 2 for the paper point's moves)
-  double value = 0.0;        ///< the moved parameter's value
+  double value = 0.0;        ///< the moved parameter's value (clamped to its bounds)
+  double requested = 0.0;    ///< the value the factor asked for (before the clamp)
+  bool clamped = false;      ///< the bound cut the move short (value != requested)
   std::size_t record = 0;    ///< its evaluation
   double d_track = 0.0, d_chatter = 0.0, d_tau_max = 0.0, d_f_max = 0.0;  ///< relative changes [-]
 };
@@ -94,22 +96,37 @@ struct TuningRun {
   RecordStore records;                    ///< every distinct evaluation, in order (read back from the record file)
   std::size_t reference = 0;              ///< the scenario's own (paper) gains
   std::vector<std::size_t> grid, sweep_gamma, sweep_epsilon;  ///< record of each study point, in order
-  std::vector<std::size_t> front;         ///< Pareto front (feasible records), by increasing track
-  std::size_t knee = 0;
+  std::vector<double> sweep_epsilons, sweep_gammas;  ///< the curves' values, inside the space (empty: no sweep along a fixed parameter)
+  /// Whether each record's gains lie in the search space (bounds and --fix):
+  /// the front, knee, best and recommendation come from these only.
+  std::vector<char> in_space;
+  std::vector<std::size_t> front;         ///< Pareto front (feasible in-space records, after the last stage), by increasing track
+  std::size_t knee = static_cast<std::size_t>(-1);  ///< npos if the front is empty
   std::string knee_space;                 ///< "log10" (knee and distances on log10 of the terms) or "linear"
   std::size_t best = 0;                   ///< lowest objective among feasible records (or among all if none)
   std::size_t recommended = 0;
   std::string recommendation_rule;        ///< "knee" or "best objective"
   bool any_feasible = false;
   std::vector<StageReport> stages;
-  std::vector<SensitivityRow> sensitivity;   ///< at the recommendation, +/-10 %
+  std::vector<SensitivityRow> sensitivity;   ///< at the recommendation, +/-10 %, clamped to the bounds
+  int sensitivity_rounds = 0;                ///< how often the probes moved the recommendation (each a new probe)
+  bool sensitivity_at_recommendation = false;  ///< the rows are at the final recommendation
+  std::size_t sensitivity_record = static_cast<std::size_t>(-1);  ///< the record the rows are at
+  std::vector<std::string> at_bound;         ///< free parameters of the recommendation at a bound: "kd=upper"
+  std::vector<std::string> notes;
   std::vector<SensitivityRow> paper_moves;   ///< at the reference gains: gamma and epsilon x0.5 and x2
   bool reference_on_front = false;
   /// Front points that do at least as well as the reference gains in one term
   /// and best in the other: at the paper's tracking, the least chatter; at its
   /// chatter, the best tracking (npos if none).
   std::size_t same_track = static_cast<std::size_t>(-1), same_chatter = static_cast<std::size_t>(-1);
-  double reference_to_knee = 0.0;         ///< distance in the knee's scaled coordinates (front extremes = 0..1)
+  double reference_to_knee = 0.0;         ///< distance in the knee's scaled coordinates (pareto.hpp: each axis over max(range, 1))
+  double reference_knee_d_track = 0.0, reference_knee_d_chatter = 0.0;  ///< knee / reference - 1 in each term
+  /// min over front points of max(track / track_ref, chatter / chatter_ref) - 1:
+  /// < 0 when a front point beats the reference in both terms by that share.
+  double reference_front_gap = 0.0;
+  double on_front_tolerance = 0.0;        ///< gap >= -tolerance counts as "on the front within |gap|"
+  bool reference_within_front_tolerance = false;
   bool interrupted = false, time_limited = false;
   long simulations = 0, reused = 0;       ///< evaluations simulated / taken from the resumed file
   double wall_s = 0.0;
@@ -167,6 +184,9 @@ class Engine {
   long simulations() const { return sims_; }
   /// Whether record i was simulated by this engine (not resumed, seeded or adopted from a resume).
   bool simulated(std::size_t i) const { return i < simulated_.size() && simulated_[i]; }
+  /// Whether record i's gains lie in the search space (ParameterSpace::contains):
+  /// only those may be on the front, the knee, the best or the recommendation.
+  bool in_space(std::size_t i) const { return i < in_space_.size() && in_space_[i]; }
   long reused() const { return reused_; }
   bool time_limited() const { return time_limited_.load(); }
   bool interrupted() const;
@@ -185,6 +205,7 @@ class Engine {
   std::map<std::vector<double>, std::size_t> cache_;
   const Engine* seed_ = nullptr;  ///< the engine this one continues from (seed_cache)
   std::vector<bool> simulated_;
+  std::vector<bool> in_space_;
   std::map<std::vector<double>, const EvalRecord*> resumed_;
   std::string stage_;
   long stage_budget_ = -1, stage_done_ = 0, sims_ = 0, reused_ = 0;
