@@ -29,6 +29,7 @@ if(NOT TARGET NLopt::nlopt_cxx)
   message(FATAL_ERROR "NLopt C++ API not found (Debian: libnlopt-cxx-dev); NLopt_DIR=${NLopt_DIR}")
 endif()
 find_package(Ceres 2.1 REQUIRED)   # tuning/ least-squares stage
+find_package(Pagmo REQUIRED)       # tuning/ multi-objective stage (pagmo2: NSGA-II, MOEA/D, NSPSO, hypervolume)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

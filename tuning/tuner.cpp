@@ -1,5 +1,7 @@
 #include "switchtune/tuning/tuner.hpp"
 
+#include "switchtune/tuning/moea.hpp"
+
 #include <ceres/ceres.h>
 #include <nlopt.hpp>
 
@@ -50,7 +52,17 @@ bool TunerOptions::IsValid(std::string* why) const {
   if (epsilon_constraint_runs < 0 || epsilon_constraint_runs > 100)
     return bad("--epsilon-constraint-runs: " + std::to_string(epsilon_constraint_runs) + ": must be in [0, 100]");
   if (threads < 0 || threads > 1024) return bad("--threads: " + std::to_string(threads) + ": must be in [0, 1024]");
+  MoeaOptions mo;
+  mo.algorithm = moea_algorithm;
+  mo.population = moea_population;
+  if (!mo.IsValid(why)) return false;
   return gains_valid(reference_gains, static_cast<int>(reference_gains.mb.size()), why);
+}
+
+bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r) {
+  if (!r.ok || !std::isfinite(r.track) || !std::isfinite(r.chatter)) return false;
+  if (spec.require_verified && !r.verified) return false;
+  return !(spec.max_torque && r.tau_max > *spec.max_torque);  // some tau_i above the bound (the bound is > 0)
 }
 
 std::vector<double> gains_key(const Gains& g) {
@@ -491,12 +503,6 @@ std::vector<double> logspace(double a, double b, int n) {
   return v;
 }
 
-bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r) {
-  if (!r.ok || !std::isfinite(r.track) || !std::isfinite(r.chatter)) return false;
-  if (spec.require_verified && !r.verified) return false;
-  return !(spec.max_torque && r.tau_max > *spec.max_torque);  // some tau_i above the bound (the bound is > 0)
-}
-
 /// (track, chatter) of every record, NaN for those the front may not hold.
 std::vector<Point2> front_points(const Engine& E) {
   std::vector<Point2> pts;
@@ -599,12 +605,16 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     E.check();
   }
 
-  // Search: global -> local -> Ceres -> epsilon-constraint runs.
+  // Search: global -> local -> Ceres -> epsilon-constraint runs -> multi-objective (MOEA).
   const long B = opt.max_evals;
   // Shares of the budget; Ceres gets at least a few central-difference Jacobians (2d + 1 evaluations each).
   const long d = static_cast<long>(sp.dimension());
-  // Global 40 %, local 20 %, Ceres 10-20 %, the epsilon-constraint runs the rest (at least 20 %).
-  const long b_global = B * 2 / 5, b_local = B / 5, b_ceres = B > 0 ? std::min(B / 5, std::max(B / 10, 6 * (2 * d + 1))) : 0;
+  // Without the MOEA: global 40 %, local 20 %, Ceres 10-20 %, the epsilon-constraint runs the rest (at least 20 %).
+  // With it: global 15 %, local 10 %, Ceres 5-10 %, the epsilon-constraint runs 15-20 %, the MOEA the rest (at least 50 %).
+  const bool moea = opt.moea_algorithm != "none";
+  const long b_global = moea ? B * 3 / 20 : B * 2 / 5, b_local = moea ? B / 10 : B / 5;
+  const long b_ceres = B <= 0 ? 0 : moea ? std::min(B / 10, std::max(B / 20, 6 * (2 * d + 1))) : std::min(B / 5, std::max(B / 10, 6 * (2 * d + 1)));
+  const long b_moea = moea ? B / 2 : 0;
   const RecordFn objective = [](const RecordHead& r) { return r.objective; };
   auto unit_of = [&](const Gains& g) { return sp.to_unit(sp.from_gains(g)); };
   // The global stage searches the whole box: its start is the box's own start point.
@@ -683,21 +693,23 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   E.check();
   {
     // epsilon-constraint: minimise chatter subject to mean settled RMS error <= b, for
-    // bounds spread over the current front's tracking range.
+    // bounds spread over the current front's tracking range (log-spaced: the range spans decades).
     const long spent = std::accumulate(run.stages.begin(), run.stages.end(), 0L, [](long a, const StageReport& s) { return a + s.evaluations; });
-    const long left = std::max(0L, B - spent);
+    const long left = std::max(0L, B - spent - b_moea);
     const std::vector<std::size_t> fr = pareto_front(front_points(E));
     const int runs = (fr.size() >= 2 && left > 0) ? opt.epsilon_constraint_runs : 0;
     const double n = static_cast<double>(opt.reference_gains.mb.size());
     for (int k = 0; k < runs; ++k) {
       const double t0 = E.records().head(fr.front()).track, t1 = E.records().head(fr.back()).track;
-      const double tb = t0 + (t1 - t0) * (k + 1.0) / (runs + 1.0);             // normalised track bound
+      const double at = (k + 1.0) / (runs + 1.0);
+      const double tb = t0 > 0.0 ? t0 * std::pow(t1 / t0, at) : t0 + (t1 - t0) * at;  // normalised track bound
       const double bound_rad = tb * E.spec().ref_track / n;                     // as mean settled RMS [rad]
       // Start from the front point with the largest track still inside the bound.
       std::size_t s = fr.front();
       for (std::size_t i : fr)
         if (E.records().head(i).track <= tb) s = i;
-      const RecordFn chatter = [](const RecordHead& r) { return r.ok && std::isfinite(r.chatter) ? r.chatter : 1e6; };
+      // Points the front may not hold (over the torque bound, unverified when required) are penalised as failures.
+      const RecordFn chatter = [spec = E.spec()](const RecordHead& r) { return front_eligible(spec, r) ? r.chatter : 1e6; };
       const RecordFn cons = [bound_rad, n](const RecordHead& r) { return r.ok ? r.track_sum / n - bound_rad : 1e3; };
       StageReport rep = nlopt_stage(E, sp, "epsilon_constraint", "LN_COBYLA", unit_of(E.records()[s].gains), left / runs,
                                     opt.seed + 10 + k, chatter, &cons, 0.05);
@@ -705,6 +717,19 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
       run.stages.push_back(rep);
       E.check();
     }
+  }
+
+  if (moea) {
+    // The front over the whole space, with the rest of the budget (what the stages before left unspent
+    // included), seeded with the best records so far (the studies' grid and sweeps included).
+    const long spent = std::accumulate(run.stages.begin(), run.stages.end(), 0L, [](long a, const StageReport& s) { return a + s.evaluations; });
+    MoeaOptions mo;
+    mo.algorithm = opt.moea_algorithm;
+    mo.population = opt.moea_population;
+    mo.budget = std::max(0L, B - spent);
+    mo.seed = opt.seed + 20;
+    run.stages.push_back(moea_stage(E, sp, mo));
+    E.check();
   }
 
   // Front, knee, recommendation.

@@ -45,7 +45,7 @@ struct TunerOptions {
   bool user_weights = false;       ///< weights or a bound were given: recommend the best objective, not the knee
   std::string global_algorithm = "GN_DIRECT_L";
   std::string local_algorithm = "LN_BOBYQA";
-  long max_evals = 600;            ///< search budget (global + local + ceres + epsilon-constraint), distinct evaluations
+  long max_evals = 600;            ///< search budget (global + local + ceres + moea + epsilon-constraint), distinct evaluations
   double time_limit_s = 0.0;       ///< 0 = none; wall time for the whole run (studies included)
   std::uint64_t seed = 1;
   int threads = 0;                 ///< 0 = all cores; results do not depend on it
@@ -53,6 +53,9 @@ struct TunerOptions {
   bool use_ceres = true;
   int local_starts = 3;            ///< local runs from the best distinct points, in parallel (a fixed number: results do not depend on threads)
   int epsilon_constraint_runs = 4;
+  /// The multi-objective stage (pagmo2, tuning/moea.hpp): nsga2 | moead | nspso | none.
+  std::string moea_algorithm = "nsga2";
+  int moea_population = 32;        ///< its population (NSGA-II: a multiple of 4, >= 8)
   // Trade-off studies over (gamma, epsilon), other gains at the scenario's values.
   bool studies = true;
   int grid_n = 20;                 ///< grid_n x grid_n, log-spaced over the space's gamma and epsilon bounds
@@ -206,6 +209,11 @@ StageReport nlopt_stage(Engine& engine, const ParameterSpace& space, const std::
 /// Ceres' bounded Levenberg-Marquardt on the least-squares residuals
 /// (normalised by those of `reference`, weighted as the objective) from `u0`.
 StageReport ceres_stage(Engine& engine, const ParameterSpace& space, const Gains& reference, std::vector<double> u0, long budget);
+
+/// Whether the front may hold a record: simulated, finite terms, within the
+/// torque bound, verified if the objective requires it (the tracking bound
+/// does not count: the front shows what lies beyond it).
+bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r);
 
 /// The key of a gain set: gamma, epsilon, kd, eta, mb... (exact doubles).
 std::vector<double> gains_key(const Gains& g);
