@@ -19,6 +19,7 @@
 #include "robust_set.hpp"
 #include "switchtune/output.hpp"
 #include "switchtune/scenario.hpp"
+#include "switchtune/tuning/moea.hpp"
 #include "switchtune/tuning/plots.hpp"
 #include "switchtune/tuning/tuner.hpp"
 #include "switchtune/verification/gains.hpp"
@@ -211,12 +212,12 @@ namespace {
 int run_main(int argc, char** argv) {
   CLI::App app{"Tune gamma, epsilon, kd, eta, MB: tracking vs chattering, Pareto front, verifier-checked recommendation"};
   std::string scenario_path, tune_list = "gamma,epsilon,kd,eta,mb", objective = "weighted", weights, algorithm = "GN_DIRECT_L",
-                             local_alg = "LN_BOBYQA", chatter_metric = "tv_tau", require, robust, resume_dir, out_dir;
+                             local_alg = "LN_BOBYQA", chatter_metric = "tv_tau", require, robust, resume_dir, out_dir, moea = "nsga2";
   std::vector<std::string> fixes, bounds, sets;
   double max_track = 0.0, max_torque = 0.0, time_limit = 0.0;
   long max_evals = 600;
   long long seed = 1;
-  int threads = 0, phases = 1, grid_n = 20, sweep_n = 15;
+  int threads = 0, phases = 1, grid_n = 20, sweep_n = 15, moea_population = 32;
   bool paper_study = false, quick = false, no_plots = false;
   app.add_option("scenario", scenario_path, "Scenario YAML (default: the embedded paper scenario)");
   app.add_option("--tune", tune_list, "Parameters to tune (gamma,epsilon,kd,eta,mb or mb1,mb2)");
@@ -229,14 +230,16 @@ int run_main(int argc, char** argv) {
   app.add_option("--max-torque", max_torque, "Hard constraint: max |tau_i| [N m]");
   app.add_option("--robust", robust, "Scenario set YAML: evaluate every candidate on its members, by mean or worst case");
   app.add_option("--require", require, "'verified': the verifier's verdict is a hard constraint");
-  app.add_option("--max-evals", max_evals, "Search budget (distinct evaluations of global + local + Ceres + epsilon-constraint)");
+  app.add_option("--max-evals", max_evals, "Search budget (distinct evaluations of global + local + Ceres + MOEA + epsilon-constraint; default 600, 450 with --paper-study)");
   app.add_option("--time-limit", time_limit, "Wall-time limit for the whole run [s] (0 = none)");
   app.add_option("--algorithm", algorithm, "Global NLopt algorithm: GN_DIRECT_L | GN_CRS2_LM | GN_ISRES");
   app.add_option("--local-algorithm", local_alg, "Local NLopt algorithm: LN_BOBYQA | LN_SBPLX | LN_COBYLA");
+  app.add_option("--moea", moea, "Multi-objective stage (pagmo2) for the Pareto front: nsga2 | moead | nspso | none");
+  app.add_option("--moea-population", moea_population, "Population of the multi-objective stage (NSGA-II: a multiple of 4)");
   app.add_option("--seed", seed, "Seed (same seed, same files at any --threads)");
   app.add_option("--threads", threads, "Worker threads (0 = all cores)");
   app.add_option("--phases", phases, "Reference phase offsets averaged per evaluation (docs/evaluation.md)");
-  app.add_option("--grid", grid_n, "gamma-epsilon grid size per axis (>= 20 for the study)");
+  app.add_option("--grid", grid_n, "gamma-epsilon grid size per axis (default 20; 10 with --paper-study)");
   app.add_option("--sweep", sweep_n, "Points per sweep curve");
   app.add_option("--set", sets, "Override a scenario field: --set controller.kd=40");
   app.add_option("--resume", resume_dir, "Continue from DIR/evaluations.csv (same scenario, parameters and seed)");
@@ -258,7 +261,13 @@ int run_main(int argc, char** argv) {
   try {
     if (!require.empty() && require != "verified") throw InputError("--require: " + require + ": the only requirement is 'verified'");
     if (seed < 0) throw InputError("--seed: " + std::to_string(seed) + ": must be >= 0");
-    if (paper_study && !app.count("--max-evals")) max_evals = 150;  // a 2-D search; the grid and sweeps come on top
+    if (paper_study) {
+      // 650 evaluations per sensor setting in all (docs/tuning.md, "Budget of the paper study"): the reference,
+      // a 10 x 10 grid (the trade-off maps; the multi-objective stage starts from it), 2 x 3 sweeps of 15 points,
+      // a 450-evaluation search and the 8 sensitivity and paper-move points.
+      if (!app.count("--max-evals")) max_evals = 450;
+      if (!app.count("--grid")) grid_n = 10;
+    }
     if (quick) {
       if (!app.count("--max-evals")) max_evals = 60;
       if (!app.count("--grid")) grid_n = 6;
@@ -353,6 +362,8 @@ int run_main(int argc, char** argv) {
     base.user_weights = !weights.empty() || spec.max_track.has_value();
     base.global_algorithm = algorithm;
     base.local_algorithm = local_alg;
+    base.moea_algorithm = moea;
+    base.moea_population = moea_population;
     base.max_evals = max_evals;
     base.time_limit_s = time_limit;
     base.seed = static_cast<std::uint64_t>(seed);
@@ -372,7 +383,8 @@ int run_main(int argc, char** argv) {
     nlohmann::json scen = nlohmann::json::array();
     for (const Setting& s : settings) scen.push_back({{"name", s.scenario.name}, {"hash", hex(fnv1a(YAML::Dump(to_yaml(s.scenario))))}});
     resume_key = {{"scenarios", scen}, {"parameters", space_j}, {"objective", objective}, {"chatter_metric", chatter_metric},
-                  {"seed", seed}, {"algorithm", algorithm}, {"local_algorithm", local_alg}, {"phases", phases},
+                  {"seed", seed}, {"algorithm", algorithm}, {"local_algorithm", local_alg}, {"moea", moea},
+                  {"moea_population", moea_population}, {"phases", phases},
                   {"require", require},
                   {"robust", robust.empty() ? nlohmann::json(nullptr) : nlohmann::json(hex(fnv1a(settings[0].robust->text)))}};
     if (!resume_dir.empty()) {
@@ -578,6 +590,19 @@ int run_main(int argc, char** argv) {
     j["any_feasible"] = s.run.any_feasible;
     j["knee"] = s.run.front.empty() ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.knee]);
     j["pareto_front_size"] = s.run.front.size();
+    {
+      // How well the front was found: its hypervolume in the front's log10 axes, from a fixed reference point.
+      std::vector<Point2> fp;
+      for (std::size_t i : s.run.front) fp.push_back({s.run.records.head(i).track, s.run.records.head(i).chatter});
+      const Hypervolume hv = hypervolume_log10(fp);
+      j["hypervolume"] = {{"value", hv.value},
+                          {"axes", {"log10(track)", "log10(chatter)"}},
+                          {"reference_point", {hv.reference_point.track, hv.reference_point.chatter}},
+                          {"reference_point_terms", {kHypervolumeReference.track, kHypervolumeReference.chatter}},
+                          {"front_points_inside", hv.points},
+                          {"note", "pagmo::hypervolume of the Pareto front of normalised (track, chatter) in log10 axes; the "
+                                   "reference point is fixed (10 x the paper gains' terms), so runs compare"}};
+    }
     j["paper_point"] = record_json(s.run.records[s.run.reference]);
     j["paper_point"]["on_pareto_front"] = s.run.reference_on_front;
     j["paper_point"]["scaled_distance_to_knee"] = s.run.reference_to_knee;
