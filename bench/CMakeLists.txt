@@ -22,3 +22,10 @@ target_compile_definitions(bench_tuner PRIVATE SWITCHTUNE_TUNER_EXE="$<TARGET_FI
   SWITCHTUNE_SIMULATE_EXE="$<TARGET_FILE:simulate>" SWITCHTUNE_CHILD_RUSAGE_EXE="$<TARGET_FILE:child_rusage>")
 target_link_libraries(bench_tuner PRIVATE switchtune::tuning switchtune_io nlohmann_json::nlohmann_json benchmark::benchmark Threads::Threads)
 add_dependencies(bench_tuner tuner simulate child_rusage)
+
+# How well `tuner --paper-study` finds the Pareto front: hypervolume against a dense ground truth and random search.
+add_executable(bench_front bench_front.cpp)
+target_compile_options(bench_front PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(bench_front PRIVATE SWITCHTUNE_TUNER_EXE="$<TARGET_FILE:tuner>")
+target_link_libraries(bench_front PRIVATE switchtune::tuning switchtune_io nlohmann_json::nlohmann_json benchmark::benchmark Threads::Threads)
+add_dependencies(bench_front tuner)
