@@ -440,10 +440,30 @@ int run_main(int argc, char** argv) {
         rows.push_back({fmt(sw->num(i, "t"), 6), sw->text(i, "sigma_from") + " -> " + sw->text(i, "sigma_to"), fmt(sw->num(i, "V_minus"), 7),
                         fmt(sw->num(i, "V_plus"), 7), fmt(sw->num(i, "dV"), 3), fmt(sw->num(i, "dV_impact"), 3), fmt(sw->num(i, "dV_reference"), 3),
                         sw->text(i, "violated") == "1" ? "**rises**" : "ok"});
-    R.p("Switches of the paper scenario's nominal trajectory (from `paper/verification/switches.csv`):");
+    R.p("Switches of the paper scenario's nominal trajectory (from `paper/verification/switches.csv`; accurate integrator, as every "
+        "verifier table here):");
     R.table({"t [s]", "sigma", "V- [J]", "V+ [J]", "dV [J]", "dV impact", "dV reference", "check"}, rows);
   }
+  {
+    // The reference events that are not switches (velocity jumps of qd at the
+    // path's vertices): their jumps of V are often larger than the switches'.
+    const json v = load_json(out + "/paper/verification/report.json");
+    if (!v.is_null() && v.contains("trajectories") && !v["trajectories"].empty()) {
+      std::vector<std::vector<std::string>> rows;
+      for (const json& e : v["trajectories"][0]["reference_events"])
+        rows.push_back({fmt(e["t"].get<double>(), 6), std::to_string(e["from_leg"].get<int>()) + " -> " + std::to_string(e["to_leg"].get<int>()),
+                        fmt(e["v_minus"].get<double>(), 7), fmt(e["v_plus"].get<double>(), 7), fmt(e["dv"].get<double>(), 3),
+                        fmt(e["dqd_jump"].get<double>(), 3)});
+      if (!rows.empty()) {
+        R.p("Reference events of the same trajectory that are not switches (velocity jumps of qd at the path's vertices; each with "
+            "its own jump of V, not counted as flow; from `paper/verification/report.json`):");
+        R.table({"t [s]", "leg", "V- [J]", "V+ [J]", "dV [J]", "\\|dqd jump\\| [rad/s]"}, rows);
+      }
+    }
+  }
   R.h(2, "The paper's tuning: where the paper's (gamma, eps) lies");
+  R.p("The tuner searches with the fast integrator (ERK 3, h = 1 ms, whole reference cycles); the verdicts in its tables are the "
+      "verifier's with the accurate integrator on the nominal trajectory.");
   if (tsum.is_null()) {
     R.p("No tuner summary (see the run table).");
   } else {

@@ -217,6 +217,21 @@ TEST_F(ReproduceTest, ReportNumbersAreThoseOfTheSummaryFiles) {
     EXPECT_NE(md.find(row), std::string::npos) << row;
   }
   EXPECT_GE(nominal, 2) << "the paper run switches at least twice";
+  // The reference events that are not switches, with their own jumps of V.
+  const json rep = json::parse(read_text(*dir_ / "paper/verification/report.json"));
+  int events = 0;
+  for (const json& e : rep["trajectories"][0]["reference_events"]) {
+    char t[32];
+    std::snprintf(t, sizeof t, "%.6g", e["t"].get<double>());
+    const std::string row = "| " + std::string(t) + " | " + std::to_string(e["from_leg"].get<int>()) + " -> " +
+                            std::to_string(e["to_leg"].get<int>()) + " | ";
+    char b[96];
+    std::snprintf(b, sizeof b, "%.7g | %.7g | %.3g |", e["v_minus"].get<double>(), e["v_plus"].get<double>(), e["dv"].get<double>());
+    EXPECT_NE(md.find(row + b), std::string::npos) << row + b;
+    ++events;
+  }
+  EXPECT_GE(events, 1) << "the paper's reference has vertices apart from the switches";
+  EXPECT_NE(md.find("the verdicts in its tables are the verifier's with the accurate integrator"), std::string::npos);
 }
 
 TEST_F(ReproduceTest, FigureCsvMatchesTheTraceItCameFrom) {

@@ -742,6 +742,7 @@ TEST(PaperTuningTest, CeresStageOnThePaperScenarioRespectsTheBound) {
   o.studies = false;
   o.max_evals = 250;
   o.epsilon_constraint_runs = 0;
+  o.moea_algorithm = "none";  // Ceres' share without the multi-objective stage: 50 evaluations
   const TuningRun run = run_tuning(ev, o);
   long ceres = 0, infeasible = 0;
   for (const EvalRecord& r : run.records.all())
