@@ -37,24 +37,53 @@ std::size_t smooth_length(std::size_t n) {
   }
 }
 
-// Power of one mean-removed stretch, zero-padded to a smooth length (the
-// frequency grid is k fs / N of the padded length): total and above fc.
+// Shortest stretch whose spectrum can tell power below the cut-off from power
+// above it: the cut-off must lie at least kMinCutoffBins bins (of the stretch's
+// own resolution fs / len) above DC. A Hann window's main lobe spans 2 bins
+// either side and its side lobes fall off as 1/k^3 in amplitude (1e-6 of the
+// power at 8 bins), so a slow component cannot leak across a cut-off 8 bins
+// away; in a shorter stretch it would, whatever the signal.
+constexpr double kMinCutoffBins = 8.0;
+
+// Power of one settled stretch, total and above fc. The stretch is detrended
+// (its least-squares line removed: a stretch of a slow torque is a piece of a
+// ramp, and the jump between its ends would spread over every bin), tapered
+// with a Hann window (the stretch's ends go to zero smoothly, so what is left
+// of the slow motion stays at low frequencies), zero-padded to a smooth length
+// N (the frequency grid is k fs / N) and transformed. One-sided power by
+// Parseval: |X_k|^2 / N, counted twice for 0 < k < N/2 (for the mirrored bin
+// N - k), once for DC and, if N is even, for the Nyquist bin N/2; so the total
+// is the tapered stretch's energy and stretches of different lengths add up
+// with their own weight. Stretches too short to resolve the cut-off
+// (kMinCutoffBins) are left out of both sums.
 void stretch_power(const double* x, std::size_t len, double fs, double fc, Eigen::FFT<double>& fft, double& total,
                    double& high) {
-  if (len < 4) return;
+  if (len < 4 || static_cast<double>(len) < kMinCutoffBins * fs / fc) return;
+  const double L = static_cast<double>(len), jm = 0.5 * (L - 1.0);
   double mean = 0.0;
-  for (std::size_t i = 0; i < len; ++i) mean += x[i];
-  mean /= static_cast<double>(len);
+  for (std::size_t j = 0; j < len; ++j) mean += x[j];
+  mean /= L;
+  double sxy = 0.0, sxx = 0.0;
+  for (std::size_t j = 0; j < len; ++j) {
+    const double d = static_cast<double>(j) - jm;
+    sxy += d * (x[j] - mean);
+    sxx += d * d;
+  }
+  const double slope = sxy / sxx;
   const std::size_t N = smooth_length(len);
   std::vector<double> xc(N, 0.0);
-  for (std::size_t i = 0; i < len; ++i) xc[i] = x[i] - mean;
+  const double two_pi = 2.0 * std::acos(-1.0);
+  for (std::size_t j = 0; j < len; ++j) {
+    const double d = static_cast<double>(j) - jm;
+    const double hann = 0.5 * (1.0 - std::cos(two_pi * static_cast<double>(j) / (L - 1.0)));
+    xc[j] = hann * (x[j] - mean - slope * d);
+  }
   std::vector<std::complex<double>> X;
   fft.fwd(X, xc);
-  // Parseval: sum of |X_k|^2 / N is the stretch's energy, so stretches of
-  // different lengths add up with their own weight.
-  for (std::size_t k = 1; k <= N / 2; ++k) {
+  for (std::size_t k = 0; k <= N / 2; ++k) {
     const double f = static_cast<double>(k) * fs / static_cast<double>(N);
-    const double p = std::norm(X[k]) / static_cast<double>(N);
+    const double weight = (k == 0 || 2 * k == N) ? 1.0 : 2.0;
+    const double p = weight * std::norm(X[k]) / static_cast<double>(N);
     total += p;
     if (f > fc) high += p;
   }

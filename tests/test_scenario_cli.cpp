@@ -491,9 +491,14 @@ TEST(CliTest, OutputFilesHaveDocumentedColumnsAndSummary) {
   }
   ASSERT_TRUE(m.contains("constraint_residual_max"));
   EXPECT_LE(m["constraint_residual_max"].get<double>(), 1e-8);
+  // The paper run with ideal sensors does not chatter in its settled stretches: measured hf share
+  // (8.7e-6, 2.1e-6), real power of the impact transients' tails at the start of the stretches
+  // (it falls off as ~1/f with the cut-off, and to 1e-9 if the first 0.1 s of each stretch is
+  // dropped). 1e-4 is ten times that and a hundredth of what the untapered FFT's edge leakage
+  // reported (0.0128, 0.0166) before issue 18.
   for (double s : m["hf_power_share"].get<std::vector<double>>()) {
     EXPECT_GE(s, 0.0);
-    EXPECT_LE(s, 1.0);
+    EXPECT_LT(s, 1e-4);
   }
   ASSERT_TRUE(j.contains("events"));
   ASSERT_TRUE(j["events"].is_array());

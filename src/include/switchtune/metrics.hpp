@@ -30,7 +30,10 @@ struct Metrics {
   std::vector<double> ee_rms, ee_max, ee_rms_settled;  ///< per axis (x, y)
   // Chattering on the settled window.
   std::vector<double> tv_tau;          ///< sum |tau_k+1 - tau_k| over settled sample pairs / settled time [N m/s]
-  std::vector<double> hf_power_share;  ///< share of tau's power above hf_cutoff_hz over the settled stretches (each mean-removed), in [0, 1]
+  /// Share of tau's power above hf_cutoff_hz over the settled stretches, in [0, 1]: each stretch detrended
+  /// (mean and least-squares line removed), Hann-tapered, one-sided spectrum; stretches shorter than
+  /// 8 fs / hf_cutoff_hz samples (cut-off under 8 bins above DC) are left out; 0 if no stretch is left.
+  std::vector<double> hf_power_share;
   std::vector<double> switch_rate;     ///< changes of sgn(s_eps) (as the controller saw it) per settled second [1/s]
   // The event windows (transients after impacts and reference jumps), apart.
   std::vector<double> tv_tau_events;       ///< total variation of tau per second inside the event windows [N m/s]
