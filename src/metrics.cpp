@@ -107,6 +107,10 @@ MetricsAccumulator::MetricsAccumulator(int n, double gamma, double epsilon, doub
   for (auto* v : {&e2_, &e2s_, &emax_, &emaxs_, &tv_set_, &tv_ev_, &sw_set_, &sw_ev_, &tau2_, &taumax_, &fmax_})
     v->assign(n, 0.0);
   ub_enter_.assign(n, -1.0);
+  ub_te_.assign(n, -1.0);
+  ub_e0_.assign(n, 0.0);
+  ub_excess_.assign(n, -std::numeric_limits<double>::infinity());
+  ub_excess_t_.assign(n, -1.0);
   ub_count_.assign(n, 0);
   ub_ok_.assign(n, 0);
   tau_settled_.assign(n, {});
@@ -150,11 +154,7 @@ void MetricsAccumulator::add_sample(const Sample& s) {
       (pair_settled ? tv_set_ : tv_ev_)[i] += dtau;
       (pair_settled ? sw_set_ : sw_ev_)[i] += flip;
     }
-    if (ub_enter_[i] < 0.0 && std::abs(s.s[i]) <= eps_) ub_enter_[i] = s.t;
-    if (ub_enter_[i] >= 0.0 && set) {
-      ++ub_count_[i];
-      if (e <= eps_ / gamma_ && std::abs(s.de[i]) <= 2.0 * eps_) ++ub_ok_[i];
-    }
+    ultimate_bound(i, s.t, e, std::abs(s.de[i]), std::abs(s.s[i]));
     if (set) tau_settled_[i].push_back(s.tau[i]);
   }
   if (have_prev_) ++(pair_settled ? pairs_set_ : pairs_ev_);
@@ -162,13 +162,43 @@ void MetricsAccumulator::add_sample(const Sample& s) {
     if (!(have_prev_ && prev_settled_)) stretch_start_.push_back(nset_);
     ++nset_;
   }
+  event_since_sample_ = false;
   prev_tau_ = s.tau;
   prev_se_ = s.se_meas;
   prev_settled_ = set;
   have_prev_ = true;
 }
 
+// Theorem 3's envelope (SPEC section 5). Inside the layer, from a time t_e
+// on: q~' = -gamma q~ + s with |s| <= eps gives
+//   |q~(t)| <= |q~(t_e)| exp(-gamma (t - t_e)) + eps/gamma  and  |q~'| <= gamma |q~| + eps.
+// t_e is the first sample of each run of samples with |s_i| <= eps; a sample
+// outside the layer ends the run, and so does any event (an impact or a
+// reference vertex makes s jump between two samples, where it is not seen).
+void MetricsAccumulator::ultimate_bound(int i, double t, double e, double de, double s_abs) {
+  if (!(s_abs <= eps_)) {
+    ub_te_[i] = -1.0;
+    return;
+  }
+  if (ub_enter_[i] < 0.0) ub_enter_[i] = t;
+  if (ub_te_[i] < 0.0 || event_since_sample_) {
+    ub_te_[i] = t;
+    ub_e0_[i] = e;
+  }
+  const double limit = eps_ / gamma_;
+  const double envelope = ub_e0_[i] * std::exp(-gamma_ * (t - ub_te_[i])) + limit;
+  const double excess = e - envelope;
+  const double rate_excess = de - (gamma_ * e + eps_);
+  ++ub_count_[i];
+  if (excess <= kUltimateBoundTolerance * limit && rate_excess <= kUltimateBoundTolerance * eps_) ++ub_ok_[i];
+  if (excess > ub_excess_[i]) {
+    ub_excess_[i] = excess;
+    ub_excess_t_[i] = t;
+  }
+}
+
 void MetricsAccumulator::add_event(const Event& e) {
+  event_since_sample_ = true;
   if (e.kind == EventKind::reference) {
     ++ref_events_;
     return;
@@ -191,6 +221,8 @@ Metrics MetricsAccumulator::finish() const {
                   &m.tau_max, &m.f_max, &m.ub_held_share})
     resize(*v);
   m.ub_t_enter.assign(n, -1.0);
+  m.ub_excess.assign(n, std::nan(""));
+  m.ub_excess_t.assign(n, -1.0);
   m.ee_rms.assign(2, 0.0);
   m.ee_max.assign(2, 0.0);
   m.ee_rms_settled.assign(2, 0.0);
@@ -230,6 +262,8 @@ Metrics MetricsAccumulator::finish() const {
     m.switch_rate_events[i] = per_s(sw_ev_[i], t_ev);
     m.ub_t_enter[i] = ub_enter_[i];
     m.ub_held_share[i] = ub_count_[i] ? static_cast<double>(ub_ok_[i]) / static_cast<double>(ub_count_[i]) : 0.0;
+    m.ub_excess[i] = ub_count_[i] ? ub_excess_[i] : std::nan("");
+    m.ub_excess_t[i] = ub_count_[i] ? ub_excess_t_[i] : -1.0;
     double total = 0.0, high = 0.0;
     const std::vector<double>& x = tau_settled_[i];
     for (std::size_t j = 0; j < stretch_start_.size(); ++j) {
@@ -249,9 +283,17 @@ Metrics compute_metrics(const Trace& tr, double gamma, double eps, const Metrics
   if (!(rate > 0.0) && tr.samples.size() > 1)
     rate = static_cast<double>(tr.samples.size() - 1) / (tr.samples.back().t - tr.samples.front().t);
   MetricsAccumulator acc(tr.n, gamma, eps, rate, opt, std::move(starts));
-  // Samples and events interleaved in time order does not matter to the sums.
-  for (const Sample& s : tr.samples) acc.add_sample(s);
-  for (const Event& e : tr.events) acc.add_event(e);
+  // In time order, as the simulator streams them: an event between two
+  // samples (t_k < t_e <= t_k+1) comes before sample k+1.
+  std::vector<const Event*> events;
+  for (const Event& e : tr.events) events.push_back(&e);
+  std::stable_sort(events.begin(), events.end(), [](const Event* a, const Event* b) { return a->t < b->t; });
+  std::size_t ev = 0;
+  for (const Sample& s : tr.samples) {
+    for (; ev < events.size() && events[ev]->t <= s.t; ++ev) acc.add_event(*events[ev]);
+    acc.add_sample(s);
+  }
+  for (; ev < events.size(); ++ev) acc.add_event(*events[ev]);
   return acc.finish();
 }
 
@@ -279,6 +321,13 @@ Metrics combine_phases(const std::vector<Metrics>& runs) {
   for (auto f : {&Metrics::e_max, &Metrics::e_max_settled, &Metrics::ee_max, &Metrics::tau_max, &Metrics::f_max,
                  &Metrics::ub_t_enter})
     max(f);
+  // The largest envelope excess of any run, with its time; NaN (nothing in the layer) in every run stays NaN.
+  for (std::size_t i = 0; i < m.ub_excess.size(); ++i)
+    for (const Metrics& r : runs)
+      if (!std::isnan(r.ub_excess[i]) && (std::isnan(m.ub_excess[i]) || r.ub_excess[i] > m.ub_excess[i])) {
+        m.ub_excess[i] = r.ub_excess[i];
+        m.ub_excess_t[i] = r.ub_excess_t[i];
+      }
   for (const Metrics& r : runs) {
     m.constraint_residual_max = std::max(m.constraint_residual_max, r.constraint_residual_max);
     m.switch_count = std::max(m.switch_count, r.switch_count);

@@ -247,7 +247,8 @@ nlohmann::json metrics_json(const Metrics& m) {
   j["tau_max"] = m.tau_max;
   j["f_max"] = m.f_max;
   j["constraint_residual_max"] = m.constraint_residual_max;
-  j["ultimate_bound"] = {{"t_enter", m.ub_t_enter}, {"held_share_settled", m.ub_held_share}};
+  j["ultimate_bound"] = {{"t_enter", m.ub_t_enter}, {"held_share", m.ub_held_share}, {"excess_max", m.ub_excess},
+                        {"excess_max_t", m.ub_excess_t}};  // NaN (never inside the layer) is written as null
   j["switch_count"] = m.switch_count;
   j["reference_event_count"] = m.reference_event_count;
   j["settled_share"] = m.settled_share;

@@ -106,4 +106,110 @@ TEST(MetricHfShareTest, StretchTooShortToResolveTheCutoffIsLeftOut) {
   EXPECT_GT(hf_share(both, 140.0), hf_share(first, 140.0) + 0.01);
 }
 
+// ---------------------------------------------------------------------------
+// Ultimate bound of Theorem 3: the envelope, not the limit
+// ---------------------------------------------------------------------------
+
+constexpr double kGamma = 10.0, kEps = 0.01;
+
+/// One joint at 1 kHz over [0, duration] whose s is given per control
+/// interval (s_of_t at t_k, or, where `hidden` says so, something else in the
+/// middle half of the interval, which the samples do not show); q~ is the
+/// exact solution of q~' = -gamma q~ + s from q~(0) = e0 (piecewise constant s
+/// on 8 sub-steps per interval), dq~ = s - gamma q~ at each sample.
+Trace error_trace(double duration, double e0, const std::function<double(double)>& s_of_t,
+                  const std::function<double(double)>& hidden = nullptr) {
+  Trace tr = torque_trace(duration, [](long, double) { return 0.0; });
+  double e = e0;
+  const double h = 1e-3 / 8.0, decay = std::exp(-kGamma * h);
+  for (std::size_t k = 0; k < tr.samples.size(); ++k) {
+    Sample& smp = tr.samples[k];
+    const double sk = s_of_t(smp.t);
+    smp.e = Vec::Constant(1, e);
+    smp.s = Vec::Constant(1, sk);
+    smp.de = Vec::Constant(1, sk - kGamma * e);
+    for (int j = 0; j < 8; ++j) {
+      const double sj = (hidden && j >= 2 && j < 6) ? hidden(smp.t) : sk;
+      e = e * decay + sj / kGamma * (1.0 - decay);
+    }
+  }
+  return tr;
+}
+
+Metrics ub_metrics(const Trace& tr) { return compute_metrics(tr, kGamma, kEps, MetricsOptions{}, 1000.0); }
+
+TEST(MetricUltimateBoundTest, DecayFromALargeErrorInsideTheLayerHolds) {
+  // s inside the layer from t = 0.03 s on while q~ starts at 0.05 rad, 50x
+  // eps/gamma, and decays: Theorem 3's envelope holds at every sample. The
+  // old check asked |q~| <= eps/gamma (and |dq~| <= 2 eps) at once: held at
+  // 0.0 of the settled samples until q~ reached eps/gamma (measured: held
+  // share 0.93, so the check failed).
+  const Trace tr = error_trace(3.0, 0.05, [](double t) { return t < 0.03 ? 5.0 * kEps : 0.9 * kEps * std::cos(3.0 * t); });
+  const Metrics m = ub_metrics(tr);
+  std::cout << "[ measured ] decay inside the layer: entered " << m.ub_t_enter[0] << " s, held " << m.ub_held_share[0]
+            << ", largest excess " << m.ub_excess[0] << " rad at " << m.ub_excess_t[0] << " s\n";
+  EXPECT_EQ(m.ub_t_enter[0], 0.03);
+  EXPECT_EQ(m.ub_held_share[0], 1.0);
+  // The first sample of the run inside the layer has the envelope's full margin eps/gamma.
+  EXPECT_LT(m.ub_excess[0], 0.0);
+  EXPECT_GE(m.ub_excess[0], -kEps / kGamma);
+}
+
+TEST(MetricUltimateBoundTest, LeavingTheLayerStartsANewEnvelope) {
+  // s leaves the layer for 0.2 s at t = 1 s (q~ grows to 3 eps/gamma), then
+  // comes back and stays inside: a new t_e at 1.2 s, from whose |q~(t_e)| the
+  // envelope decays. Both runs inside the layer hold.
+  const Trace tr = error_trace(3.0, 0.0, [](double t) { return (t >= 1.0 && t < 1.2) ? 3.0 * kEps : 0.5 * kEps; });
+  const Metrics m = ub_metrics(tr);
+  std::cout << "[ measured ] excursion out of the layer: held " << m.ub_held_share[0] << ", largest excess " << m.ub_excess[0]
+            << " rad at " << m.ub_excess_t[0] << " s\n";
+  EXPECT_EQ(m.ub_t_enter[0], 0.0);
+  EXPECT_EQ(m.ub_held_share[0], 1.0);
+  EXPECT_LT(m.ub_excess[0], 0.0);
+}
+
+TEST(MetricUltimateBoundTest, ErrorLeavingTheEnvelopeInsideTheLayerFails) {
+  // Over [2.0, 2.05) s goes to 12 eps in the middle half of every control
+  // interval while every sample shows s = 0.5 eps: the samples say "inside
+  // the layer" and q~ climbs from 0.5 to ~2.8 eps/gamma, out of the envelope
+  // (a real escape; the check must see it).
+  const Trace tr = error_trace(3.0, 0.0, [](double) { return 0.5 * kEps; },
+                               [](double t) { return (t >= 2.0 && t < 2.05) ? 12.0 * kEps : 0.5 * kEps; });
+  const Metrics m = ub_metrics(tr);
+  std::cout << "[ measured ] escape inside the layer: held " << m.ub_held_share[0] << ", largest excess " << m.ub_excess[0]
+            << " rad at " << m.ub_excess_t[0] << " s\n";
+  EXPECT_LT(m.ub_held_share[0], 1.0);
+  EXPECT_GT(m.ub_excess[0], kEps / kGamma);
+  EXPECT_GT(m.ub_excess_t[0], 2.0);
+  EXPECT_LT(m.ub_excess_t[0], 2.1);
+}
+
+TEST(MetricUltimateBoundTest, AnEventBetweenSamplesStartsANewEnvelope) {
+  // A hidden excursion of s to 200 eps for half of [2.0, 2.001) (q~ jumps by
+  // 1 eps/gamma to 1.5 eps/gamma): out of the envelope, as in the test above.
+  // With a reference vertex at 2.0005 s (where s jumps, unseen) the sample
+  // after it starts a new run, so the interval holding the event is not held
+  // against the envelope from before it.
+  Trace tr = error_trace(3.0, 0.0, [](double) { return 0.5 * kEps; },
+                         [](double t) { return (t >= 2.0 && t < 2.001) ? 200.0 * kEps : 0.5 * kEps; });
+  const Metrics without = ub_metrics(tr);
+  tr.events.push_back(reference_event(2.0005));
+  const Metrics with = ub_metrics(tr);
+  std::cout << "[ measured ] hidden jump at 2.0005 s: largest excess without the event " << without.ub_excess[0] << ", with "
+            << with.ub_excess[0] << " rad\n";
+  EXPECT_GT(without.ub_excess[0], 0.0);
+  EXPECT_LT(without.ub_held_share[0], 1.0);
+  EXPECT_EQ(with.ub_held_share[0], 1.0);
+  EXPECT_LT(with.ub_excess[0], 0.0);
+}
+
+TEST(MetricUltimateBoundTest, NeverInsideTheLayer) {
+  const Trace tr = error_trace(1.0, 0.0, [](double) { return 2.0 * kEps; });
+  const Metrics m = ub_metrics(tr);
+  EXPECT_EQ(m.ub_t_enter[0], -1.0);
+  EXPECT_EQ(m.ub_held_share[0], 0.0);
+  EXPECT_TRUE(std::isnan(m.ub_excess[0]));
+  EXPECT_EQ(m.ub_excess_t[0], -1.0);
+}
+
 }  // namespace

@@ -53,7 +53,7 @@ std::string awkward_text(std::mt19937_64& rng) {
 std::vector<std::vector<double>*> per_joint_vectors(Metrics& m) {
   return {&m.e_rms, &m.e_max, &m.e_rms_settled, &m.e_max_settled, &m.tv_tau, &m.hf_power_share, &m.switch_rate,
           &m.tv_tau_events, &m.tv_tau_event_share, &m.switch_rate_events, &m.tv_tau_total, &m.tau_rms, &m.tau_max,
-          &m.f_max, &m.ub_t_enter, &m.ub_held_share};
+          &m.f_max, &m.ub_t_enter, &m.ub_held_share, &m.ub_excess, &m.ub_excess_t};
 }
 std::vector<std::vector<double>*> per_axis_vectors(Metrics& m) { return {&m.ee_rms, &m.ee_max, &m.ee_rms_settled}; }
 

@@ -184,6 +184,37 @@ TEST(VerifierTest, SmoothedReferenceWithMbAboveBoundVerifies) {
   for (double m : rep.assumptions.mb_margin) EXPECT_GT(m, 0.0);
 }
 
+TEST(VerifierTest, UltimateBoundIsTheEnvelopeOnPerturbedTrajectories) {
+  // Issue 18, item 10: large gamma, wide layer, MB above the bound, on the
+  // smoothed reference. Perturbed starts put q~ at up to 1.3e-3 rad, above
+  // eps/gamma = 7.4e-4, while s is already inside the layer: Theorem 3 says
+  // |q~| decays inside exp(-gamma (t - t_e)) towards eps/gamma, not that it is
+  // there at once. The old check (|q~| <= eps/gamma at every settled sample
+  // after entry) failed trajectories 10, 15 and 16 of seed 1 (held 0.998).
+  VerifierOptions o;
+  o.trajectories = 16;
+  const VerificationReport rep =
+      verify(smoothed_pass_case({"controller.gamma=95", "controller.epsilon=0.07", "controller.kd=30"}), o);
+  EXPECT_FALSE(has(rep.violated_checks, "ultimate_bound"));
+  EXPECT_TRUE(rep.assumptions.ub_ok);
+  const double limit = 0.07 / 95.0;
+  double e_max_settled = 0.0, worst = -1.0;
+  for (const TrajectoryReport& t : rep.trajectories) {
+    ASSERT_EQ(t.status, SimulationStatus::ok) << t.message;
+    for (std::size_t i = 0; i < 2; ++i) {
+      EXPECT_TRUE(t.ub_ok);
+      EXPECT_GE(t.ub_t_enter[i], 0.0);
+      EXPECT_EQ(t.ub_held_share[i], 1.0) << "trajectory " << t.index << ", joint " << i + 1;
+      EXPECT_LT(t.ub_excess[i], 0.0);
+      e_max_settled = std::max(e_max_settled, t.metrics.e_max_settled[i]);
+      worst = std::max(worst, t.ub_excess[i] / limit);
+    }
+  }
+  std::cout << "[ measured ] gamma 95, eps 0.07: largest settled |q~| " << e_max_settled << " rad (eps/gamma " << limit
+            << "); smallest envelope margin " << -worst << " of eps/gamma\n";
+  EXPECT_GT(e_max_settled, limit) << "the case must have q~ above eps/gamma after entering the layer, or it tests nothing";
+}
+
 TEST(VerifierTest, PaperReferenceRaisesVAtTwoToOneSwitch) {
   const VerificationReport rep = verify(paper(), nominal_only());
   EXPECT_EQ(rep.verdict, Verdict::violated);

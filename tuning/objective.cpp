@@ -141,7 +141,8 @@ constexpr std::pair<const char*, MetricVector> kPerJoint[] = {
     {"switch_rate", &Metrics::switch_rate}, {"tv_tau_events", &Metrics::tv_tau_events},
     {"tv_tau_event_share", &Metrics::tv_tau_event_share}, {"switch_rate_events", &Metrics::switch_rate_events},
     {"tv_tau_total", &Metrics::tv_tau_total}, {"tau_rms", &Metrics::tau_rms}, {"tau_max", &Metrics::tau_max},
-    {"f_max", &Metrics::f_max}, {"ub_t_enter", &Metrics::ub_t_enter}, {"ub_held_share", &Metrics::ub_held_share}};
+    {"f_max", &Metrics::f_max}, {"ub_t_enter", &Metrics::ub_t_enter}, {"ub_held_share", &Metrics::ub_held_share},
+    {"ub_excess", &Metrics::ub_excess}, {"ub_excess_t", &Metrics::ub_excess_t}};
 constexpr std::pair<const char*, MetricVector> kPerAxis[] = {
     {"ee_rms", &Metrics::ee_rms}, {"ee_max", &Metrics::ee_max}, {"ee_rms_settled", &Metrics::ee_rms_settled}};
 constexpr std::size_t kMetricVectors = std::size(kPerJoint) + std::size(kPerAxis);

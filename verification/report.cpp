@@ -76,7 +76,8 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
                     {"flow_rise", {{"ok", t.flow_ok}, {"max", t.flow_max_rise}, {"t", t.flow_max_rise_t}}},
                     {"vdot_bound", {{"ok", t.vdot_ok}, {"max_excess", t.vdot_max_excess}, {"t", t.vdot_max_excess_t}}},
                     {"switch_sequence", {{"ok", t.sequence_ok}, {"max_rise", t.sequence_max_rise}, {"t", t.sequence_max_rise_t}}},
-                    {"ultimate_bound", {{"ok", t.ub_ok}, {"t_enter", t.ub_t_enter}, {"held_share_settled", t.ub_held_share}}}};
+                    {"ultimate_bound", {{"ok", t.ub_ok}, {"t_enter", t.ub_t_enter}, {"held_share", t.ub_held_share},
+                                        {"excess_max", t.ub_excess}, {"excess_max_t", t.ub_excess_t}}}};
     if (std::isfinite(t.worst_excess)) tj["worst_excess_over_tolerance"] = t.worst_excess;
     if (t.status == SimulationStatus::ok) tj["metrics"] = metrics_json(t.metrics);
     trs.push_back(tj);
@@ -148,8 +149,9 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
        << (t.vdot_ok ? "  ok" : "  VIOLATED") << "\n";
     os << "  switching sequence (V+ at successive switches): largest rise " << fmt("%+.3e", t.sequence_max_rise)
        << (t.sequence_ok ? "  ok" : "  VIOLATED") << "\n";
-    os << "  ultimate bound |e|<=eps/gamma, |de|<=2 eps: entered at t=" << vec_text(t.ub_t_enter)
-       << ", held in settled windows " << vec_text(t.ub_held_share, "%.3f") << (t.ub_ok ? "  ok" : "  FAILS") << "\n";
+    os << "  ultimate bound |e| <= |e(t_e)| exp(-gamma (t - t_e)) + eps/gamma, |de| <= gamma |e| + eps while |s| <= eps: entered at t="
+       << vec_text(t.ub_t_enter) << ", held at " << vec_text(t.ub_held_share, "%.3f") << " of the samples in the layer, largest excess "
+       << vec_text(t.ub_excess, "%+.3e") << " rad at t=" << vec_text(t.ub_excess_t, "%.4f") << (t.ub_ok ? "  ok" : "  FAILS") << "\n";
   }
   if (!all) {
     int bad = 0;

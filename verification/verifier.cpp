@@ -263,6 +263,8 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
   // Ultimate bound of Theorem 3.
   tr.ub_t_enter = tr.metrics.ub_t_enter;
   tr.ub_held_share = tr.metrics.ub_held_share;
+  tr.ub_excess = tr.metrics.ub_excess;
+  tr.ub_excess_t = tr.metrics.ub_excess_t;
   for (std::size_t i = 0; i < tr.ub_t_enter.size(); ++i)
     if (tr.ub_t_enter[i] < 0.0 || tr.ub_held_share[i] < 1.0) tr.ub_ok = false;
   return tr;

@@ -3,6 +3,7 @@
 // 4 cannot write results, 5 INCONCLUSIVE.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
@@ -41,8 +42,7 @@ int worst_for(const VerificationReport& r, const std::string& check) {
     else if (check == "mb_ge_bound") {
       for (std::size_t i = 0; i < t.bound.size(); ++i) v = std::max(v, t.bound[i] - r.assumptions.mb[i]);
     } else if (check == "ultimate_bound") {
-      for (double h : t.ub_held_share) v = std::max(v, 1.0 - h);
-      for (double te : t.ub_t_enter) v = std::max(v, te < 0 ? 2.0 : -1e300);
+      for (double x : t.ub_excess) v = std::max(v, std::isnan(x) ? 1e300 : x);  // never in the layer: worst
     } else {
       v = (t.index == 0) ? 0.0 : -1e300;
     }

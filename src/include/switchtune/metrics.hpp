@@ -18,6 +18,19 @@
 
 namespace switchtune {
 
+/// Tolerance of the ultimate-bound check, relative to the bound's own scale
+/// (eps/gamma for |q~|, eps for |dq~|). Both bounds follow from s = dq~ + gamma q~
+/// alone while |s| <= eps holds throughout, so no tolerance is owed to the
+/// dynamics; what the sampled trace adds is round-off in q~ = q - qd, dq~ and s
+/// (~1e-16 of |q| ~ 1 rad), the integrator's consistency of q with the
+/// integral of dq (rtol 1e-10 in the accurate setting) and excursions of s out
+/// of the layer between two samples inside it, which are real departures from
+/// the theorem's premise and not excused. 1e-6 of eps/gamma (1e-9 rad at the
+/// paper's gains) is far above the first two; the smallest margin seen on a
+/// real run is 0.33 eps/gamma (paper-smoothed, gamma 95, eps 0.07, perturbed
+/// starts: test_verifier's UltimateBoundIsTheEnvelopeOnPerturbedTrajectories).
+inline constexpr double kUltimateBoundTolerance = 1e-6;
+
 struct MetricsOptions {
   double settle_window_s = 0.1;  ///< samples within this time after a reference vertex are left out of "settled" metrics [s], >= 0
   double hf_cutoff_hz = 50.0;    ///< torque power above this frequency counts as high-frequency [Hz], > 0
@@ -44,9 +57,14 @@ struct Metrics {
   std::vector<double> tau_rms, tau_max;  ///< [N m]
   std::vector<double> f_max;             ///< max |f_sigma,i|: the run's bound B_i [N m] (reported, never optimised)
   double constraint_residual_max = 0.0;  ///< max |phi| over the samples [m]
-  // Theorem 3 ultimate bound: once |s_i| <= eps, |q~_i| <= eps/gamma and |dq~_i| <= 2 eps.
+  // Theorem 3 ultimate bound (SPEC section 5), checked at every sample inside the layer |s_i| <= eps:
+  // from t_e, the first sample of each run of samples inside the layer (a sample outside it or any
+  // event between two samples starts a new run), |q~_i(t)| <= |q~_i(t_e)| exp(-gamma (t - t_e)) + eps/gamma
+  // (the envelope) and |dq~_i| <= gamma |q~_i| + eps, each up to kUltimateBoundTolerance of its limit.
   std::vector<double> ub_t_enter;        ///< first time |s_i| <= eps [s]; -1 if never
-  std::vector<double> ub_held_share;     ///< share of settled samples after entry where both bounds hold
+  std::vector<double> ub_held_share;     ///< share of the samples inside the layer where both bounds hold; 0 if none
+  std::vector<double> ub_excess;         ///< largest |q~_i| - envelope over the samples inside the layer [rad] (< 0: the smallest margin); NaN if none
+  std::vector<double> ub_excess_t;       ///< time of that sample [s]; -1 if none
   int switch_count = 0;
   int reference_event_count = 0;
   double settled_share = 0.0;            ///< share of samples inside settled windows
@@ -71,6 +89,7 @@ class MetricsAccumulator {
   /// @param control_rate_hz sample rate, for the event-to-sample distance.
   MetricsAccumulator(int n, double gamma, double epsilon, double control_rate_hz, const MetricsOptions& opt,
                      std::vector<double> window_starts);
+  /// Samples and events in time order: an event at t_k < t <= t_k+1 before sample k+1.
   void add_sample(const Sample& s);
   void add_event(const Event& e);
   Metrics finish() const;
@@ -88,8 +107,12 @@ class MetricsAccumulator {
   double t_first_ = 0.0, t_last_ = 0.0;
   bool have_prev_ = false, prev_settled_ = false;
   Vec prev_tau_, prev_se_;
-  std::vector<double> e2_, e2s_, emax_, emaxs_, tv_set_, tv_ev_, sw_set_, sw_ev_, tau2_, taumax_, fmax_, ub_enter_;
+  std::vector<double> e2_, e2s_, emax_, emaxs_, tv_set_, tv_ev_, sw_set_, sw_ev_, tau2_, taumax_, fmax_;
+  // Ultimate bound: first entry, t_e (-1: outside the layer) and |q~(t_e)| of the current run inside the layer.
+  std::vector<double> ub_enter_, ub_te_, ub_e0_, ub_excess_, ub_excess_t_;
   std::vector<std::size_t> ub_count_, ub_ok_;
+  bool event_since_sample_ = false;
+  void ultimate_bound(int i, double t, double e, double de, double s_abs);
   double ee2_[2] = {0, 0}, ee2s_[2] = {0, 0}, eemax_[2] = {0, 0};
   double phi_max_ = 0.0;
   int switches_ = 0, ref_events_ = 0;
@@ -106,7 +129,8 @@ Metrics compute_metrics(const Trace& trace, double gamma, double epsilon, const 
 
 /// Combine the metrics of runs at several reference phase offsets: means of
 /// the RMS, rate and share metrics, maxima of the maxima, the smallest
-/// event-to-sample distance, the latest ultimate-bound entry. @pre non-empty.
+/// event-to-sample distance, the latest ultimate-bound entry, the largest
+/// envelope excess (with its time). @pre non-empty.
 Metrics combine_phases(const std::vector<Metrics>& runs);
 
 }  // namespace switchtune

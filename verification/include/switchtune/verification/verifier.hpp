@@ -92,7 +92,9 @@ struct TrajectoryReport {
   int flow_event_intervals = 0;  ///< sample intervals holding events whose flow was checked piecewise
   bool switch_ok = true, flow_ok = true, vdot_ok = true, sequence_ok = true;
   // Assumptions along this run.
-  std::vector<double> ub_t_enter, ub_held_share;
+  // Theorem 3's envelope (Metrics::ub_*): entered at ub_t_enter, both bounds held at a share ub_held_share
+  // of the samples inside the layer; the largest |q~_i| - envelope [rad] and where [s].
+  std::vector<double> ub_t_enter, ub_held_share, ub_excess, ub_excess_t;
   bool ub_ok = true;
   Metrics metrics;
   /// Largest excess over its tolerance (value - tol_abs - tol_rel * 1/2 z'Mz) of any
