@@ -537,6 +537,29 @@ TEST(TunerCliTest, RobustSetBadInput) {
   }
 }
 
+TEST(TunerCliTest, SwitchRateIsRefusedAsAnObjective) {
+  // Issue 18, item 14: the switching rate is a count of sign changes, piecewise
+  // constant in the gains; SPEC section 5 asks for optimised metrics to be
+  // continuous. Before the fix `--chatter-metric switch_rate` tuned on it.
+  TempDir tmp;
+  const CliResult r = run_command(kTuner, tmp, {"--quick", "--chatter-metric", "switch_rate", "--out", (tmp / "o").string()});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_TRUE(matches(r.err, "--chatter-metric: switch_rate: not a tuning objective.*piecewise constant in the gains.*"
+                             "choose one of tv_tau \\| hf_power_share"))
+      << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "o"));
+  const CliResult u = run_command(kTuner, tmp, {"--quick", "--chatter-metric", "tv_taux", "--out", (tmp / "o").string()});
+  EXPECT_EQ(u.rc, 2) << u.err;
+  EXPECT_TRUE(matches(u.err, "--chatter-metric: tv_taux: choose one of tv_tau \\| hf_power_share")) << u.err;
+  // The library says the same: no ChatterMetric parses from "switch_rate".
+  switchtune::tuning::ChatterMetric c = switchtune::tuning::ChatterMetric::tv_tau;
+  std::string why;
+  EXPECT_FALSE(switchtune::tuning::from_string("switch_rate", c, &why));
+  EXPECT_NE(why.find("piecewise constant"), std::string::npos) << why;
+  EXPECT_TRUE(switchtune::tuning::from_string("hf_power_share", c, &why));
+  EXPECT_EQ(c, switchtune::tuning::ChatterMetric::hf_power_share);
+}
+
 TEST(TunerCliTest, TimeLimitStopsTheSearchAndSaysSo) {
   TempDir tmp;
   const auto t0 = std::chrono::steady_clock::now();

@@ -16,15 +16,24 @@ std::string_view to_string(ChatterMetric m) {
   switch (m) {
     case ChatterMetric::tv_tau: return "tv_tau";
     case ChatterMetric::hf_power_share: return "hf_power_share";
-    case ChatterMetric::switch_rate: return "switch_rate";
   }
   return "?";
 }
 std::string_view to_string(ObjectiveKind k) { return k == ObjectiveKind::weighted ? "weighted" : "constrained"; }
-bool from_string(std::string_view s, ChatterMetric& out, std::string* choices) {
-  for (ChatterMetric m : {ChatterMetric::tv_tau, ChatterMetric::hf_power_share, ChatterMetric::switch_rate})
+bool from_string(std::string_view s, ChatterMetric& out, std::string* why) {
+  for (ChatterMetric m : {ChatterMetric::tv_tau, ChatterMetric::hf_power_share})
     if (s == to_string(m)) return out = m, true;
-  if (choices) *choices = "tv_tau | hf_power_share | switch_rate";
+  if (why) {
+    // A count of sign changes per second moves in steps as the gains move (a
+    // scan over epsilon sees a few levels and flat stretches between them):
+    // the local and least-squares stages would see no slope, and a grid
+    // would rank points by ties. SPEC section 5: metrics the tuner optimises
+    // must be continuous in the gains.
+    *why = s == "switch_rate" ? "not a tuning objective: the switching rate counts sign changes of s_eps, so it is "
+                                "piecewise constant in the gains (SPEC section 5 asks for objectives continuous in "
+                                "them; it is still reported with every evaluation); choose one of tv_tau | hf_power_share"
+                              : "choose one of tv_tau | hf_power_share";
+  }
   return false;
 }
 bool from_string(std::string_view s, ObjectiveKind& out, std::string* choices) {
@@ -55,7 +64,7 @@ bool ObjectiveSpec::IsValid(std::string* why) const {
 double track_sum(const Metrics& m) { return std::accumulate(m.e_rms_settled.begin(), m.e_rms_settled.end(), 0.0); }
 double chatter_sum(const Metrics& m, ChatterMetric c) {
   const std::vector<double>& v =
-      c == ChatterMetric::tv_tau ? m.tv_tau : c == ChatterMetric::hf_power_share ? m.hf_power_share : m.switch_rate;
+      c == ChatterMetric::tv_tau ? m.tv_tau : m.hf_power_share;
   return std::accumulate(v.begin(), v.end(), 0.0);
 }
 

@@ -224,7 +224,7 @@ int run_main(int argc, char** argv) {
   app.add_option("--bounds", bounds, "Bounds: --bounds gamma=1:100");
   app.add_option("--objective", objective, "weighted | constrained");
   app.add_option("--weights", weights, "Weights of the weighted objective: track=1,chatter=1 (given: recommend the best objective)");
-  app.add_option("--chatter-metric", chatter_metric, "tv_tau | hf_power_share | switch_rate");
+  app.add_option("--chatter-metric", chatter_metric, "tv_tau | hf_power_share (switch_rate is reported, not optimised)");
   app.add_option("--max-track", max_track, "Tracking bound: mean settled RMS joint error [rad]");
   app.add_option("--max-torque", max_torque, "Hard constraint: max |tau_i| [N m]");
   app.add_option("--robust", robust, "Scenario set YAML: evaluate every candidate on its members, by mean or worst case");
@@ -334,8 +334,7 @@ int run_main(int argc, char** argv) {
     ObjectiveSpec spec;
     std::string choices;
     if (!from_string(objective, spec.kind, &choices)) throw InputError("--objective: " + objective + ": choose one of " + choices);
-    if (!from_string(chatter_metric, spec.chatter, &choices))
-      throw InputError("--chatter-metric: " + chatter_metric + ": choose one of " + choices);
+    if (!from_string(chatter_metric, spec.chatter, &why)) throw InputError("--chatter-metric: " + chatter_metric + ": " + why);
     if (!weights.empty()) {
       for (const auto& w : split(weights, ',')) {
         const auto eq = w.find('=');

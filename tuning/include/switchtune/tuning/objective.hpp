@@ -5,8 +5,10 @@
 ///
 /// Terms are normalised by the paper's gains' values on the same scenario:
 ///   track   = sum_i e_rms_settled_i / sum_i e_rms_settled_i(paper gains)
-///   chatter = sum_i c_i / sum_i c_i(paper gains), c = tv_tau (default),
-///             hf_power_share or switch_rate (all on the settled window)
+///   chatter = sum_i c_i / sum_i c_i(paper gains), c = tv_tau (default) or
+///             hf_power_share (both on the settled window; switch_rate is
+///             reported but is not an objective: it is piecewise constant in
+///             the gains, see from_string)
 /// so 1 means "as the paper's gains". Objectives:
 ///   weighted:    J = w_track * track + w_chatter * chatter
 ///   constrained: J = chatter, subject to the tracking bound
@@ -26,11 +28,15 @@
 
 namespace switchtune::tuning {
 
-enum class ChatterMetric { tv_tau, hf_power_share, switch_rate };
+/// The chattering metrics a tuner may optimise: continuous in the gains (SPEC section 5).
+enum class ChatterMetric { tv_tau, hf_power_share };
 enum class ObjectiveKind { weighted, constrained };
 std::string_view to_string(ChatterMetric m);
 std::string_view to_string(ObjectiveKind k);
-bool from_string(std::string_view s, ChatterMetric& out, std::string* choices = nullptr);
+/// Parse a chattering objective. false for anything else, with `why` saying
+/// what to choose; for "switch_rate" (a reported metric) also why it is not an
+/// objective.
+bool from_string(std::string_view s, ChatterMetric& out, std::string* why = nullptr);
 bool from_string(std::string_view s, ObjectiveKind& out, std::string* choices = nullptr);
 
 struct ObjectiveSpec {
