@@ -54,8 +54,8 @@ double hf_share(const Trace& tr, double cutoff_hz = 50.0) {
 TEST(MetricHfShareTest, SmoothTorqueNotPeriodicOverTheStretchHasNoHighFrequencyPower) {
   // A slow ramp plus a 1.3 Hz sine over one settled stretch [0.1, 1.5] s:
   // nothing above 50 Hz. With the rectangular window of the old code the jump
-  // between the stretch's ends leaked 1.4e-2 of the power above 50 Hz
-  // (measured); detrended and tapered: 1.7e-12.
+  // between the stretch's ends leaked 2.5e-3 of the power above 50 Hz
+  // (measured); detrended and tapered: 6.0e-13.
   const Trace tr = torque_trace(1.5, [](long, double t) { return 2.0 + 0.8 * t + 0.3 * std::sin(2.0 * kPi * 1.3 * t); });
   const double share = hf_share(tr);
   std::cout << "[ measured ] ramp + 1.3 Hz sine: hf share " << share << "\n";
@@ -65,7 +65,7 @@ TEST(MetricHfShareTest, SmoothTorqueNotPeriodicOverTheStretchHasNoHighFrequencyP
 TEST(MetricHfShareTest, HighFrequencyComponentIsFoundAtItsPowerFraction) {
   // Ramp + 7.3 Hz sine of amplitude 1 (power 1/2) + 137 Hz sine of amplitude
   // 0.5 (power 1/8): the share above 50 Hz is 0.125 / 0.625 = 0.2; the ramp
-  // is trend, not power. The old code counted the ramp's power: 0.158 (measured).
+  // is trend, not power. The old code counted the ramp's power: 0.133 (measured).
   const Trace tr = torque_trace(1.5, [](long, double t) {
     return 1.0 + 1.5 * t + std::sin(2.0 * kPi * 7.3 * t) + 0.5 * std::sin(2.0 * kPi * 137.0 * t + 0.4);
   });
@@ -78,7 +78,7 @@ TEST(MetricHfShareTest, NyquistBinIsCountedOnce) {
   // A 5 Hz sine of amplitude 1 (power 1/2) and an alternation +-1/sqrt(2)
   // at the Nyquist frequency (power 1/2, all in the single bin N/2): share
   // 0.5. The old code weighted every bin 1..N/2 alike, so the Nyquist bin
-  // counted twice relative to the others: 0.667 (measured).
+  // counted twice relative to the others: 0.664 (measured).
   const Trace tr = torque_trace(1.1, [](long k, double t) {
     return std::sin(2.0 * kPi * 5.0 * t) + (k % 2 ? 1.0 : -1.0) / std::sqrt(2.0);
   });
@@ -93,7 +93,7 @@ TEST(MetricHfShareTest, StretchTooShortToResolveTheCutoffIsLeftOut) {
   // The cut-off at 50 Hz is 3 bins of the short stretch above DC, inside the
   // reach of the Hann window's main lobe and first side lobes: the short
   // stretch is left out and the share is the long stretch's alone. (The old
-  // code took every stretch of 4 samples or more.)
+  // code took every stretch of 4 samples or more: 0.066 against 0.0021.)
   auto tau = [](long, double t) { return t < 1.05 ? std::sin(2.0 * kPi * 3.0 * t) : std::sin(2.0 * kPi * 200.0 * t); };
   Trace both = torque_trace(1.16, tau);
   both.events.push_back(reference_event(1.0));
@@ -141,9 +141,9 @@ Metrics ub_metrics(const Trace& tr) { return compute_metrics(tr, kGamma, kEps, M
 TEST(MetricUltimateBoundTest, DecayFromALargeErrorInsideTheLayerHolds) {
   // s inside the layer from t = 0.03 s on while q~ starts at 0.05 rad, 50x
   // eps/gamma, and decays: Theorem 3's envelope holds at every sample. The
-  // old check asked |q~| <= eps/gamma (and |dq~| <= 2 eps) at once: held at
-  // 0.0 of the settled samples until q~ reached eps/gamma (measured: held
-  // share 0.93, so the check failed).
+  // old check asked |q~| <= eps/gamma (and |dq~| <= 2 eps) at every settled
+  // sample from the entry on, which fails until q~ has decayed (measured:
+  // held share 0.880, so the check failed).
   const Trace tr = error_trace(3.0, 0.05, [](double t) { return t < 0.03 ? 5.0 * kEps : 0.9 * kEps * std::cos(3.0 * t); });
   const Metrics m = ub_metrics(tr);
   std::cout << "[ measured ] decay inside the layer: entered " << m.ub_t_enter[0] << " s, held " << m.ub_held_share[0]
@@ -158,7 +158,8 @@ TEST(MetricUltimateBoundTest, DecayFromALargeErrorInsideTheLayerHolds) {
 TEST(MetricUltimateBoundTest, LeavingTheLayerStartsANewEnvelope) {
   // s leaves the layer for 0.2 s at t = 1 s (q~ grows to 3 eps/gamma), then
   // comes back and stays inside: a new t_e at 1.2 s, from whose |q~(t_e)| the
-  // envelope decays. Both runs inside the layer hold.
+  // envelope decays. Both runs inside the layer hold. (The old check: held
+  // 0.880, failed, since q~ > eps/gamma after the excursion.)
   const Trace tr = error_trace(3.0, 0.0, [](double t) { return (t >= 1.0 && t < 1.2) ? 3.0 * kEps : 0.5 * kEps; });
   const Metrics m = ub_metrics(tr);
   std::cout << "[ measured ] excursion out of the layer: held " << m.ub_held_share[0] << ", largest excess " << m.ub_excess[0]
