@@ -1,0 +1,216 @@
+// Issue 18: what the chattering and ultimate-bound metrics measure, on
+// synthetic traces whose answer is known in closed form. Each test failed on
+// the code before its fix (the comment says how it was seen).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <iostream>
+#include <vector>
+
+#include "switchtune/metrics.hpp"
+#include "switchtune/trace.hpp"
+
+namespace {
+
+using namespace switchtune;
+
+const double kPi = std::acos(-1.0);
+
+/// One joint sampled at 1 kHz over [0, duration]: tau(t) from `tau`, every
+/// other field zero (s = 0 keeps q~ = 0, inside any layer).
+Trace torque_trace(double duration, const std::function<double(long, double)>& tau) {
+  Trace tr;
+  tr.n = 1;
+  const long K = std::lround(duration * 1000.0);
+  for (long k = 0; k <= K; ++k) {
+    Sample s;
+    s.t = static_cast<double>(k) / 1000.0;
+    s.q = s.dq = s.qd = s.dqd = s.ddqd = s.e = s.de = s.s = s.se = s.bhat = s.f = s.qm = s.dqm = s.se_meas = Vec::Zero(1);
+    s.tau = Vec::Constant(1, tau(k, s.t));
+    s.p = s.pd = Vec2::Zero();
+    tr.samples.push_back(s);
+  }
+  return tr;
+}
+
+Event reference_event(double t) {
+  Event e;
+  e.t = t;
+  e.kind = EventKind::reference;
+  return e;
+}
+
+double hf_share(const Trace& tr, double cutoff_hz = 50.0) {
+  MetricsOptions mo;
+  mo.hf_cutoff_hz = cutoff_hz;
+  return compute_metrics(tr, 10.0, 0.01, mo, 1000.0).hf_power_share[0];
+}
+
+// ---------------------------------------------------------------------------
+// hf_power_share: detrended, Hann-tapered, one-sided weights
+// ---------------------------------------------------------------------------
+
+TEST(MetricHfShareTest, SmoothTorqueNotPeriodicOverTheStretchHasNoHighFrequencyPower) {
+  // A slow ramp plus a 1.3 Hz sine over one settled stretch [0.1, 1.5] s:
+  // nothing above 50 Hz. With the rectangular window of the old code the jump
+  // between the stretch's ends leaked 2.5e-3 of the power above 50 Hz
+  // (measured); detrended and tapered: 6.0e-13.
+  const Trace tr = torque_trace(1.5, [](long, double t) { return 2.0 + 0.8 * t + 0.3 * std::sin(2.0 * kPi * 1.3 * t); });
+  const double share = hf_share(tr);
+  std::cout << "[ measured ] ramp + 1.3 Hz sine: hf share " << share << "\n";
+  EXPECT_LT(share, 1e-9);
+}
+
+TEST(MetricHfShareTest, HighFrequencyComponentIsFoundAtItsPowerFraction) {
+  // Ramp + 7.3 Hz sine of amplitude 1 (power 1/2) + 137 Hz sine of amplitude
+  // 0.5 (power 1/8): the share above 50 Hz is 0.125 / 0.625 = 0.2; the ramp
+  // is trend, not power. The old code counted the ramp's power: 0.133 (measured).
+  const Trace tr = torque_trace(1.5, [](long, double t) {
+    return 1.0 + 1.5 * t + std::sin(2.0 * kPi * 7.3 * t) + 0.5 * std::sin(2.0 * kPi * 137.0 * t + 0.4);
+  });
+  const double share = hf_share(tr);
+  std::cout << "[ measured ] ramp + 7.3 Hz + 137 Hz: hf share " << share << " (expected 0.2)\n";
+  EXPECT_NEAR(share, 0.2, 0.005);
+}
+
+TEST(MetricHfShareTest, NyquistBinIsCountedOnce) {
+  // A 5 Hz sine of amplitude 1 (power 1/2) and an alternation +-1/sqrt(2)
+  // at the Nyquist frequency (power 1/2, all in the single bin N/2): share
+  // 0.5. The old code weighted every bin 1..N/2 alike, so the Nyquist bin
+  // counted twice relative to the others: 0.664 (measured).
+  const Trace tr = torque_trace(1.1, [](long k, double t) {
+    return std::sin(2.0 * kPi * 5.0 * t) + (k % 2 ? 1.0 : -1.0) / std::sqrt(2.0);
+  });
+  const double share = hf_share(tr);
+  std::cout << "[ measured ] 5 Hz + Nyquist alternation: hf share " << share << " (expected 0.5)\n";
+  EXPECT_NEAR(share, 0.5, 0.005);
+}
+
+TEST(MetricHfShareTest, StretchTooShortToResolveTheCutoffIsLeftOut) {
+  // Two settled stretches: [0.1, 1.0) with a 3 Hz sine and, after a
+  // reference vertex at 1.0 s, [1.1, 1.16] (61 samples) with a 200 Hz sine.
+  // The cut-off at 50 Hz is 3 bins of the short stretch above DC, inside the
+  // reach of the Hann window's main lobe and first side lobes: the short
+  // stretch is left out and the share is the long stretch's alone. (The old
+  // code took every stretch of 4 samples or more: 0.066 against 0.0021.)
+  auto tau = [](long, double t) { return t < 1.05 ? std::sin(2.0 * kPi * 3.0 * t) : std::sin(2.0 * kPi * 200.0 * t); };
+  Trace both = torque_trace(1.16, tau);
+  both.events.push_back(reference_event(1.0));
+  const Trace first = torque_trace(0.999, tau);
+  const double s_both = hf_share(both), s_first = hf_share(first);
+  std::cout << "[ measured ] short stretch: share with it " << s_both << ", long stretch alone " << s_first << "\n";
+  EXPECT_EQ(s_both, s_first);
+  EXPECT_LT(s_first, 1e-9);
+  // A cut-off of 140 Hz lies 8.5 bins above DC in the short stretch: it counts.
+  EXPECT_GT(hf_share(both, 140.0), hf_share(first, 140.0) + 0.01);
+}
+
+// ---------------------------------------------------------------------------
+// Ultimate bound of Theorem 3: the envelope, not the limit
+// ---------------------------------------------------------------------------
+
+constexpr double kGamma = 10.0, kEps = 0.01;
+
+/// One joint at 1 kHz over [0, duration] whose s is given per control
+/// interval (s_of_t at t_k, or, where `hidden` says so, something else in the
+/// middle half of the interval, which the samples do not show); q~ is the
+/// exact solution of q~' = -gamma q~ + s from q~(0) = e0 (piecewise constant s
+/// on 8 sub-steps per interval), dq~ = s - gamma q~ at each sample.
+Trace error_trace(double duration, double e0, const std::function<double(double)>& s_of_t,
+                  const std::function<double(double)>& hidden = nullptr) {
+  Trace tr = torque_trace(duration, [](long, double) { return 0.0; });
+  double e = e0;
+  const double h = 1e-3 / 8.0, decay = std::exp(-kGamma * h);
+  for (std::size_t k = 0; k < tr.samples.size(); ++k) {
+    Sample& smp = tr.samples[k];
+    const double sk = s_of_t(smp.t);
+    smp.e = Vec::Constant(1, e);
+    smp.s = Vec::Constant(1, sk);
+    smp.de = Vec::Constant(1, sk - kGamma * e);
+    for (int j = 0; j < 8; ++j) {
+      const double sj = (hidden && j >= 2 && j < 6) ? hidden(smp.t) : sk;
+      e = e * decay + sj / kGamma * (1.0 - decay);
+    }
+  }
+  return tr;
+}
+
+Metrics ub_metrics(const Trace& tr) { return compute_metrics(tr, kGamma, kEps, MetricsOptions{}, 1000.0); }
+
+TEST(MetricUltimateBoundTest, DecayFromALargeErrorInsideTheLayerHolds) {
+  // s inside the layer from t = 0.03 s on while q~ starts at 0.05 rad, 50x
+  // eps/gamma, and decays: Theorem 3's envelope holds at every sample. The
+  // old check asked |q~| <= eps/gamma (and |dq~| <= 2 eps) at every settled
+  // sample from the entry on, which fails until q~ has decayed (measured:
+  // held share 0.880, so the check failed).
+  const Trace tr = error_trace(3.0, 0.05, [](double t) { return t < 0.03 ? 5.0 * kEps : 0.9 * kEps * std::cos(3.0 * t); });
+  const Metrics m = ub_metrics(tr);
+  std::cout << "[ measured ] decay inside the layer: entered " << m.ub_t_enter[0] << " s, held " << m.ub_held_share[0]
+            << ", largest excess " << m.ub_excess[0] << " rad at " << m.ub_excess_t[0] << " s\n";
+  EXPECT_EQ(m.ub_t_enter[0], 0.03);
+  EXPECT_EQ(m.ub_held_share[0], 1.0);
+  // The first sample of the run inside the layer has the envelope's full margin eps/gamma.
+  EXPECT_LT(m.ub_excess[0], 0.0);
+  EXPECT_GE(m.ub_excess[0], -kEps / kGamma);
+}
+
+TEST(MetricUltimateBoundTest, LeavingTheLayerStartsANewEnvelope) {
+  // s leaves the layer for 0.2 s at t = 1 s (q~ grows to 3 eps/gamma), then
+  // comes back and stays inside: a new t_e at 1.2 s, from whose |q~(t_e)| the
+  // envelope decays. Both runs inside the layer hold. (The old check: held
+  // 0.880, failed, since q~ > eps/gamma after the excursion.)
+  const Trace tr = error_trace(3.0, 0.0, [](double t) { return (t >= 1.0 && t < 1.2) ? 3.0 * kEps : 0.5 * kEps; });
+  const Metrics m = ub_metrics(tr);
+  std::cout << "[ measured ] excursion out of the layer: held " << m.ub_held_share[0] << ", largest excess " << m.ub_excess[0]
+            << " rad at " << m.ub_excess_t[0] << " s\n";
+  EXPECT_EQ(m.ub_t_enter[0], 0.0);
+  EXPECT_EQ(m.ub_held_share[0], 1.0);
+  EXPECT_LT(m.ub_excess[0], 0.0);
+}
+
+TEST(MetricUltimateBoundTest, ErrorLeavingTheEnvelopeInsideTheLayerFails) {
+  // Over [2.0, 2.05) s goes to 12 eps in the middle half of every control
+  // interval while every sample shows s = 0.5 eps: the samples say "inside
+  // the layer" and q~ climbs from 0.5 to ~2.8 eps/gamma, out of the envelope
+  // (a real escape; the check must see it).
+  const Trace tr = error_trace(3.0, 0.0, [](double) { return 0.5 * kEps; },
+                               [](double t) { return (t >= 2.0 && t < 2.05) ? 12.0 * kEps : 0.5 * kEps; });
+  const Metrics m = ub_metrics(tr);
+  std::cout << "[ measured ] escape inside the layer: held " << m.ub_held_share[0] << ", largest excess " << m.ub_excess[0]
+            << " rad at " << m.ub_excess_t[0] << " s\n";
+  EXPECT_LT(m.ub_held_share[0], 1.0);
+  EXPECT_GT(m.ub_excess[0], kEps / kGamma);
+  EXPECT_GT(m.ub_excess_t[0], 2.0);
+  EXPECT_LT(m.ub_excess_t[0], 2.1);
+}
+
+TEST(MetricUltimateBoundTest, AnEventBetweenSamplesStartsANewEnvelope) {
+  // A hidden excursion of s to 200 eps for half of [2.0, 2.001) (q~ jumps by
+  // 1 eps/gamma to 1.5 eps/gamma): out of the envelope, as in the test above.
+  // With a reference vertex at 2.0005 s (where s jumps, unseen) the sample
+  // after it starts a new run, so the interval holding the event is not held
+  // against the envelope from before it.
+  Trace tr = error_trace(3.0, 0.0, [](double) { return 0.5 * kEps; },
+                         [](double t) { return (t >= 2.0 && t < 2.001) ? 200.0 * kEps : 0.5 * kEps; });
+  const Metrics without = ub_metrics(tr);
+  tr.events.push_back(reference_event(2.0005));
+  const Metrics with = ub_metrics(tr);
+  std::cout << "[ measured ] hidden jump at 2.0005 s: largest excess without the event " << without.ub_excess[0] << ", with "
+            << with.ub_excess[0] << " rad\n";
+  EXPECT_GT(without.ub_excess[0], 0.0);
+  EXPECT_LT(without.ub_held_share[0], 1.0);
+  EXPECT_EQ(with.ub_held_share[0], 1.0);
+  EXPECT_LT(with.ub_excess[0], 0.0);
+}
+
+TEST(MetricUltimateBoundTest, NeverInsideTheLayer) {
+  const Trace tr = error_trace(1.0, 0.0, [](double) { return 2.0 * kEps; });
+  const Metrics m = ub_metrics(tr);
+  EXPECT_EQ(m.ub_t_enter[0], -1.0);
+  EXPECT_EQ(m.ub_held_share[0], 0.0);
+  EXPECT_TRUE(std::isnan(m.ub_excess[0]));
+  EXPECT_EQ(m.ub_excess_t[0], -1.0);
+}
+
+}  // namespace
