@@ -184,6 +184,94 @@ TEST(VerifierTest, SmoothedReferenceWithMbAboveBoundVerifies) {
   for (double m : rep.assumptions.mb_margin) EXPECT_GT(m, 0.0);
 }
 
+// Issue 18, item 11: the digital adaptation step Bhat_k+1 = Bhat_k + Ts eta |s_eps_k|
+// raises the bound term by about (Bhat - B) Ts |s_eps_k| where Bhat > B, while the
+// flow cancels only (Bhat - B) int |s_eps| dt. Trajectory 27 of the default draw
+// (seed 1) at epsilon 0.1, MB 20 has Bhat0 = (19.1, 1.4) against B = (1.7, 2.7) on
+// this 0.1 s run; V_k+1 - V_k rises by 5.9e-5 J at t = 1 ms, which the flow check
+// called a violation before the step had its own share.
+Scenario adaptation_case() {
+  return load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
+                            {"controller.epsilon=0.1", "controller.mb=[20,20]", "simulation.duration_s=0.1"});
+}
+
+TEST(VerifierTest, DigitalAdaptationStepIsNotAFlowRise) {
+  const Scenario sc = adaptation_case();
+  VerifierOptions vo;  // the default draw: 32 trajectories, seed 1
+  const InitialCondition ic = draw_initial_conditions(sc, vo).at(27);
+  Scenario s = with_initial(sc, ic);
+  s.simulation.integrator.kind = IntegratorKind::accurate;
+  const SystemModel sys = build_system(s);
+  SimulationResult res = simulate(sys, s.simulation, initial_state(s));
+  ASSERT_TRUE(res.ok()) << res.message;
+  const TrajectoryReport tr = check_lyapunov(sys, s.simulation, s.metrics, res.trace, vo);
+  ASSERT_GT(ic.bhat0[0], tr.bound[0]) << "the case needs Bhat > B on joint 1";
+  // V_k+1 - V_k as a whole (flow and adaptation step together) rises beyond tolerance:
+  double combined = 0.0, combined_t = 0.0;
+  const auto& smp = res.trace.samples;
+  for (std::size_t k = 0; k + 1 < smp.size(); ++k)
+    if (smp[k + 1].V - smp[k].V > combined) combined = smp[k + 1].V - smp[k].V, combined_t = smp[k].t;
+  EXPECT_GT(combined, 10.0 * vo.tol_abs) << "at t = " << combined_t;
+  EXPECT_LT(combined_t, 0.005);
+  // ... but the rise is the adaptation step's: the flow checks pass, the step is reported.
+  EXPECT_TRUE(tr.flow_ok) << "judged flow rise " << tr.flow_max_net_rise << " at t = " << tr.flow_max_net_rise_t;
+  EXPECT_TRUE(tr.vdot_ok) << "Vdot excess " << tr.vdot_max_excess << " at t = " << tr.vdot_max_excess_t;
+  EXPECT_LE(tr.flow_max_net_rise, vo.tol_abs);
+  EXPECT_GT(tr.adapt_steps, 0);
+  EXPECT_GE(tr.adapt_apart_max_dv, combined) << "the step set apart holds the whole rise";
+  EXPECT_LT(tr.adapt_apart_max_dv_t, 0.006);
+  EXPECT_GT(tr.adapt_apart_sum_dv, 0.0);
+  // The digital step exceeds its continuous-time counterpart (Bhat - B) int |s_eps| dt: the O(Ts) surplus.
+  EXPECT_GT(tr.adapt_max_mismatch, 0.0);
+  EXPECT_LT(tr.adapt_max_mismatch, tr.adapt_apart_max_dv);
+}
+
+TEST(VerifierTest, FlowRiseIsStillCaughtWhereEveryAdaptationStepIsSetApart) {
+  // kd -> -30 with Bhat > B on both joints (B = 0 given): every adaptation
+  // step raises V and is set apart; the flow's own rise must still fail.
+  const Scenario sc = paper({"controller.kd=-30", "controller.bhat0=[0.1,0.1]", "simulation.duration_s=0.3"});
+  VerifierOptions vo = nominal_only();
+  vo.bound = std::vector<double>{0.0, 0.0};
+  const VerificationReport rep = verify(sc, vo);
+  const TrajectoryReport& t = rep.trajectories.at(0);
+  ASSERT_EQ(t.status, SimulationStatus::ok);
+  EXPECT_GT(t.adapt_steps, 0);
+  EXPECT_GT(t.adapt_apart_sum_dv, 0.0);
+  EXPECT_FALSE(t.flow_ok);
+  EXPECT_TRUE(has(rep.violated_checks, "flow_rise"));
+  EXPECT_GT(t.flow_max_net_rise, 1e3 * rep.tol_abs);
+}
+
+TEST(VerifierTest, FlowRiseOfAMismatchedModelIsStillCaught) {
+  // The controller's masses 10 % low: s leaves the layer for good and V rises
+  // along the flow (4.0e-3 J, Bhat < B here: the lowering steps stay with it).
+  const VerificationReport rep = verify(load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
+                                                           {"controller.epsilon=0.1", "controller.mb=[20,20]",
+                                                            "controller.model_mass_scale=0.9", "simulation.duration_s=7.0"}),
+                                        nominal_only());
+  EXPECT_TRUE(has(rep.violated_checks, "flow_rise"));
+  EXPECT_TRUE(has(rep.violated_checks, "vdot_bound"));
+  EXPECT_GT(rep.trajectories.at(0).flow_max_net_rise, 1e3 * rep.tol_abs);
+}
+
+TEST(VerifierTest, AdaptationSharesThatLowerVStayWithTheFlow) {
+  // Where Bhat < B the flow share alone (Bhat held) may rise by up to
+  // (B - Bhat) int |s_eps| dt: the constraint torque against an under-estimated
+  // bound, which Theorem 3 cancels with the adaptation's (Bhat - B)|s_eps| < 0.
+  // Trajectory 4 at epsilon 0.01, MB 20 (B = (79, 30) > MB after a bounce):
+  // the flow share rises by 1.1e-2 J at t = 9.03 s, the step lowers V by more.
+  const Scenario sc = load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
+                                         {"controller.epsilon=0.01", "controller.mb=[20,20]"});
+  VerifierOptions vo;
+  const TrajectoryReport t = check_trajectory(sc, draw_initial_conditions(sc, vo).at(4), 4, vo);
+  ASSERT_EQ(t.status, SimulationStatus::ok);
+  EXPECT_GT(t.bound[0], sc.controller.mb[0]);
+  EXPECT_GT(t.flow_max_rise, 1e-3) << "the raw flow share rises";
+  EXPECT_TRUE(t.flow_ok) << t.flow_max_net_rise << " at t = " << t.flow_max_net_rise_t;
+  EXPECT_TRUE(t.vdot_ok) << t.vdot_max_excess << " at t = " << t.vdot_max_excess_t;
+  EXPECT_LT(t.adapt_sum_dv, 0.0);
+}
+
 TEST(VerifierTest, PaperReferenceRaisesVAtTwoToOneSwitch) {
   const VerificationReport rep = verify(paper(), nominal_only());
   EXPECT_EQ(rep.verdict, Verdict::violated);

@@ -73,10 +73,22 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
                     {"v_plus", x.v_plus}, {"dv", x.dv}, {"dqd_jump", x.dqd_jump}});
     tj["reference_events"] = rj;
     tj["checks"] = {{"switch_delta_v", {{"ok", t.switch_ok}, {"max", t.switch_max_dv}, {"t", t.switch_max_dv_t}}},
-                    {"flow_rise", {{"ok", t.flow_ok}, {"max", t.flow_max_rise}, {"t", t.flow_max_rise_t}}},
+                    {"flow_rise", {{"ok", t.flow_ok}, {"max", t.flow_max_rise}, {"t", t.flow_max_rise_t},
+                                   {"judged_max", t.flow_max_net_rise}, {"judged_t", t.flow_max_net_rise_t}}},
                     {"vdot_bound", {{"ok", t.vdot_ok}, {"max_excess", t.vdot_max_excess}, {"t", t.vdot_max_excess_t}}},
                     {"switch_sequence", {{"ok", t.sequence_ok}, {"max_rise", t.sequence_max_rise}, {"t", t.sequence_max_rise_t}}},
                     {"ultimate_bound", {{"ok", t.ub_ok}, {"t_enter", t.ub_t_enter}, {"held_share_settled", t.ub_held_share}}}};
+    // Reported, not judged: the digital adaptation steps (SPEC section 6, item 2).
+    tj["adaptation_steps"] = {{"steps", t.adapt_steps},
+                              {"max_dv", t.adapt_max_dv},
+                              {"max_dv_t", t.adapt_max_dv_t},
+                              {"sum_dv", t.adapt_sum_dv},
+                              {"set_apart_max_dv", t.adapt_apart_max_dv},
+                              {"set_apart_max_dv_t", t.adapt_apart_max_dv_t},
+                              {"set_apart_sum_dv", t.adapt_apart_sum_dv},
+                              {"max_mismatch", t.adapt_max_mismatch},
+                              {"max_mismatch_t", t.adapt_max_mismatch_t},
+                              {"sum_mismatch", t.adapt_sum_mismatch}};
     if (std::isfinite(t.worst_excess)) tj["worst_excess_over_tolerance"] = t.worst_excess;
     if (t.status == SimulationStatus::ok) tj["metrics"] = metrics_json(t.metrics);
     trs.push_back(tj);
@@ -142,10 +154,20 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
       }
     os << "  reference events apart from switches: " << t.reference_jumps.size() << " (" << jumps
        << " with a velocity jump; largest dV " << fmt("%+.3e", worst) << " at t=" << fmt("%.4f", worst_t) << ")\n";
-    os << "  flow: largest rise of V between events " << fmt("%+.3e", t.flow_max_rise) << " at t=" << fmt("%.4f", t.flow_max_rise_t)
+    os << "  flow (Bhat held at Bhat_k): largest rise of V between events " << fmt("%+.3e", t.flow_max_rise) << " at t=" << fmt("%.4f", t.flow_max_rise_t)
+       << "; judged (with the adaptation shares that lower V) " << fmt("%+.3e", t.flow_max_net_rise) << " at t=" << fmt("%.4f", t.flow_max_net_rise_t)
        << (t.flow_ok ? "  ok" : "  VIOLATED") << "\n";
     os << "  Vdot <= -kd se'se: largest excess " << fmt("%+.3e", t.vdot_max_excess) << " at t=" << fmt("%.4f", t.vdot_max_excess_t)
        << (t.vdot_ok ? "  ok" : "  VIOLATED") << "\n";
+    if (t.adapt_steps > 0)
+      os << "  adaptation steps (Bhat_k -> Bhat_k+1, apart from the flow; reported): " << t.adapt_steps << ", largest dV "
+         << fmt("%+.3e", t.adapt_max_dv) << " at t=" << fmt("%.4f", t.adapt_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_sum_dv)
+         << "; set apart from the flow (the shares raising V, Bhat >= B): largest " << fmt("%+.3e", t.adapt_apart_max_dv)
+         << " at t=" << fmt("%.4f", t.adapt_apart_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_apart_sum_dv)
+         << "; beyond the continuous-time cancellation: largest " << fmt("%+.3e", t.adapt_max_mismatch) << " at t="
+         << fmt("%.4f", t.adapt_max_mismatch_t) << ", sum " << fmt("%+.3e", t.adapt_sum_mismatch) << "\n";
+    else
+      os << "  adaptation steps: none (Bhat constant)\n";
     os << "  switching sequence (V+ at successive switches): largest rise " << fmt("%+.3e", t.sequence_max_rise)
        << (t.sequence_ok ? "  ok" : "  VIOLATED") << "\n";
     os << "  ultimate bound |e|<=eps/gamma, |de|<=2 eps: entered at t=" << vec_text(t.ub_t_enter)

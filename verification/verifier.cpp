@@ -49,6 +49,20 @@ namespace {
 
 std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
+// int_0^h max(0, |s(t)| - eps) dt for s linear from sa to sb: the integral of
+// |z| over a piece, exact where z enters or leaves the dead zone inside it (a
+// trapezoid over |z| overestimates it there by up to half the piece).
+double dead_zone_integral(double sa, double sb, double eps, double h) {
+  auto g = [eps](double x) { return std::max(0.0, std::abs(x) - eps); };
+  auto G = [eps](double x) {  // antiderivative of g, odd, G(0) = 0
+    const double d = std::max(0.0, std::abs(x) - eps);
+    return (x < 0.0 ? -0.5 : 0.5) * d * d;
+  };
+  const double ds = sb - sa;
+  if (std::abs(ds) <= 1e-9 * (std::abs(sa) + std::abs(sb) + eps)) return 0.5 * h * (g(sa) + g(sb));
+  return h * (G(sb) - G(sa)) / ds;
+}
+
 }  // namespace
 
 bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double du, double v,
@@ -128,11 +142,6 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
     return lyapunov_value(sys, q, dq, r.q, r.dq, bhat, bound);
   };
   auto Vkin = [&](const Vec& q, const Vec& dq, const JointReference& r) { return lyapunov_kinetic(sys, q, dq, r.q, r.dq); };
-  // Sum of squares of the error the proof damps: s_eps for T3, s for T1/T2.
-  auto z2 = [&](const Vec& q, const Vec& dq, const JointReference& r) {
-    const Vec s = (dq - r.dq) + cp.gamma * (q - r.q);
-    return (type == ControllerType::robust_adaptive) ? boundary_layer_error(s, cp.epsilon).squaredNorm() : s.squaredNorm();
-  };
 
   const auto& events = trace.events;
   std::vector<char> grouped(events.size(), 0);
@@ -218,20 +227,55 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
   // 2. The flow between events, piece by piece: every sample interval, and
   // inside an interval that holds events, t_k -> t_e- and t_e+ -> t_k+1 from
   // the states the events store (the jumps themselves are checked above).
+  // Bhat is held at Bhat_k over the whole interval (the controller applies
+  // Bhat_k on [t_k, t_k+1)); the digital adaptation step Bhat_k -> Bhat_k+1 at
+  // t_k+1 is a discrete update with its own Delta V share (SPEC section 6,
+  // item 2), checked apart from the flow: V_k+1 - V_k = [V(x_k+1, Bhat_k) -
+  // V(x_k, Bhat_k)] (flow) + [V(x_k+1, Bhat_k+1) - V(x_k+1, Bhat_k)] (adaptation).
+  const bool adaptive = type == ControllerType::adaptive || type == ControllerType::robust_adaptive;
+  const int n = static_cast<int>(bound.size());
   struct Point {
     double t, v, z2, kin;
+    Vec s, z;  // s and z = s_eps (T3) or s (T1, T2)
   };
-  auto flow_piece = [&](const Point& a, const Point& b) {
+  const Vec mb = adaptive ? Vec(Eigen::Map<const Eigen::VectorXd>(cp.mb.data(), static_cast<long>(cp.mb.size()))) : Vec();
+  const double z_eps = (type == ControllerType::robust_adaptive) ? cp.epsilon : 0.0;
+  // The bound term of V (lyapunov_value adds it to the kinetic part the same way).
+  auto bound_term = [&](const Vec& bhat) { return adaptive ? (bhat - bound).squaredNorm() / (2.0 * cp.eta) : 0.0; };
+  // z: the error the proof damps, s_eps for T3, s for T1/T2.
+  auto point = [&](double t, const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) {
+    Vec s = (dq - r.dq) + cp.gamma * (q - r.q);
+    Vec z = (type == ControllerType::robust_adaptive) ? boundary_layer_error(s, cp.epsilon) : s;
+    const double kin = Vkin(q, dq, r);
+    const double z2v = z.squaredNorm();
+    return Point{t, kin + bound_term(bhat), z2v, kin, std::move(s), std::move(z)};
+  };
+  // What the flow checks judge: the flow share (Bhat held at Bhat_k) plus the
+  // adaptation step's per-joint shares that lower V (Bhat_k,i < B_i). The
+  // shares that raise V (Bhat_k,i >= B_i) are set apart and reported: in
+  // continuous time the flow's -Bhat o sgn(z) term cancels them exactly, the
+  // digital step overshoots that by (Bhat_k - B)(Ts |z_k| - int |z| dt) +
+  // eta/2 (Ts z_k)^2 = O(Ts) (issue 18). The lowering shares stay with the
+  // flow, where they always were: there the flow share alone may rise by up to
+  // (B_i - Bhat_i) int |z_i| dt (the constraint torque against an
+  // under-estimated bound), which Theorem 3 cancels with exactly them.
+  // `credit` is that sum (<= 0), nonzero only on the piece ending at t_k+1.
+  auto flow_piece = [&](const Point& a, const Point& b, double credit) {
     const double dv = b.v - a.v;
     const double tl = tol(a.kin);
+    const double judged = dv + credit;
     if (dv > tr.flow_max_rise) {
       tr.flow_max_rise = dv;
       tr.flow_max_rise_t = a.t;
     }
-    if (dv > tl) tr.flow_ok = false;
-    tr.worst_excess = std::max(tr.worst_excess, dv - tl);
+    if (judged > tr.flow_max_net_rise) {
+      tr.flow_max_net_rise = judged;
+      tr.flow_max_net_rise_t = a.t;
+    }
+    if (judged > tl) tr.flow_ok = false;
+    tr.worst_excess = std::max(tr.worst_excess, judged - tl);
     // Vdot <= -kd z'z, integrated over the piece by the trapezoidal rule.
-    const double excess = dv + kd * (b.t - a.t) * 0.5 * (a.z2 + b.z2);
+    const double excess = judged + kd * (b.t - a.t) * 0.5 * (a.z2 + b.z2);
     if (excess > tr.vdot_max_excess) {
       tr.vdot_max_excess = excess;
       tr.vdot_max_excess_t = a.t;
@@ -240,25 +284,76 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
     tr.worst_excess = std::max(tr.worst_excess, excess - tl);
   };
   const auto& smp = trace.samples;
-  auto sample_point = [&](const Sample& s) {
-    const JointReference r{s.qd, s.dqd, s.ddqd, s.pd, 0};
-    return Point{s.t, s.V, z2(s.q, s.dq, r), Vkin(s.q, s.dq, r)};
-  };
   std::size_t ev = 0;
+  Point next_start{};
   for (std::size_t k = 0; k + 1 < smp.size(); ++k) {
     const double t0 = smp[k].t, t1 = smp[k + 1].t;
+    const Vec& bk = smp[k].bhat;
     while (ev < events.size() && events[ev].t <= t0) ++ev;
-    Point a = sample_point(smp[k]);
+    if (k == 0) {
+      const JointReference r0{smp[0].qd, smp[0].dqd, smp[0].ddqd, smp[0].pd, 0};
+      next_start = point(t0, smp[0].q, smp[0].dq, r0, bk);
+    }
+    Point a = std::move(next_start);
+    Vec int_abs_z = Vec::Zero(n);  // integral of |z_i| over [t_k, t_k+1], piecewise
+    auto piece = [&](const Point& from, const Point& to, double credit) {
+      flow_piece(from, to, credit);
+      for (int i = 0; i < n; ++i) int_abs_z[i] += dead_zone_integral(from.s[i], to.s[i], z_eps, to.t - from.t);
+    };
     bool had_event = false;
     for (; ev < events.size() && events[ev].t <= t1; ++ev) {
       const Event& e = events[ev];
       const JointReference rm = sys.reference.joint_left(e.t), rp = sys.reference.joint(e.t);
-      flow_piece(a, Point{e.t, V(e.q, e.dq_minus, rm, e.bhat), z2(e.q, e.dq_minus, rm), Vkin(e.q, e.dq_minus, rm)});
-      a = Point{e.t, V(e.q, e.dq_plus, rp, e.bhat), z2(e.q, e.dq_plus, rp), Vkin(e.q, e.dq_plus, rp)};
+      // With Bhat_k: an event at t_k+1 emitted by the next sample step already holds Bhat_k+1.
+      const Point em = point(e.t, e.q, e.dq_minus, rm, bk);
+      piece(a, em, 0.0);
+      a = point(e.t, e.q, e.dq_plus, rp, bk);
       had_event = true;
     }
-    flow_piece(a, sample_point(smp[k + 1]));
+    const JointReference r1{smp[k + 1].qd, smp[k + 1].dqd, smp[k + 1].ddqd, smp[k + 1].pd, 0};
+    Point end = point(t1, smp[k + 1].q, smp[k + 1].dq, r1, bk);
+    // The adaptation step's share per joint (exact: the bound term carries no integration error).
+    const Vec& bk1 = smp[k + 1].bhat;
+    double lowering = 0.0, raising = 0.0;
+    if (adaptive)
+      for (int i = 0; i < n; ++i) {
+        const double share = ((bk1[i] - bound[i]) * (bk1[i] - bound[i]) - (bk[i] - bound[i]) * (bk[i] - bound[i])) / (2.0 * cp.eta);
+        (share < 0.0 ? lowering : raising) += share;
+      }
+    piece(a, end, lowering);
     if (had_event) ++tr.flow_event_intervals;
+    // The next interval starts at the same state with Bhat_k+1.
+    next_start = std::move(end);
+    next_start.v = next_start.kin + bound_term(bk1);
+    if (!adaptive) continue;
+    // The adaptation step at t_k+1: exact (no integration error in the bound term).
+    if ((bk1.array() == bk.array()).all()) continue;
+    const double dv_adapt = bound_term(bk1) - bound_term(bk);
+    // Its continuous-time counterpart: (1/eta) sum (Bhat_i - B_i) dBhat_i/dt with
+    // dBhat_i/dt = eta |z_i| (0 at the projection, Bhat_i = MB_i), integrated over
+    // the interval with Bhat held at Bhat_k. Theorem 3's proof cancels it exactly
+    // against the -Bhat o sgn(z) term of the flow; the digital law's step differs
+    // from it by (Bhat_k - B) (Ts |z_k| - int |z| dt) + eta/2 (Ts z_k)^2 = O(Ts).
+    double counterpart = 0.0;
+    for (int i = 0; i < n; ++i)
+      if (bk[i] < mb[i]) counterpart += (bk[i] - bound[i]) * int_abs_z[i];
+    const double mismatch = dv_adapt - counterpart;
+    ++tr.adapt_steps;
+    tr.adapt_sum_dv += dv_adapt;
+    tr.adapt_apart_sum_dv += raising;
+    if (raising > tr.adapt_apart_max_dv) {
+      tr.adapt_apart_max_dv = raising;
+      tr.adapt_apart_max_dv_t = t1;
+    }
+    tr.adapt_sum_mismatch += mismatch;
+    if (tr.adapt_steps == 1 || dv_adapt > tr.adapt_max_dv) {
+      tr.adapt_max_dv = dv_adapt;
+      tr.adapt_max_dv_t = t1;
+    }
+    if (tr.adapt_steps == 1 || mismatch > tr.adapt_max_mismatch) {
+      tr.adapt_max_mismatch = mismatch;
+      tr.adapt_max_mismatch_t = t1;
+    }
   }
   // Ultimate bound of Theorem 3.
   tr.ub_t_enter = tr.metrics.ub_t_enter;

@@ -85,11 +85,31 @@ struct TrajectoryReport {
   std::vector<SwitchCheck> switches;
   std::vector<ReferenceJumpCheck> reference_jumps;
   // Flow between events (control-sample resolution).
-  double flow_max_rise = 0.0, flow_max_rise_t = 0.0;       ///< largest rise of V along the flow: V_k+1 - V_k over event-free sample intervals, and piecewise (t_k -> t_e-, t_e+ -> t_k+1) over intervals holding events
-  double vdot_max_excess = 0.0, vdot_max_excess_t = 0.0;   ///< largest (V_k+1 - V_k) + kd Ts mean(se'se)
+  // The flow share of V_k+1 - V_k: V(x_k+1, Bhat_k) - V(x_k, Bhat_k), Bhat held at Bhat_k (the
+  // adaptation step is apart, below); piecewise (t_k -> t_e-, t_e+ -> t_k+1) over intervals holding events.
+  double flow_max_rise = 0.0, flow_max_rise_t = 0.0;       ///< largest rise of the flow share [J], [s] (reported)
+  /// What flow_ok judges: the flow share plus the adaptation step's per-joint shares that
+  /// lower V (joints with Bhat_k,i < B_i, where Theorem 3 needs them to cancel what the
+  /// constraint torque may add); the shares that raise V are set apart (adapt_apart_*). Largest [J], [s].
+  double flow_max_net_rise = 0.0, flow_max_net_rise_t = 0.0;
+  double vdot_max_excess = 0.0, vdot_max_excess_t = 0.0;   ///< largest of that + kd int z'z dt (trapezoidal) [J]
   double sequence_max_rise = 0.0, sequence_max_rise_t = 0.0; ///< largest V+(switch j+1) - V+(switch j)
   double switch_max_dv = 0.0, switch_max_dv_t = 0.0;
   int flow_event_intervals = 0;  ///< sample intervals holding events whose flow was checked piecewise
+  // The digital adaptation steps Bhat_k -> Bhat_k+1 = min(MB, Bhat_k + Ts eta |s_eps_k|),
+  // apart from the flow (SPEC section 6, item 2): V_k+1 - V_k = flow share (Bhat held
+  // at Bhat_k) + adaptation share. The flow checks judge the flow share plus the step's
+  // shares that lower V; the shares that raise V are reported, not judged.
+  int adapt_steps = 0;                                  ///< samples at which Bhat changed
+  double adapt_max_dv = 0.0, adapt_max_dv_t = 0.0;      ///< largest Delta V of one step [J] and when (t_k+1) [s]
+  double adapt_sum_dv = 0.0;                            ///< sum over the run [J]
+  /// The shares that raise V (joints with Bhat_k,i >= B_i), set apart from the flow checks:
+  /// largest per step, when (t_k+1), sum [J], [s], [J].
+  double adapt_apart_max_dv = 0.0, adapt_apart_max_dv_t = 0.0, adapt_apart_sum_dv = 0.0;
+  /// Step minus its continuous-time counterpart sum_i (Bhat_k,i - B_i) int |s_eps_i| dt over
+  /// the interval (what Theorem 3's proof cancels against the flow's -Bhat o sgn(s_eps) term):
+  /// the O(Ts) surplus of the digital law [J]; largest, when, and summed.
+  double adapt_max_mismatch = 0.0, adapt_max_mismatch_t = 0.0, adapt_sum_mismatch = 0.0;
   bool switch_ok = true, flow_ok = true, vdot_ok = true, sequence_ok = true;
   // Assumptions along this run.
   std::vector<double> ub_t_enter, ub_held_share;
