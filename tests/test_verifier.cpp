@@ -272,6 +272,67 @@ TEST(VerifierTest, AdaptationSharesThatLowerVStayWithTheFlow) {
   EXPECT_LT(t.adapt_sum_dv, 0.0);
 }
 
+// Issue 18, item 12: a VERIFIED with the robust term silent is vacuous, and says so.
+TEST(VerifierTest, VacuousVerdictIsMarked) {
+  const Scenario sc = smoothed_pass_case();
+  const VerificationReport rep = verify(sc, nominal_only());
+  ASSERT_EQ(rep.verdict, Verdict::verified);
+  const RobustActivity& a = rep.robust;
+  EXPECT_FALSE(a.active);
+  EXPECT_FALSE(a.adapted);
+  EXPECT_EQ(rep.robust_active_trajectories, 0);
+  EXPECT_EQ(a.active_share_any, 0.0);
+  EXPECT_EQ(a.true_active_share_any, 0.0);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_LT(a.max_s_over_epsilon[i], 1.0);
+    EXPECT_EQ(a.bhat_min[i], 0.0);
+    EXPECT_EQ(a.bhat_max[i], 0.0);
+  }
+  bool noted = false;
+  for (const auto& n : rep.notes) noted = noted || n.rfind("vacuous: the robust term never acted", 0) == 0;
+  EXPECT_TRUE(noted);
+  EXPECT_TRUE(matches(report_text(sc, rep, false), "^VERIFIED \\(vacuous: the robust term never acted\\)\n"));
+  const nlohmann::json j = report_json(sc, rep);
+  EXPECT_EQ(j.at("robust_term_active"), false);
+  EXPECT_EQ(j.at("robust_term").at("active_share_any_joint"), 0.0);
+  EXPECT_EQ(j.at("trajectories").at(0).at("robust_term").at("active"), false);
+}
+
+// A VERIFIED that is not vacuous (docs/verification.md): epsilon 0.1, MB 20 on
+// the smoothed reference, the default 32 perturbed starts (seed 1). Measured
+// with eta = 1: the robust term acts on 12 of 33 trajectories (the perturbed
+// starts leave the layer, up to |s|/eps = 2.16), s_eps != 0 on 93 of 301 422
+// samples (3.1e-4, all in the first 25 ms of those runs), 93 adaptation steps,
+// Bhat moving by up to 9.6e-4 N m on one run; with eta = 1000 the same starts
+// move Bhat by up to 0.92 N m (89 steps) and the verdict stays VERIFIED.
+// Before issue 18's item 11 both were VIOLATED (flow_rise, vdot_bound: the
+// adaptation steps of the Bhat0 > B starts).
+TEST(VerifierTest, NonVacuousVerifiedCase) {
+  for (const auto& [eta, min_move] : std::vector<std::pair<std::string, double>>{{"1", 5e-4}, {"1000", 0.5}}) {
+    SCOPED_TRACE("eta = " + eta);
+    const Scenario sc = load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
+                                           {"controller.epsilon=0.1", "controller.mb=[20,20]", "controller.eta=" + eta});
+    const VerificationReport rep = verify(sc, VerifierOptions{});
+    EXPECT_EQ(rep.verdict, Verdict::verified) << (rep.violated_checks.empty() ? "" : rep.violated_checks.front());
+    const RobustActivity& a = rep.robust;
+    EXPECT_TRUE(a.active);
+    EXPECT_TRUE(a.adapted);
+    EXPECT_GE(rep.robust_active_trajectories, 10);
+    EXPECT_GT(a.active_share_any, 2.5e-4);
+    EXPECT_GT(a.true_active_share_any, 2.5e-4);
+    EXPECT_GT(std::max(a.max_s_over_epsilon[0], a.max_s_over_epsilon[1]), 2.0);
+    double moved = 0.0;
+    int steps = 0;
+    for (const TrajectoryReport& t : rep.trajectories) {
+      steps += t.adapt_steps;
+      for (int i = 0; i < 2; ++i) moved = std::max(moved, t.robust.bhat_max[i] - t.robust.bhat_min[i]);
+    }
+    EXPECT_GT(moved, min_move) << "largest Bhat movement on one run [N m]";
+    EXPECT_GE(steps, 50);
+    for (const auto& n : rep.notes) EXPECT_EQ(n.find("vacuous"), std::string::npos) << n;
+  }
+}
+
 TEST(VerifierTest, PaperReferenceRaisesVAtTwoToOneSwitch) {
   const VerificationReport rep = verify(paper(), nominal_only());
   EXPECT_EQ(rep.verdict, Verdict::violated);
@@ -441,6 +502,10 @@ TEST(VerifierCliTest, VerifiedCaseExitsZero) {
                                    "--trajectories", "0", "--quiet", "--out", (tmp / "v").string()});
   EXPECT_EQ(r.rc, 0) << r.out << r.err;
   EXPECT_TRUE(matches(r.out, "^VERIFIED")) << r.out;
+  // The robust term never acts in this case: the verdict says it is vacuous (exit code unchanged).
+  EXPECT_TRUE(matches(r.out, "^VERIFIED \\(vacuous: the robust term never acted\\)")) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(read_text(tmp / "v" / "report.json"));
+  EXPECT_EQ(j.at("robust_term_active"), false);
 }
 
 TEST(VerifierCliTest, SimulationFailureExitsThreeAndSaysWhere) {

@@ -25,6 +25,28 @@ std::string vec_text(const std::vector<double>& v, const char* f = "%.4g") {
   return s + ")";
 }
 
+nlohmann::json activity_json(const RobustActivity& a) {
+  return {{"active", a.active},
+          {"adapted", a.adapted},
+          {"samples", a.samples},
+          {"max_abs_s", a.max_abs_s},
+          {"max_s_over_epsilon", a.max_s_over_epsilon},
+          {"active_share", a.active_share},
+          {"active_share_any_joint", a.active_share_any},
+          {"true_active_share_any_joint", a.true_active_share_any},
+          {"bhat_min", a.bhat_min},
+          {"bhat_max", a.bhat_max}};
+}
+
+std::string activity_text(const RobustActivity& a) {
+  std::string s = "max |s|/eps=" + vec_text(a.max_s_over_epsilon, "%.3g") + ", s_eps != 0 on " + vec_text(a.active_share, "%.3g") +
+                  " of the samples (some joint: " + fmt("%.3g", a.active_share_any) + "; true state: " +
+                  fmt("%.3g", a.true_active_share_any) + "), Bhat in [";
+  for (std::size_t i = 0; i < a.bhat_min.size(); ++i)
+    s += (i ? ", " : "") + fmt("%.4g", a.bhat_min[i]) + ".." + fmt("%.4g", a.bhat_max[i]);
+  return s + "] N m" + (a.active ? "" : "  (INACTIVE)");
+}
+
 }  // namespace
 
 nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
@@ -32,6 +54,10 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
   j["verdict"] = std::string(to_string(r.verdict));
   j["violated_checks"] = r.violated_checks;
   j["notes"] = r.notes;
+  // Whether the robust term Bhat o sgn(s_eps) ever acted: false = the verdict is vacuous.
+  j["robust_term_active"] = r.robust.active;
+  j["robust_term"] = activity_json(r.robust);
+  j["robust_term"]["trajectories_active"] = r.robust_active_trajectories;
   j["tolerances"] = {{"absolute_J", r.tol_abs}, {"relative", r.tol_rel},
                      {"rule", "a rise counts as a violation if it exceeds absolute + relative * (1/2 z'Mz), the kinetic part of V at the start of the rise (the bound term carries no integration error)"}};
   j["options"] = {{"trajectories", r.options.trajectories},
@@ -89,6 +115,7 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
                               {"max_mismatch", t.adapt_max_mismatch},
                               {"max_mismatch_t", t.adapt_max_mismatch_t},
                               {"sum_mismatch", t.adapt_sum_mismatch}};
+    tj["robust_term"] = activity_json(t.robust);
     if (std::isfinite(t.worst_excess)) tj["worst_excess_over_tolerance"] = t.worst_excess;
     if (t.status == SimulationStatus::ok) tj["metrics"] = metrics_json(t.metrics);
     trs.push_back(tj);
@@ -116,6 +143,7 @@ std::string switches_csv(const VerificationReport& r) {
 std::string report_text(const Scenario& sc, const VerificationReport& r, bool all) {
   std::ostringstream os;
   os << to_string(r.verdict);
+  if (r.verdict == Verdict::verified && !r.robust.active) os << " (vacuous: the robust term never acted)";
   if (!r.violated_checks.empty()) {
     os << ": ";
     for (std::size_t i = 0; i < r.violated_checks.size(); ++i) os << (i ? ", " : "") << r.violated_checks[i];
@@ -168,6 +196,7 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
          << fmt("%.4f", t.adapt_max_mismatch_t) << ", sum " << fmt("%+.3e", t.adapt_sum_mismatch) << "\n";
     else
       os << "  adaptation steps: none (Bhat constant)\n";
+    os << "  robust term: " << activity_text(t.robust) << "\n";
     os << "  switching sequence (V+ at successive switches): largest rise " << fmt("%+.3e", t.sequence_max_rise)
        << (t.sequence_ok ? "  ok" : "  VIOLATED") << "\n";
     os << "  ultimate bound |e|<=eps/gamma, |de|<=2 eps: entered at t=" << vec_text(t.ub_t_enter)
@@ -180,6 +209,8 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
     os << "(" << r.trajectories.size() - 1 << " perturbed trajectories, " << bad
        << " with a rise of V beyond tolerance; without --brief each is printed; report.json has all)\n";
   }
+  os << "\nrobust term over all trajectories (acted on " << r.robust_active_trajectories << " of " << r.trajectories.size()
+     << "): " << activity_text(r.robust) << "\n";
   const AssumptionReport& a = r.assumptions;
   os << "\nassumptions:\n";
   os << "  MB >= B (Theorems 2, 3): MB=" << vec_text(a.mb) << " max B=" << vec_text(a.bound_max) << " margin="

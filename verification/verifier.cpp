@@ -49,6 +49,41 @@ namespace {
 
 std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
+// The robust term's activity along a trace: s_eps as the controller computed
+// it (Sample::se_meas; its sgn is what the law applies), s of the true state.
+RobustActivity robust_activity(const Trace& trace, const ControllerParameters& cp) {
+  RobustActivity a;
+  const int n = trace.n;
+  a.max_abs_s.assign(n, 0.0);
+  a.active_share.assign(n, 0.0);
+  a.bhat_min.assign(n, std::numeric_limits<double>::infinity());
+  a.bhat_max.assign(n, -std::numeric_limits<double>::infinity());
+  std::vector<long> active(n, 0);
+  long any = 0, any_true = 0;
+  for (const Sample& s : trace.samples) {
+    bool some = false;
+    any_true += (s.se.array() != 0.0).any() ? 1 : 0;
+    for (int i = 0; i < n; ++i) {
+      a.max_abs_s[i] = std::max(a.max_abs_s[i], std::abs(s.s[i]));
+      if (s.se_meas[i] != 0.0) ++active[i], some = true;
+      a.bhat_min[i] = std::min(a.bhat_min[i], s.bhat[i]);
+      a.bhat_max[i] = std::max(a.bhat_max[i], s.bhat[i]);
+    }
+    if (some) ++any;
+  }
+  a.samples = static_cast<long>(trace.samples.size());
+  a.max_s_over_epsilon.resize(n);
+  for (int i = 0; i < n; ++i) {
+    a.max_s_over_epsilon[i] = cp.epsilon > 0.0 ? a.max_abs_s[i] / cp.epsilon : std::numeric_limits<double>::infinity();
+    a.active_share[i] = a.samples ? static_cast<double>(active[i]) / a.samples : 0.0;
+    if (a.bhat_max[i] > a.bhat_min[i]) a.adapted = true;
+  }
+  a.active_share_any = a.samples ? static_cast<double>(any) / a.samples : 0.0;
+  a.true_active_share_any = a.samples ? static_cast<double>(any_true) / a.samples : 0.0;
+  a.active = any > 0;
+  return a;
+}
+
 // int_0^h max(0, |s(t)| - eps) dt for s linear from sa to sb: the integral of
 // |z| over a piece, exact where z enters or leaves the dead zone inside it (a
 // trapezoid over |z| overestimates it there by up to half the piece).
@@ -61,6 +96,28 @@ double dead_zone_integral(double sa, double sb, double eps, double h) {
   const double ds = sb - sa;
   if (std::abs(ds) <= 1e-9 * (std::abs(sa) + std::abs(sb) + eps)) return 0.5 * h * (g(sa) + g(sb));
   return h * (G(sb) - G(sa)) / ds;
+}
+
+// Combine per-trajectory activities: maxima, sample-weighted shares, widest range.
+void add_activity(RobustActivity& total, const RobustActivity& a) {
+  const std::size_t n = a.max_abs_s.size();
+  if (total.samples == 0) {
+    total = a;
+    return;
+  }
+  const double w0 = static_cast<double>(total.samples), w1 = static_cast<double>(a.samples), w = w0 + w1;
+  for (std::size_t i = 0; i < n; ++i) {
+    total.max_abs_s[i] = std::max(total.max_abs_s[i], a.max_abs_s[i]);
+    total.max_s_over_epsilon[i] = std::max(total.max_s_over_epsilon[i], a.max_s_over_epsilon[i]);
+    total.active_share[i] = w > 0 ? (total.active_share[i] * w0 + a.active_share[i] * w1) / w : 0.0;
+    total.bhat_min[i] = std::min(total.bhat_min[i], a.bhat_min[i]);
+    total.bhat_max[i] = std::max(total.bhat_max[i], a.bhat_max[i]);
+  }
+  total.active_share_any = w > 0 ? (total.active_share_any * w0 + a.active_share_any * w1) / w : 0.0;
+  total.true_active_share_any = w > 0 ? (total.true_active_share_any * w0 + a.true_active_share_any * w1) / w : 0.0;
+  total.samples += a.samples;
+  total.active = total.active || a.active;
+  total.adapted = total.adapted || a.adapted;
 }
 
 }  // namespace
@@ -129,6 +186,7 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
   tr.bound = to_std(bound);
   fill_lyapunov(sys, bound, trace);
   tr.metrics = compute_metrics(trace, cp.gamma, cp.epsilon, metrics, sim.control_rate_hz);
+  tr.robust = robust_activity(trace, cp);
   const ControllerType type = cp.type;
   const double kd = cp.kd;
   const double ts = 1.0 / sim.control_rate_hz;
@@ -390,6 +448,8 @@ void assess(const SystemModel& sys, const ControllerParameters& controller, Veri
   rep.violated_checks.clear();
   rep.notes.clear();
   rep.assumptions = AssumptionReport{};
+  rep.robust = RobustActivity{};
+  rep.robust_active_trajectories = 0;
   // Assumptions.
   AssumptionReport& as = rep.assumptions;
   as.mb = controller.mb;
@@ -402,6 +462,8 @@ void assess(const SystemModel& sys, const ControllerParameters& controller, Veri
     }
     for (int i = 0; i < n; ++i) as.bound_max[i] = std::max(as.bound_max[i], t.bound[i]);
     if (!t.ub_ok) as.ub_ok = false;
+    add_activity(rep.robust, t.robust);
+    if (t.robust.active) ++rep.robust_active_trajectories;
   }
   as.mb_margin.resize(n);
   for (int i = 0; i < n; ++i) {
@@ -450,6 +512,20 @@ void assess(const SystemModel& sys, const ControllerParameters& controller, Veri
   } else {
     rep.verdict = Verdict::verified;
   }
+  // A verdict reached with the robust term silent judges only the kd part of
+  // the proof (V is then the constant bound term): say so, whatever the verdict.
+  int simulated = 0;
+  for (const TrajectoryReport& t : rep.trajectories) simulated += t.status == SimulationStatus::ok;
+  if (simulated > 0 && !rep.robust.active)
+    rep.notes.push_back(std::string(rep.verdict == Verdict::verified ? "vacuous: " : "") +
+                        "the robust term never acted: s_eps = 0 on every sample of every trajectory and Bhat constant, "
+                        "so V is the constant bound term and the adaptive part of Theorem 3's proof is not exercised");
+  else if (simulated > 0 && rep.robust.true_active_share_any == 0.0)
+    rep.notes.push_back("the robust term acted on sensor noise only: the true s_eps = 0 on every sample, so V's kinetic part "
+                        "is 0 throughout and the flow checks judge the bound term alone");
+  if (simulated > 0 && rep.robust.active && rep.robust_active_trajectories < simulated)
+    rep.notes.push_back("the robust term acted on " + std::to_string(rep.robust_active_trajectories) + " of " +
+                        std::to_string(simulated) + " trajectories only (on the others s_eps = 0 throughout)");
 }
 
 VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {

@@ -74,6 +74,25 @@ struct ReferenceJumpCheck {
 /// (traces held by the workers plus the reports kept): beyond it, an input error.
 inline constexpr double kMaxVerifierBytes = 12e9;
 
+/// How much the robust term Bhat o sgn(s_eps) acted along a run (issue 18,
+/// item 12). A verdict reached while it never acted (s_eps = 0 on every
+/// sample, Bhat constant) checks only the kd part of Theorem 3's proof: V is
+/// then the constant bound term, and every check passes trivially.
+/// For T1/T2 the switching variable is s (there is no boundary layer).
+struct RobustActivity {
+  long samples = 0;                        ///< samples looked at
+  std::vector<double> max_abs_s;           ///< max |s_i| over the samples (true state) [rad/s]
+  std::vector<double> max_s_over_epsilon;  ///< max |s_i| / epsilon (T3; > 1: s left the boundary layer)
+  std::vector<double> active_share;        ///< share of samples with s_eps_i != 0 as the controller computed it (its sgn is applied)
+  double active_share_any = 0.0;           ///< share of samples with s_eps_i != 0 on some joint
+  /// Share of samples whose true-state s_eps != 0 on some joint (V's kinetic part > 0).
+  /// Below active_share_any when the term acts on sensor noise alone.
+  double true_active_share_any = 0.0;
+  std::vector<double> bhat_min, bhat_max;  ///< range of Bhat_i over the samples [N m]
+  bool active = false;                     ///< some sample had s_eps != 0
+  bool adapted = false;                    ///< Bhat changed on some joint
+};
+
 struct TrajectoryReport {
   int index = 0;  ///< 0 = nominal
   InitialCondition initial;
@@ -110,6 +129,7 @@ struct TrajectoryReport {
   /// the interval (what Theorem 3's proof cancels against the flow's -Bhat o sgn(s_eps) term):
   /// the O(Ts) surplus of the digital law [J]; largest, when, and summed.
   double adapt_max_mismatch = 0.0, adapt_max_mismatch_t = 0.0, adapt_sum_mismatch = 0.0;
+  RobustActivity robust;
   bool switch_ok = true, flow_ok = true, vdot_ok = true, sequence_ok = true;
   // Assumptions along this run.
   std::vector<double> ub_t_enter, ub_held_share;
@@ -142,6 +162,10 @@ struct VerificationReport {
   double tol_abs = 0.0, tol_rel = 0.0;
   long simulations = 0;
   double wall_time_s = 0.0;
+  /// Over every simulated trajectory: max of the maxima, sample-weighted shares, the
+  /// widest Bhat range; `robust.active` false: the verdict is vacuous (a note says so).
+  RobustActivity robust;
+  int robust_active_trajectories = 0;        ///< trajectories on which the robust term acted
   bool simulation_failed = false;            ///< some trajectory did not simulate (exit 3)
   int failed_trajectory = -1;
 };
