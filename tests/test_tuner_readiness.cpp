@@ -610,25 +610,64 @@ TEST(ParameterSpaceTest, UnitCubeRoundTripAndFixedValues) {
   EXPECT_NEAR(ps.from_unit({0.5, 0.5, 0.5, 0.5})[2], 25.0, 1e-12);
 }
 
-TEST(EvaluatorTest, LyapunovChecksRunOnAnEvaluationsTrace) {
-  // The tuner verifies its recommendation in-process: check_lyapunov on the
-  // evaluator's trace gives what the verifier's own trajectory check gives.
-  const Scenario sc = load_default_scenario({"simulation.duration_s=5.5"});
-  const Evaluator ev = evaluator_of(sc);
-  Evaluation e = ev.evaluate(Gains::of(sc.controller), EvaluationOptions{1, true, false, IntegratorKind::accurate});
-  ASSERT_TRUE(e.ok() && e.trace);
-  VerifierOptions vo;
-  vo.trajectories = 0;
-  const TrajectoryReport in_process = check_lyapunov(ev.system(), ev.simulation(), ev.metrics_options(), *e.trace, vo);
-  const std::vector<InitialCondition> ics = draw_initial_conditions(sc, vo);
-  const TrajectoryReport verifier = check_trajectory(sc, ics[0], 0, vo);
-  ASSERT_EQ(in_process.switches.size(), verifier.switches.size());
-  for (std::size_t i = 0; i < verifier.switches.size(); ++i) {
-    EXPECT_EQ(in_process.switches[i].dv, verifier.switches[i].dv);
-    EXPECT_EQ(in_process.switches[i].violated, verifier.switches[i].violated);
+// The tuner's --require verified judges every candidate by check_lyapunov +
+// assess on the evaluator's fast-integrator trace (tuning/apps/tuner.cpp,
+// the verdict hook); its recommendation is then re-verified with verify()
+// and the accurate integrator. The two must agree on the verdict for the
+// fast verdict to be a usable filter (issue 18, item 15).
+TEST(EvaluatorTest, FastTraceVerdictAgreesWithAccurateVerifier) {
+  const std::string smoothed = kSourceDir + "/data/scenarios/paper-smoothed.yaml";
+  struct Case {
+    std::string name;
+    Scenario sc;
+  };
+  std::vector<Case> cases;
+  for (const char* eps : {"0.1", "0.05", "0.01"})
+    cases.push_back({std::string("smoothed eps ") + eps + " MB 20",
+                     load_scenario_file(smoothed, {std::string("controller.epsilon=") + eps, "controller.mb=[20,20]"})});
+  cases.push_back({"smoothed, paper gains", load_scenario_file(smoothed)});
+  cases.push_back({"paper scenario, paper gains", load_default_scenario({"simulation.duration_s=4.5667"})});
+  {
+    // A start where the robust term acts and Bhat moves (trajectory 27 of the verifier's default draw).
+    const Scenario base = load_scenario_file(smoothed, {"controller.epsilon=0.1", "controller.mb=[20,20]"});
+    cases.push_back({"smoothed eps 0.1 MB 20, perturbed start 27", with_initial(base, draw_initial_conditions(base, VerifierOptions{}).at(27))});
   }
-  EXPECT_EQ(in_process.flow_ok, verifier.flow_ok);
-  EXPECT_EQ(in_process.worst_excess, verifier.worst_excess);
+  int verified = 0, active = 0;
+  for (Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    // The tuner's path: fast integrator, the evaluator's trace, the verdict hook's calls.
+    Scenario fast_sc = c.sc;
+    fast_sc.simulation.integrator.kind = IntegratorKind::fast;
+    const Evaluator ev = evaluator_of(fast_sc);
+    Evaluation e = ev.evaluate(Gains::of(fast_sc.controller), EvaluationOptions{1, true, false, std::nullopt});
+    ASSERT_TRUE(e.ok() && e.trace) << e.message;
+    VerificationReport fast;
+    fast.trajectories.push_back(check_lyapunov(ev.system(), ev.simulation(), ev.metrics_options(), *e.trace, VerifierOptions{}));
+    assess(ev.system(), fast_sc.controller, fast);
+    // The verifier's path: verify() with the accurate integrator, the scenario's own start.
+    Scenario acc_sc = c.sc;
+    acc_sc.simulation.integrator.kind = IntegratorKind::accurate;
+    VerifierOptions vo;
+    vo.trajectories = 0;
+    const VerificationReport acc = verify(acc_sc, vo);
+    auto checks = [](const VerificationReport& r) {
+      std::string s;
+      for (const auto& x : r.violated_checks) s += x + " ";
+      return s;
+    };
+    const TrajectoryReport &tf = fast.trajectories[0], &ta = acc.trajectories[0];
+    EXPECT_EQ(fast.verdict, acc.verdict) << "fast: " << to_string(fast.verdict) << " " << checks(fast) << " (flow " << tf.flow_max_net_rise
+                                         << ", vdot " << tf.vdot_max_excess << ", switch " << tf.switch_max_dv << ")  accurate: "
+                                         << to_string(acc.verdict) << " " << checks(acc) << " (flow " << ta.flow_max_net_rise << ", vdot "
+                                         << ta.vdot_max_excess << ", switch " << ta.switch_max_dv << ")";
+    EXPECT_EQ(fast.robust.active, acc.robust.active);
+    verified += acc.verdict == Verdict::verified;
+    active += acc.robust.active;
+  }
+  // Both verdicts occur, and the robust term acts in at least one case: the comparison can fail.
+  EXPECT_GE(verified, 1);
+  EXPECT_LT(verified, static_cast<int>(cases.size()));
+  EXPECT_GE(active, 1);
 }
 
 }  // namespace
