@@ -410,6 +410,10 @@ TEST(TunerCliTest, RequireVerifiedFindsAVerifiedSetWhereOneExists) {
   EXPECT_EQ(s["settings"][0]["recommendation"]["verifier"]["verdict"], "VERIFIED");
   EXPECT_EQ(s["settings"][0]["no_verified_candidate"], false);
   EXPECT_NE(read_text(tmp / "t/recommended_gains.yaml").find("verifier VERIFIED"), std::string::npos);
+  // On the nominal trajectory of this scenario s stays in the boundary layer:
+  // the verdict is vacuous, and the tuner says so (issue 18, item 12).
+  EXPECT_EQ(s["settings"][0]["recommendation"]["verifier"]["robust_term_active"], false);
+  EXPECT_TRUE(matches(r.out, "recommended [^\n]*\n[^\n]*\n[^\n]*verifier \\(accurate, nominal\\): VERIFIED \\(vacuous: the robust term never acted\\)")) << r.out;
 }
 
 TEST(TunerCliTest, RequireVerifiedSaysSoWhenNothingCanVerify) {

@@ -102,6 +102,9 @@ struct Check {
   std::string verdict;
   std::vector<std::string> failed;
   std::string error;
+  bool robust_active = false;  ///< the robust term acted on the checked trajectory (false: a VERIFIED is vacuous)
+  /// The verdict as printed: a VERIFIED with the robust term silent is marked vacuous.
+  std::string label() const { return verdict + (verdict == "VERIFIED" && !robust_active ? " (vacuous: the robust term never acted)" : ""); }
 };
 
 /// The verifier on the nominal trajectory with the accurate integrator.
@@ -118,6 +121,7 @@ Check verify_gains(const Scenario& base, const Gains& g, int trajectories) {
     for (auto& ch : v) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
     c.verdict = v;
     c.failed = rep.violated_checks;
+    c.robust_active = rep.robust.active;
     for (const auto& n : rep.notes) c.error += (c.error.empty() ? "" : "; ") + n;
   } catch (const std::exception& e) {
     c.verdict = "INCONCLUSIVE";
@@ -166,7 +170,7 @@ void print_table(const Setting& s, bool require_verified) {
     std::printf("] rad  tv_tau [");
     for (std::size_t i = 0; i < r.metrics.tv_tau.size(); ++i) std::printf("%s%.4g", i ? ", " : "", r.metrics.tv_tau[i]);
     std::printf("] N m/s  track %.4g  chatter %.4g\n  %-12s verifier (accurate, nominal): %s%s%s\n", r.track, r.chatter, "",
-                c.verdict.c_str(), c.failed.empty() ? "" : " — failed: ", join(c.failed, ", ").c_str());
+                c.label().c_str(), c.failed.empty() ? "" : " — failed: ", join(c.failed, ", ").c_str());
   };
   std::printf("[%s] %s (%s)\n", s.label.c_str(), s.scenario.name.c_str(), s.run.recommendation_rule.c_str());
   row("recommended", rec, s.rec_check);
@@ -565,6 +569,7 @@ int run_main(int argc, char** argv) {
     j["recommendation"] = record_json(s.run.records[s.recommended]);
     j["recommendation"]["rule"] = s.run.recommendation_rule;
     j["recommendation"]["verifier"] = {{"verdict", s.rec_check.verdict}, {"failed_checks", s.rec_check.failed}, {"note", s.rec_check.error},
+                                       {"robust_term_active", s.rec_check.robust_active},
                                        {"integrator", "accurate"}, {"trajectories", "nominal only"}};
     j["no_verified_candidate"] = base.objective.require_verified && !s.verified_found;
     if (base.objective.require_verified) {
@@ -585,7 +590,8 @@ int run_main(int argc, char** argv) {
     j["paper_point"]["moves"] = rows_json(s.run.paper_moves);
     j["paper_point"]["best_at_its_tracking"] = s.run.same_track == Engine::npos ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.same_track]);
     j["paper_point"]["best_at_its_chatter"] = s.run.same_chatter == Engine::npos ? nlohmann::json(nullptr) : record_json(s.run.records[s.run.same_chatter]);
-    j["paper_point"]["verifier"] = {{"verdict", s.ref_check.verdict}, {"failed_checks", s.ref_check.failed}, {"note", s.ref_check.error}};
+    j["paper_point"]["verifier"] = {{"verdict", s.ref_check.verdict}, {"failed_checks", s.ref_check.failed}, {"note", s.ref_check.error},
+                                    {"robust_term_active", s.ref_check.robust_active}};
     j["sensitivity"] = rows_json(s.run.sensitivity);
     j["evaluations"] = s.run.records.size();
     j["time_limited"] = s.run.time_limited;
@@ -595,7 +601,7 @@ int run_main(int argc, char** argv) {
       std::string src = "tuner " + std::string(SWITCHTUNE_VERSION) + ": " + objective + " objective (track=" + num(base.objective.w_track) +
                         ", chatter=" + num(base.objective.w_chatter) + ", " + chatter_metric + "), " + s.run.recommendation_rule +
                         ", scenario " + s.scenario.name + " (hash " + hex(fnv1a(YAML::Dump(to_yaml(s.scenario)))) + "), seed " +
-                        std::to_string(seed) + ", " + std::to_string(s.run.records.size()) + " evaluations; verifier " + s.rec_check.verdict;
+                        std::to_string(seed) + ", " + std::to_string(s.run.records.size()) + " evaluations; verifier " + s.rec_check.label();
       yaml_out = "# Recommended gains (switchtune tuner). Check them with: verifier --gains THIS_FILE\n" +
                  gains_yaml(std::string(to_string(s.scenario.controller.type)), r.gains.gamma, r.gains.epsilon, r.gains.kd, r.gains.eta,
                             r.gains.mb, src);
