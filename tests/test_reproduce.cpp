@@ -139,6 +139,27 @@ testing::AssertionResult decode_png(const std::string& bytes, Image& img) {
   return testing::AssertionSuccess();
 }
 
+// A8: the paper study writes one gains file per sensor setting (and the
+// scenario each was checked on), each naming its setting and verdict.
+TEST_F(ReproduceTest, PaperStudyWritesAGainsFilePerSetting) {
+  ASSERT_EQ(rc_, 0);
+  const json t = json::parse(read_text(*dir_ / "tuning/summary.json"));
+  ASSERT_EQ(t["settings"].size(), 2u);
+  EXPECT_FALSE(fs::exists(*dir_ / "tuning/recommended_gains.yaml")) << "no unlabelled file: which setting would it be?";
+  for (const json& st : t["settings"]) {
+    const std::string label = st["sensors"].get<std::string>();
+    const std::string g = read_text(*dir_ / ("tuning/recommended_gains_" + label + ".yaml"));
+    EXPECT_NE(g.find("(switchtune tuner, " + label + " sensors)"), std::string::npos) << g;
+    EXPECT_NE(g.find("verifier " + st["recommendation"]["verifier"]["verdict"].get<std::string>()), std::string::npos);
+    char gamma[64];
+    std::snprintf(gamma, sizeof gamma, "gamma: %.17g", st["recommendation"]["gains"]["gamma"].get<double>());
+    EXPECT_NE(g.find(std::string(gamma) + "\n"), std::string::npos) << "this setting's recommendation: " << gamma;
+    EXPECT_EQ(st["recommendation"]["verifier"]["gains_file"], "recommended_gains_" + label + ".yaml");
+    EXPECT_TRUE(fs::exists(*dir_ / ("tuning/tuned_scenario_" + label + ".yaml")));
+  }
+  EXPECT_NE(read_text(*dir_ / "tuning/recommended_gains_ideal.yaml"), read_text(*dir_ / "tuning/recommended_gains_encoder.yaml"));
+}
+
 TEST_F(ReproduceTest, EveryFigureIsAValidNonBlankImageOfTheExpectedSize) {
   ASSERT_EQ(rc_, 0);
   // Sizes: 1000 wide, 330 per panel + 60 high (two panels for figs 2, 3 and the V comparison).

@@ -121,7 +121,9 @@ TEST(BoundaryLayerTest, InsideTheLayerTheBhatTermIsSilent) {
 
 TEST(BoundaryLayerTest, PaperMetricsAreContinuousAroundGammaTen) {
   // Before the fix: switching rate 2.9 /s at gamma = 10 and 76.6 /s at 10.001
-  // (tau's total variation +10 %). Now every metric moves by < 1 %.
+  // (tau's total variation +10 %). A relative move of gamma by 1e-4 now moves
+  // every metric by at most a few times 1e-4 (measured: <= 3e-5 for the
+  // settled tracking and total variation): the bound is 5 x |dgamma / gamma|.
   const Evaluator& ev = paper_evaluator();
   const Gains g0 = Gains::of(ev.system().law.parameters());
   std::map<double, Metrics> m;
@@ -136,19 +138,26 @@ TEST(BoundaryLayerTest, PaperMetricsAreContinuousAroundGammaTen) {
   std::cout << "[ measured ] gamma = 10: settled switch rate (" << c.switch_rate[0] << ", " << c.switch_rate[1]
             << ") 1/s, settled tv_tau (" << c.tv_tau[0] << ", " << c.tv_tau[1] << ") N m/s, event windows' share of tv ("
             << c.tv_tau_event_share[0] << ", " << c.tv_tau_event_share[1] << ")\n";
+  const double tol = 5.0 * 1e-3 / 10.0;
+  double worst = 0.0;
   for (double gamma : {10.0 - 1e-3, 10.0 + 1e-3}) {
     const Metrics& o = m[gamma];
     for (int i = 0; i < 2; ++i) {
       SCOPED_TRACE("gamma = " + num(gamma) + ", joint " + std::to_string(i + 1));
-      EXPECT_LT(rel_diff(o.switch_rate[i], c.switch_rate[i]), 0.01);
-      EXPECT_LT(rel_diff(o.switch_rate_events[i], c.switch_rate_events[i]), 0.01);
-      EXPECT_LT(rel_diff(o.tv_tau[i], c.tv_tau[i]), 0.01);
-      EXPECT_LT(rel_diff(o.tv_tau_total[i], c.tv_tau_total[i]), 0.01);
-      EXPECT_LT(rel_diff(o.hf_power_share[i], c.hf_power_share[i]), 0.01);
-      EXPECT_LT(rel_diff(o.e_rms_settled[i], c.e_rms_settled[i]), 0.01);
-      EXPECT_LT(rel_diff(o.tau_rms[i], c.tau_rms[i]), 0.01);
+      EXPECT_LE(rel_diff(o.switch_rate[i], c.switch_rate[i]), tol);
+      EXPECT_LE(rel_diff(o.switch_rate_events[i], c.switch_rate_events[i]), tol);
+      EXPECT_LE(rel_diff(o.tv_tau[i], c.tv_tau[i]), tol);
+      EXPECT_LE(rel_diff(o.tv_tau_total[i], c.tv_tau_total[i]), tol);
+      EXPECT_LE(rel_diff(o.hf_power_share[i], c.hf_power_share[i]), tol);
+      EXPECT_LE(rel_diff(o.e_rms_settled[i], c.e_rms_settled[i]), tol);
+      EXPECT_LE(rel_diff(o.tau_rms[i], c.tau_rms[i]), tol);
+      for (double d : {rel_diff(o.tv_tau[i], c.tv_tau[i]), rel_diff(o.tv_tau_total[i], c.tv_tau_total[i]),
+                       rel_diff(o.e_rms_settled[i], c.e_rms_settled[i]), rel_diff(o.tau_rms[i], c.tau_rms[i]),
+                       rel_diff(o.hf_power_share[i], c.hf_power_share[i]), rel_diff(o.switch_rate[i], c.switch_rate[i])})
+        worst = std::max(worst, d);
     }
   }
+  std::cout << "[ measured ] largest relative change of a metric for gamma 10 +/- 1e-3: " << worst << "\n";
 }
 
 // ---------------------------------------------------------------------------
@@ -636,25 +645,64 @@ TEST(ParameterSpaceTest, UnitCubeRoundTripAndFixedValues) {
   EXPECT_NEAR(ps.from_unit({0.5, 0.5, 0.5, 0.5})[2], 25.0, 1e-12);
 }
 
-TEST(EvaluatorTest, LyapunovChecksRunOnAnEvaluationsTrace) {
-  // The tuner verifies its recommendation in-process: check_lyapunov on the
-  // evaluator's trace gives what the verifier's own trajectory check gives.
-  const Scenario sc = load_default_scenario({"simulation.duration_s=5.5"});
-  const Evaluator ev = evaluator_of(sc);
-  Evaluation e = ev.evaluate(Gains::of(sc.controller), EvaluationOptions{1, true, false, IntegratorKind::accurate});
-  ASSERT_TRUE(e.ok() && e.trace);
-  VerifierOptions vo;
-  vo.trajectories = 0;
-  const TrajectoryReport in_process = check_lyapunov(ev.system(), ev.simulation(), ev.metrics_options(), *e.trace, vo);
-  const std::vector<InitialCondition> ics = draw_initial_conditions(sc, vo);
-  const TrajectoryReport verifier = check_trajectory(sc, ics[0], 0, vo);
-  ASSERT_EQ(in_process.switches.size(), verifier.switches.size());
-  for (std::size_t i = 0; i < verifier.switches.size(); ++i) {
-    EXPECT_EQ(in_process.switches[i].dv, verifier.switches[i].dv);
-    EXPECT_EQ(in_process.switches[i].violated, verifier.switches[i].violated);
+// The tuner's --require verified judges every candidate by check_lyapunov +
+// assess on the evaluator's fast-integrator trace (tuning/apps/tuner.cpp,
+// the verdict hook); its recommendation is then re-verified with verify()
+// and the accurate integrator. The two must agree on the verdict for the
+// fast verdict to be a usable filter (issue 18, item 15).
+TEST(EvaluatorTest, FastTraceVerdictAgreesWithAccurateVerifier) {
+  const std::string smoothed = kSourceDir + "/data/scenarios/paper-smoothed.yaml";
+  struct Case {
+    std::string name;
+    Scenario sc;
+  };
+  std::vector<Case> cases;
+  for (const char* eps : {"0.1", "0.05", "0.01"})
+    cases.push_back({std::string("smoothed eps ") + eps + " MB 20",
+                     load_scenario_file(smoothed, {std::string("controller.epsilon=") + eps, "controller.mb=[20,20]"})});
+  cases.push_back({"smoothed, paper gains", load_scenario_file(smoothed)});
+  cases.push_back({"paper scenario, paper gains", load_default_scenario({"simulation.duration_s=4.5667"})});
+  {
+    // A start where the robust term acts and Bhat moves (trajectory 27 of the verifier's default draw).
+    const Scenario base = load_scenario_file(smoothed, {"controller.epsilon=0.1", "controller.mb=[20,20]"});
+    cases.push_back({"smoothed eps 0.1 MB 20, perturbed start 27", with_initial(base, draw_initial_conditions(base, VerifierOptions{}).at(27))});
   }
-  EXPECT_EQ(in_process.flow_ok, verifier.flow_ok);
-  EXPECT_EQ(in_process.worst_excess, verifier.worst_excess);
+  int verified = 0, active = 0;
+  for (Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    // The tuner's path: fast integrator, the evaluator's trace, the verdict hook's calls.
+    Scenario fast_sc = c.sc;
+    fast_sc.simulation.integrator.kind = IntegratorKind::fast;
+    const Evaluator ev = evaluator_of(fast_sc);
+    Evaluation e = ev.evaluate(Gains::of(fast_sc.controller), EvaluationOptions{1, true, false, std::nullopt});
+    ASSERT_TRUE(e.ok() && e.trace) << e.message;
+    VerificationReport fast;
+    fast.trajectories.push_back(check_lyapunov(ev.system(), ev.simulation(), ev.metrics_options(), *e.trace, VerifierOptions{}));
+    assess(ev.system(), fast_sc.controller, fast);
+    // The verifier's path: verify() with the accurate integrator, the scenario's own start.
+    Scenario acc_sc = c.sc;
+    acc_sc.simulation.integrator.kind = IntegratorKind::accurate;
+    VerifierOptions vo;
+    vo.trajectories = 0;
+    const VerificationReport acc = verify(acc_sc, vo);
+    auto checks = [](const VerificationReport& r) {
+      std::string s;
+      for (const auto& x : r.violated_checks) s += x + " ";
+      return s;
+    };
+    const TrajectoryReport &tf = fast.trajectories[0], &ta = acc.trajectories[0];
+    EXPECT_EQ(fast.verdict, acc.verdict) << "fast: " << to_string(fast.verdict) << " " << checks(fast) << " (flow " << tf.flow_max_net_rise
+                                         << ", vdot " << tf.vdot_max_excess << ", switch " << tf.switch_max_dv << ")  accurate: "
+                                         << to_string(acc.verdict) << " " << checks(acc) << " (flow " << ta.flow_max_net_rise << ", vdot "
+                                         << ta.vdot_max_excess << ", switch " << ta.switch_max_dv << ")";
+    EXPECT_EQ(fast.robust.active, acc.robust.active);
+    verified += acc.verdict == Verdict::verified;
+    active += acc.robust.active;
+  }
+  // Both verdicts occur, and the robust term acts in at least one case: the comparison can fail.
+  EXPECT_GE(verified, 1);
+  EXPECT_LT(verified, static_cast<int>(cases.size()));
+  EXPECT_GE(active, 1);
 }
 
 }  // namespace

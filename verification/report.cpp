@@ -25,6 +25,28 @@ std::string vec_text(const std::vector<double>& v, const char* f = "%.4g") {
   return s + ")";
 }
 
+nlohmann::json activity_json(const RobustActivity& a) {
+  return {{"active", a.active},
+          {"adapted", a.adapted},
+          {"samples", a.samples},
+          {"max_abs_s", a.max_abs_s},
+          {"max_s_over_epsilon", a.max_s_over_epsilon},
+          {"active_share", a.active_share},
+          {"active_share_any_joint", a.active_share_any},
+          {"true_active_share_any_joint", a.true_active_share_any},
+          {"bhat_min", a.bhat_min},
+          {"bhat_max", a.bhat_max}};
+}
+
+std::string activity_text(const RobustActivity& a) {
+  std::string s = "max |s|/eps=" + vec_text(a.max_s_over_epsilon, "%.3g") + ", s_eps != 0 on " + vec_text(a.active_share, "%.3g") +
+                  " of the samples (some joint: " + fmt("%.3g", a.active_share_any) + "; true state: " +
+                  fmt("%.3g", a.true_active_share_any) + "), Bhat in [";
+  for (std::size_t i = 0; i < a.bhat_min.size(); ++i)
+    s += (i ? ", " : "") + fmt("%.4g", a.bhat_min[i]) + ".." + fmt("%.4g", a.bhat_max[i]);
+  return s + "] N m" + (a.active ? "" : "  (INACTIVE)");
+}
+
 }  // namespace
 
 nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
@@ -32,6 +54,10 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
   j["verdict"] = std::string(to_string(r.verdict));
   j["violated_checks"] = r.violated_checks;
   j["notes"] = r.notes;
+  // Whether the robust term Bhat o sgn(s_eps) ever acted: false = the verdict is vacuous.
+  j["robust_term_active"] = r.robust.active;
+  j["robust_term"] = activity_json(r.robust);
+  j["robust_term"]["trajectories_active"] = r.robust_active_trajectories;
   j["tolerances"] = {{"absolute_J", r.tol_abs}, {"relative", r.tol_rel},
                      {"rule", "a rise counts as a violation if it exceeds absolute + relative * (1/2 z'Mz), the kinetic part of V at the start of the rise (the bound term carries no integration error)"}};
   j["options"] = {{"trajectories", r.options.trajectories},
@@ -73,11 +99,24 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
                     {"v_plus", x.v_plus}, {"dv", x.dv}, {"dqd_jump", x.dqd_jump}});
     tj["reference_events"] = rj;
     tj["checks"] = {{"switch_delta_v", {{"ok", t.switch_ok}, {"max", t.switch_max_dv}, {"t", t.switch_max_dv_t}}},
-                    {"flow_rise", {{"ok", t.flow_ok}, {"max", t.flow_max_rise}, {"t", t.flow_max_rise_t}}},
+                    {"flow_rise", {{"ok", t.flow_ok}, {"max", t.flow_max_rise}, {"t", t.flow_max_rise_t},
+                                   {"judged_max", t.flow_max_net_rise}, {"judged_t", t.flow_max_net_rise_t}}},
                     {"vdot_bound", {{"ok", t.vdot_ok}, {"max_excess", t.vdot_max_excess}, {"t", t.vdot_max_excess_t}}},
                     {"switch_sequence", {{"ok", t.sequence_ok}, {"max_rise", t.sequence_max_rise}, {"t", t.sequence_max_rise_t}}},
                     {"ultimate_bound", {{"ok", t.ub_ok}, {"t_enter", t.ub_t_enter}, {"held_share", t.ub_held_share},
                                         {"excess_max", t.ub_excess}, {"excess_max_t", t.ub_excess_t}}}};
+    // Reported, not judged: the digital adaptation steps (SPEC section 6, item 2).
+    tj["adaptation_steps"] = {{"steps", t.adapt_steps},
+                              {"max_dv", t.adapt_max_dv},
+                              {"max_dv_t", t.adapt_max_dv_t},
+                              {"sum_dv", t.adapt_sum_dv},
+                              {"set_apart_max_dv", t.adapt_apart_max_dv},
+                              {"set_apart_max_dv_t", t.adapt_apart_max_dv_t},
+                              {"set_apart_sum_dv", t.adapt_apart_sum_dv},
+                              {"max_mismatch", t.adapt_max_mismatch},
+                              {"max_mismatch_t", t.adapt_max_mismatch_t},
+                              {"sum_mismatch", t.adapt_sum_mismatch}};
+    tj["robust_term"] = activity_json(t.robust);
     if (std::isfinite(t.worst_excess)) tj["worst_excess_over_tolerance"] = t.worst_excess;
     if (t.status == SimulationStatus::ok) tj["metrics"] = metrics_json(t.metrics);
     trs.push_back(tj);
@@ -105,6 +144,7 @@ std::string switches_csv(const VerificationReport& r) {
 std::string report_text(const Scenario& sc, const VerificationReport& r, bool all) {
   std::ostringstream os;
   os << to_string(r.verdict);
+  if (r.verdict == Verdict::verified && !r.robust.active) os << " (vacuous: the robust term never acted)";
   if (!r.violated_checks.empty()) {
     os << ": ";
     for (std::size_t i = 0; i < r.violated_checks.size(); ++i) os << (i ? ", " : "") << r.violated_checks[i];
@@ -143,10 +183,21 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
       }
     os << "  reference events apart from switches: " << t.reference_jumps.size() << " (" << jumps
        << " with a velocity jump; largest dV " << fmt("%+.3e", worst) << " at t=" << fmt("%.4f", worst_t) << ")\n";
-    os << "  flow: largest rise of V between events " << fmt("%+.3e", t.flow_max_rise) << " at t=" << fmt("%.4f", t.flow_max_rise_t)
+    os << "  flow (Bhat held at Bhat_k): largest rise of V between events " << fmt("%+.3e", t.flow_max_rise) << " at t=" << fmt("%.4f", t.flow_max_rise_t)
+       << "; judged (with the adaptation shares that lower V) " << fmt("%+.3e", t.flow_max_net_rise) << " at t=" << fmt("%.4f", t.flow_max_net_rise_t)
        << (t.flow_ok ? "  ok" : "  VIOLATED") << "\n";
     os << "  Vdot <= -kd se'se: largest excess " << fmt("%+.3e", t.vdot_max_excess) << " at t=" << fmt("%.4f", t.vdot_max_excess_t)
        << (t.vdot_ok ? "  ok" : "  VIOLATED") << "\n";
+    if (t.adapt_steps > 0)
+      os << "  adaptation steps (Bhat_k -> Bhat_k+1, apart from the flow; reported): " << t.adapt_steps << ", largest dV "
+         << fmt("%+.3e", t.adapt_max_dv) << " at t=" << fmt("%.4f", t.adapt_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_sum_dv)
+         << "; set apart from the flow (the shares raising V, Bhat >= B): largest " << fmt("%+.3e", t.adapt_apart_max_dv)
+         << " at t=" << fmt("%.4f", t.adapt_apart_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_apart_sum_dv)
+         << "; beyond the continuous-time cancellation: largest " << fmt("%+.3e", t.adapt_max_mismatch) << " at t="
+         << fmt("%.4f", t.adapt_max_mismatch_t) << ", sum " << fmt("%+.3e", t.adapt_sum_mismatch) << "\n";
+    else
+      os << "  adaptation steps: none (Bhat constant)\n";
+    os << "  robust term: " << activity_text(t.robust) << "\n";
     os << "  switching sequence (V+ at successive switches): largest rise " << fmt("%+.3e", t.sequence_max_rise)
        << (t.sequence_ok ? "  ok" : "  VIOLATED") << "\n";
     os << "  ultimate bound |e| <= |e(t_e)| exp(-gamma (t - t_e)) + eps/gamma, |de| <= gamma |e| + eps while |s| <= eps: entered at t="
@@ -160,6 +211,8 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
     os << "(" << r.trajectories.size() - 1 << " perturbed trajectories, " << bad
        << " with a rise of V beyond tolerance; without --brief each is printed; report.json has all)\n";
   }
+  os << "\nrobust term over all trajectories (acted on " << r.robust_active_trajectories << " of " << r.trajectories.size()
+     << "): " << activity_text(r.robust) << "\n";
   const AssumptionReport& a = r.assumptions;
   os << "\nassumptions:\n";
   os << "  MB >= B (Theorems 2, 3): MB=" << vec_text(a.mb) << " max B=" << vec_text(a.bound_max) << " margin="
