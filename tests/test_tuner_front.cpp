@@ -189,9 +189,10 @@ TEST(TunerFrontProperty, FrontIsTheNonDominatedSetOfTheInSpaceRecords) {
       pts.push_back({recs[i].track, recs[i].chatter});
       ok.push_back(in && recs[i].ok());
       if (recs[i].stage == "grid" || recs[i].stage == "sweep_gamma" || recs[i].stage == "sweep_epsilon" ||
-          recs[i].stage == "sensitivity" || recs[i].stage == "global" || recs[i].stage == "local")
+          recs[i].stage == "sensitivity" || recs[i].stage == "global" || recs[i].stage == "local") {
         EXPECT_TRUE(in) << c.text << ": a " << recs[i].stage << " record outside the space: gamma " << recs[i].gains.gamma << " eps "
                         << recs[i].gains.epsilon << " kd " << recs[i].gains.kd;
+      }
     }
     const std::set<std::size_t> want = brute_front(pts, ok);
     const std::set<std::size_t> got(run.front.begin(), run.front.end());

@@ -1,5 +1,7 @@
 #include "switchtune/tuning/tuner.hpp"
 
+#include "switchtune/workers.hpp"
+
 #include "switchtune/tuning/moea.hpp"
 
 #include <ceres/ceres.h>
@@ -275,10 +277,7 @@ std::vector<std::size_t> Engine::eval_batch(const std::vector<Gains>& gs) {
   };
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int nt = std::max(1, std::min<int>(opt_.threads > 0 ? opt_.threads : hw, static_cast<int>(todo.size())));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
+  note_threads(nt, run_workers(nt, worker));
   // Append in batch order.
   std::vector<std::size_t> rec_of_slot(todo.size(), npos);
   for (std::size_t s = 0; s < todo.size(); ++s) {
@@ -842,10 +841,7 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
     };
     const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     const int nt = std::max(1, std::min<int>(opt.threads > 0 ? opt.threads : hw, static_cast<int>(starts.size())));
-    std::vector<std::thread> pool;
-    for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
-    worker();
-    for (auto& th : pool) th.join();
+    E.note_threads(nt, run_workers(nt, worker));
     for (const auto& e : engines) e->check();
     for (std::size_t k = 0; k < starts.size(); ++k) {
       StageReport rep = reps[k];
@@ -964,6 +960,8 @@ TuningRun run_tuning(const EvalFn& evaluate, TunerOptions opt) {
   E.check();
   run.in_space.resize(E.records().size());
   for (std::size_t i = 0; i < E.records().size(); ++i) run.in_space[i] = E.in_space(i);
+  run.threads_asked = E.threads_asked();
+  run.threads_started = E.threads_started();
   run.interrupted = E.interrupted();
   run.time_limited = E.time_limited();
   run.simulations = E.simulations();

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "switchtune/metrics.hpp"
+#include "switchtune/workers.hpp"
 #include "switchtune/verification/lyapunov.hpp"
 
 namespace switchtune {
@@ -580,10 +581,8 @@ VerificationReport verify(const Scenario& sc, const VerifierOptions& opt) {
       }
     }
   };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < nthreads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
+  rep.threads_asked = nthreads;
+  rep.threads_started = run_workers(nthreads, worker);
   for (std::size_t i = 0; i < errors.size(); ++i)
     if (!errors[i].empty()) throw InputError("trajectory " + std::to_string(i) + ": " + errors[i]);
   rep.simulations = static_cast<long>(ics.size());

@@ -520,6 +520,9 @@ int run_main(int argc, char** argv) {
       return 4;
     }
     if (tty) std::fprintf(stderr, "\n");
+    if (s.run.threads_started > 0)
+      std::fprintf(stderr, "tuner [%s] warning: %d of %d worker threads could be started (a process thread or memory limit); "
+                   "the started ones did the work, the results are the same\n", s.label.c_str(), s.run.threads_started, s.run.threads_asked);
     if (!s.run.records[s.run.reference].ok()) {
       std::cerr << "error: " << s.scenario.source << ": the scenario's own gains did not simulate: " << s.run.records[s.run.reference].reason << "\n";
       rc = 3;

@@ -132,6 +132,9 @@ int run_main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;
   }
+  if (rep.threads_started < rep.threads_asked)
+    std::fprintf(stderr, "verifier: warning: %d of %d worker threads could be started (a process thread or memory limit); "
+                 "the started ones did the work, the results are the same\n", rep.threads_started, rep.threads_asked);
   nlohmann::json j = report_json(sc, rep);
   j["gains_source"] = gains_source;
   std::vector<std::pair<std::string, std::string>> files;

@@ -131,6 +131,10 @@ struct TuningRun {
   double on_front_tolerance = 0.0;        ///< gap >= -tolerance counts as "on the front within |gap|"
   bool reference_within_front_tolerance = false;
   bool interrupted = false, time_limited = false;
+  /// Where a parallel part could start fewer threads than it asked for (a
+  /// process thread limit): the worst case; 0 started = no shortfall. The
+  /// results do not depend on it.
+  int threads_asked = 0, threads_started = 0;
   long simulations = 0, reused = 0;       ///< evaluations simulated / taken from the resumed file
   double wall_s = 0.0;
 };
@@ -192,6 +196,13 @@ class Engine {
   bool in_space(std::size_t i) const { return i < in_space_.size() && in_space_[i]; }
   long reused() const { return reused_; }
   bool time_limited() const { return time_limited_.load(); }
+  /// A parallel part asked for `asked` threads and `started` could be started
+  /// (run_workers): the smallest shortfall is kept for the report.
+  void note_threads(int asked, int started) {
+    if (started < asked && (threads_started_ == 0 || started < threads_started_)) threads_asked_ = asked, threads_started_ = started;
+  }
+  int threads_asked() const { return threads_asked_; }
+  int threads_started() const { return threads_started_; }  ///< 0: every thread asked for started
   bool interrupted() const;
   double elapsed_s() const;
 
@@ -215,6 +226,7 @@ class Engine {
   double best_ = INFINITY;  ///< smallest objective of records_ (for progress)
   std::exception_ptr failure_;  ///< the record file failed: no further evaluation
   mutable std::atomic<bool> time_limited_{false};  ///< set by stopped(), which the batch workers call
+  int threads_asked_ = 0, threads_started_ = 0;
   std::chrono::steady_clock::time_point t0_;
 };
 

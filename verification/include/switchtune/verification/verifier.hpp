@@ -169,6 +169,7 @@ struct VerificationReport {
   RobustActivity robust;
   int robust_active_trajectories = 0;        ///< trajectories on which the robust term acted
   bool simulation_failed = false;            ///< some trajectory did not simulate (exit 3)
+  int threads_asked = 0, threads_started = 0;  ///< worker threads (fewer started under a process thread limit; same results)
   int failed_trajectory = -1;
 };
 
