@@ -269,7 +269,9 @@ TEST(ResultsFolderTest, ARelativeOutputFolderIsCreatedInTheWorkingFolder) {
       EXPECT_TRUE(r.rc == 0 || r.rc == 1) << exe << out << ": " << r.err;  // 1: a verdict or requirement, not an I/O error
       const std::vector<std::string> top = names_in(tmp / "work");
       EXPECT_EQ(top, std::vector<std::string>{out.empty() ? "results" : "a"}) << exe << out;
-      if (!out.empty()) EXPECT_TRUE(fs::exists(tmp / "work/a/b/out" / kResultsMarker)) << exe;
+      if (!out.empty()) {
+        EXPECT_TRUE(fs::exists(tmp / "work/a/b/out" / kResultsMarker)) << exe;
+      }
     }
   }
 }
@@ -297,3 +299,18 @@ TEST(ResultsFolderTest, AFileSizeLimitIsAnIoErrorWithNothingLeftBehind) {
 }
 
 }  // namespace
+
+// Issue 22: `--out ''` is bad input (exit 2, naming the option), not a run
+// into the default results folder.
+TEST(ResultsFolderTest, EmptyOutIsBadInputForEveryProgram) {
+  for (const std::string& exe : {std::string(SWITCHTUNE_SIMULATE_EXE), std::string(SWITCHTUNE_VERIFIER_EXE), std::string(SWITCHTUNE_TUNER_EXE)}) {
+    TempDir tmp;
+    const std::string cmd = "cd " + quoted(tmp.path().string()) + " && " + quoted(exe) + " --out '' > out.txt 2> err.txt";
+    const int status = std::system(cmd.c_str());
+    ASSERT_TRUE(status != -1 && WIFEXITED(status)) << exe;
+    EXPECT_EQ(WEXITSTATUS(status), 2) << exe;
+    const std::string err = read_text(tmp / "err.txt");
+    EXPECT_TRUE(matches(err, "^error: --out: empty path")) << exe << ": " << err;
+    EXPECT_FALSE(fs::exists(tmp / "results")) << exe << ": wrote into the default folder";
+  }
+}

@@ -580,6 +580,7 @@ TEST_P(VerifierBadInputTest, ExitCode2ClearMessageNoOutput) {
 }
 
 const VerifierBadCase kVerifierBad[] = {
+    {"falsify_unbounded", {"--falsify", "2000000000"}, nullptr, "^error: --falsify: 2000000000: at most 1000000 simulations"},
     {"missing_gains_file", {"--gains", "{tmp}/nope.yaml"}, nullptr, "^error: .*nope\\.yaml: cannot open the gains file"},
     {"garbled_gains_file", {"--gains", "{tmp}/g.yaml"}, "controller: [gamma: 1\n", "^error: .*g\\.yaml: line [0-9]+, column [0-9]+: malformed YAML"},
     {"gains_unknown_field", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gama: 3\n", "^error: .*g\\.yaml: controller\\.gama: unknown field"},

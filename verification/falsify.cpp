@@ -13,6 +13,8 @@ namespace switchtune {
 bool FalsifyOptions::IsValid(std::string* why) const {
   std::ostringstream s;
   if (evaluations < 10) s << "--falsify: " << evaluations << ": needs a budget of at least 10 simulations";
+  else if (evaluations > kMaxFalsifyEvaluations)
+    s << "--falsify: " << evaluations << ": at most " << kMaxFalsifyEvaluations << " simulations (about 3 h at 10 ms each)";
   else if (!(mismatch >= 0.0 && mismatch < 1.0)) s << "--mismatch: " << mismatch << ": must be in [0, 1)";
   else if (!(local_share >= 0.0 && local_share < 1.0)) s << "local_share: " << local_share << ": must be in [0, 1)";
   if (s.str().empty()) return true;

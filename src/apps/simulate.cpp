@@ -35,6 +35,10 @@ int run_main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  if (app.count("--out") && out_dir.empty()) {
+    std::cerr << "error: --out: empty path: name a folder, or leave --out out for the default results/<scenario name>/...\n";
+    return 2;
+  }
   Scenario sc;
   try {
     sc = scenario_path.empty() ? load_default_scenario(sets) : load_scenario_file(scenario_path, sets);

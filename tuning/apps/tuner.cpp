@@ -293,6 +293,8 @@ int run_main(int argc, char** argv) {
   std::string resume_key_text;
   nlohmann::json resume_key;
   try {
+    if (app.count("--out") && out_dir.empty())
+      throw InputError("--out: empty path: name a folder, or leave --out out for the default results/<scenario>/tuning");
     if (!require.empty() && require != "verified") throw InputError("--require: " + require + ": the only requirement is 'verified'");
     if (seed < 0) throw InputError("--seed: " + std::to_string(seed) + ": must be >= 0");
     if (paper_study) {

@@ -95,6 +95,10 @@ int run_main(int argc, char** argv) {
       if (done == budget || done % std::max(1L, budget / 10) == 0)
         std::fprintf(stderr, "falsify: %ld/%ld simulations, worst excess over tolerance so far %.4g J\n", done, budget, worst);
     };
+  if (app.count("--out") && out_dir.empty()) {
+    std::cerr << "error: --out: empty path: name a folder, or leave --out out for the default results/<scenario name>/...\n";
+    return 2;
+  }
   Scenario sc;
   std::string gains_source = "scenario";
   try {

@@ -16,8 +16,11 @@
 
 namespace switchtune {
 
+/// The largest --falsify budget (a bound, so that a typo cannot start a run of weeks).
+inline constexpr int kMaxFalsifyEvaluations = 1'000'000;
+
 struct FalsifyOptions {
-  int evaluations = 200;       ///< simulation budget, >= 10
+  int evaluations = 200;       ///< simulation budget, in [10, kMaxFalsifyEvaluations]
   std::uint64_t seed = 1;      ///< NLopt's random seed (CRS2 is randomised): same seed, same search
   double mismatch = 0.0;       ///< plant masses scaled by (1 + d), |d| <= mismatch; the controller keeps the nominal model
   double local_share = 0.3;    ///< share of the budget for the local refinement
