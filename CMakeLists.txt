@@ -35,9 +35,13 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
-add_subdirectory(src)
+# Layers, each a folder with its own include prefix; dependencies point down only:
+# core <- io <- verification, tuning <- apps, reproduce.
+add_subdirectory(src/core)
+add_subdirectory(src/io)
 add_subdirectory(verification)
 add_subdirectory(tuning)
+add_subdirectory(src/apps)
 add_subdirectory(reproduce)
 
 if(SWITCHTUNE_BUILD_TESTS)

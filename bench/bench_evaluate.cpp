@@ -21,8 +21,8 @@
 #include <thread>
 #include <vector>
 
-#include "switchtune/evaluation.hpp"
-#include "switchtune/scenario.hpp"
+#include "switchtune/core/evaluation.hpp"
+#include "switchtune/io/scenario.hpp"
 
 using namespace switchtune;
 

@@ -32,7 +32,7 @@
 #include <map>
 #include <random>
 
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/tuning/moea.hpp"
 #include "switchtune/tuning/tuner.hpp"
 
@@ -45,7 +45,7 @@ constexpr int kSeeds = 5;
 const char* const kScenarios[2] = {"paper", "paper-encoder"};
 
 /// The tuner's evaluation of a setting: the fast integrator over whole
-/// reference cycles (as tuning/apps/tuner.cpp builds it; the knee check below
+/// reference cycles (as src/apps/tuner.cpp builds it; the knee check below
 /// would catch a difference).
 Evaluator study_evaluator(const std::string& name) {
   Scenario sc = parse_scenario(embedded_scenario_yaml(name), std::string("<embedded ") + name + ".yaml>");

@@ -28,9 +28,9 @@
 
 #include "child_process.hpp"
 
-#include "switchtune/output.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/io/output.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 
 using namespace switchtune;
 

@@ -22,7 +22,7 @@
 #include <thread>
 
 #include "child_process.hpp"
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/tuning/tuner.hpp"
 
 using namespace switchtune;

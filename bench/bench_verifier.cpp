@@ -4,7 +4,7 @@
 
 #include <thread>
 
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/verification/falsify.hpp"
 #include "switchtune/verification/verifier.hpp"
 

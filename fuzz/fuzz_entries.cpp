@@ -3,8 +3,8 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/scenario.hpp"
-#include "switchtune/types.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/types.hpp"
 #include "switchtune/verification/gains.hpp"
 
 namespace switchtune_fuzz {

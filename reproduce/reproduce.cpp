@@ -25,8 +25,8 @@
 #include <sstream>
 
 #include "figures.hpp"
-#include "switchtune/output.hpp"
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/output.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/tuning/plots.hpp"
 
 using namespace switchtune;

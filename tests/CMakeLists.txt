@@ -6,9 +6,10 @@ if(NOT SWITCHTUNE_TEST_SOURCES)
 endif()
 # test_fuzz_corpus.cpp runs the fuzz corpora through the fuzz entries (fuzz/).
 add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES} ${PROJECT_SOURCE_DIR}/fuzz/fuzz_entries.cpp)
-target_include_directories(switchtune_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
+# src/core for its private nvector_kernels.hpp (test_fast_paths.cpp checks it against SUNDIALS).
+target_include_directories(switchtune_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_SOURCE_DIR}/src/core)
 target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(switchtune_tests PRIVATE switchtune_core switchtune_io switchtune_verification switchtune_tuning GTest::gtest_main GTest::gmock ZLIB::ZLIB)
+target_link_libraries(switchtune_tests PRIVATE SUNDIALS::nvecserial_shared switchtune_core switchtune_io switchtune_verification switchtune_tuning GTest::gtest_main GTest::gmock ZLIB::ZLIB)
 target_compile_definitions(switchtune_tests PRIVATE
   SWITCHTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SWITCHTUNE_SIMULATE_EXE="$<TARGET_FILE:simulate>"

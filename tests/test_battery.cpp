@@ -27,8 +27,8 @@
 #include <vector>
 
 #include "battery_gains.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 
 namespace {
 

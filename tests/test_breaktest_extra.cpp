@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/integrator.hpp"
-#include "switchtune/metrics.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/core/integrator.hpp"
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/verifier.hpp"
 
 namespace {

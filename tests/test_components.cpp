@@ -15,13 +15,13 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/arm.hpp"
-#include "switchtune/controller.hpp"
-#include "switchtune/dynamics.hpp"
-#include "switchtune/guide.hpp"
-#include "switchtune/reference.hpp"
-#include "switchtune/sensors.hpp"
-#include "switchtune/types.hpp"
+#include "switchtune/core/arm.hpp"
+#include "switchtune/core/controller.hpp"
+#include "switchtune/core/dynamics.hpp"
+#include "switchtune/core/guide.hpp"
+#include "switchtune/core/reference.hpp"
+#include "switchtune/core/sensors.hpp"
+#include "switchtune/core/types.hpp"
 
 namespace switchtune {
 namespace {

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/nvector_kernels.hpp"
-#include "switchtune/output.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "nvector_kernels.hpp"
+#include "switchtune/io/output.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 
 namespace {
 

@@ -15,7 +15,7 @@
 
 #include "cli_support.hpp"
 #include "fuzz_entries.hpp"
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/verification/gains.hpp"
 
 namespace {

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/large_block.hpp"
-#include "switchtune/trace.hpp"
+#include "switchtune/core/large_block.hpp"
+#include "switchtune/core/trace.hpp"
 
 namespace {
 

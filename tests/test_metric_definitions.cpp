@@ -8,8 +8,8 @@
 #include <iostream>
 #include <vector>
 
-#include "switchtune/metrics.hpp"
-#include "switchtune/trace.hpp"
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/core/trace.hpp"
 
 namespace {
 

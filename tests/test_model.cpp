@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/arm.hpp"
-#include "switchtune/model_check.hpp"
-#include "switchtune/types.hpp"
+#include "switchtune/core/arm.hpp"
+#include "switchtune/core/model_check.hpp"
+#include "switchtune/core/types.hpp"
 
 namespace switchtune {
 namespace {

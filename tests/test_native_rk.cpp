@@ -1,4 +1,4 @@
-// Issue 9: the fast mode's native fixed-step RK stepper (src/rk_integrator.cpp)
+// Issue 9: the fast mode's native fixed-step RK stepper (src/core/rk_integrator.cpp)
 // against its yardstick, ARKODE ERKStep with the same table and step:
 //   - a battery of controllers x scenarios x gain sets: the same switching
 //     sequence, switch times within 1e-8 s, joint positions within 1e-9 rad;
@@ -20,11 +20,11 @@
 #include <tuple>
 #include <vector>
 
-#include "switchtune/dynamics.hpp"
-#include "switchtune/reference.hpp"
+#include "switchtune/core/dynamics.hpp"
+#include "switchtune/core/reference.hpp"
 #include "battery_gains.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 
 namespace {
 

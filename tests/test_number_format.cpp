@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/output.hpp"
+#include "switchtune/io/output.hpp"
 
 namespace {
 

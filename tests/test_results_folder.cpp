@@ -20,7 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.hpp"
-#include "switchtune/output.hpp"
+#include "switchtune/io/output.hpp"
 #include "switchtune/tuning/objective.hpp"
 
 namespace {

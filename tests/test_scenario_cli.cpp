@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/output.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/io/output.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 #include "cli_support.hpp"
 
 namespace {

@@ -18,10 +18,10 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/dynamics.hpp"
-#include "switchtune/reference.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/core/dynamics.hpp"
+#include "switchtune/core/reference.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 
 namespace {
 

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "cli_support.hpp"
-#include "switchtune/workers.hpp"
+#include "switchtune/core/workers.hpp"
 
 using namespace switchtune_test;
 namespace fs = std::filesystem;

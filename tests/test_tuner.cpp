@@ -20,7 +20,7 @@
 #include <thread>
 
 #include "cli_support.hpp"
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/tuning/tuner.hpp"
 
 namespace {

@@ -17,12 +17,12 @@
 #include <thread>
 #include <vector>
 
-#include "switchtune/controller.hpp"
-#include "switchtune/evaluation.hpp"
-#include "switchtune/metrics.hpp"
-#include "switchtune/parameter_space.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/core/controller.hpp"
+#include "switchtune/core/evaluation.hpp"
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/tuning/parameter_space.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/lyapunov.hpp"
 #include "switchtune/verification/verifier.hpp"
 
@@ -646,7 +646,7 @@ TEST(ParameterSpaceTest, UnitCubeRoundTripAndFixedValues) {
 }
 
 // The tuner's --require verified judges every candidate by check_lyapunov +
-// assess on the evaluator's fast-integrator trace (tuning/apps/tuner.cpp,
+// assess on the evaluator's fast-integrator trace (src/apps/tuner.cpp,
 // the verdict hook); its recommendation is then re-verified with verify()
 // and the accurate integrator. The two must agree on the verdict for the
 // fast verdict to be a usable filter (issue 18, item 15).

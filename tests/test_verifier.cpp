@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "cli_support.hpp"
-#include "switchtune/metrics.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/falsify.hpp"
 #include "switchtune/verification/gains.hpp"
 #include "switchtune/verification/verifier.hpp"

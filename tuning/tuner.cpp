@@ -1,6 +1,6 @@
 #include "switchtune/tuning/tuner.hpp"
 
-#include "switchtune/workers.hpp"
+#include "switchtune/core/workers.hpp"
 
 #include "switchtune/tuning/moea.hpp"
 

@@ -1,3 +1,5 @@
+# verification: the paper's common Lyapunov function across switches, the
+# report, the falsification.
 add_library(switchtune_verification gains.cpp lyapunov.cpp verifier.cpp report.cpp falsify.cpp)
 add_library(switchtune::verification ALIAS switchtune_verification)
 set_target_properties(switchtune_verification PROPERTIES EXPORT_NAME verification)
@@ -8,12 +10,7 @@ target_include_directories(switchtune_verification PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(switchtune_verification PUBLIC switchtune_io PRIVATE NLopt::nlopt_cxx Threads::Threads)
 
-add_executable(verifier apps/verifier.cpp)
-target_compile_options(verifier PRIVATE -Wall -Wextra -Wpedantic)
-target_link_libraries(verifier PRIVATE switchtune::verification CLI11::CLI11)
-
-install(TARGETS switchtune_verification verifier EXPORT switchtuneTargets
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+install(TARGETS switchtune_verification EXPORT switchtuneTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/switchtune DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

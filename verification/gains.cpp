@@ -5,8 +5,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "switchtune/scenario.hpp"
-#include "switchtune/types.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/types.hpp"
 
 namespace switchtune {
 

@@ -1,6 +1,6 @@
 #include "switchtune/verification/lyapunov.hpp"
 
-#include "switchtune/metrics.hpp"
+#include "switchtune/core/metrics.hpp"
 
 namespace switchtune {
 

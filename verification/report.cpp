@@ -2,7 +2,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "switchtune/output.hpp"
+#include "switchtune/io/output.hpp"
 #include "switchtune/verification/verifier.hpp"
 
 namespace switchtune {

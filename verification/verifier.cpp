@@ -11,8 +11,8 @@
 #include <sstream>
 #include <thread>
 
-#include "switchtune/metrics.hpp"
-#include "switchtune/workers.hpp"
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/core/workers.hpp"
 #include "switchtune/verification/lyapunov.hpp"
 
 namespace switchtune {
@@ -123,25 +123,6 @@ void add_activity(RobustActivity& total, const RobustActivity& a) {
 
 }  // namespace
 
-bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double du, double v,
-                              const std::vector<double>& bhat_share, InitialCondition& out) {
-  const int n = sys.plant.dof();
-  const int seg = sc.initial_sigma - 1;
-  const Vec2 p0 = sys.reference.task(0.0).p;
-  const Vec2 t = sys.guide.tangent(seg);
-  // The reference start projected onto the segment, so that the draws are on the constraint.
-  const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
-  Vec q;
-  if (!Reference::inverse_kinematics(sys.plant, base + du * t, sc.reference.elbow, q)) return false;
-  const Eigen::Matrix2d j2 = sys.plant.jacobian(q);
-  const Vec dq = j2.inverse() * (v * t);  // tangent to the constraint
-  out.q_rad = to_std(q);
-  out.dq_rad_per_s = to_std(dq);
-  out.bhat0.resize(n);
-  for (int i = 0; i < n; ++i) out.bhat0[i] = sc.controller.mb[i] * bhat_share[i];
-  return true;
-}
-
 std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const VerifierOptions& opt) {
   const SystemModel sys = build_system(sc);
   const InitialState nominal = initial_state(sc);
@@ -167,14 +148,6 @@ std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const 
     out.push_back(ic);
   }
   return out;
-}
-
-Scenario with_initial(const Scenario& sc, const InitialCondition& ic) {
-  Scenario s = sc;
-  s.initial_q_rad = ic.q_rad;
-  s.initial_dq_rad_per_s = ic.dq_rad_per_s;
-  s.controller.bhat0 = ic.bhat0;
-  return s;
 }
 
 TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions& sim, const MetricsOptions& metrics,

@@ -1,5 +1,5 @@
 // scenario_docs: regenerate the field tables of docs/scenario.md from the one
-// table of scenario fields (src/scenario.cpp). `--check` only reports.
+// table of scenario fields (src/io/scenario.cpp). `--check` only reports.
 // Exit codes: 0 up to date / rewritten, 1 out of date (--check), 2 bad input, 4 I/O.
 #include <CLI/CLI.hpp>
 
@@ -7,8 +7,8 @@
 #include <iostream>
 #include <sstream>
 
-#include "switchtune/output.hpp"
-#include "switchtune/scenario.hpp"
+#include "switchtune/io/output.hpp"
+#include "switchtune/io/scenario.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"Regenerate the scenario field tables of docs/scenario.md"};

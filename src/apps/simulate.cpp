@@ -9,11 +9,11 @@
 #include <utility>
 #include <iostream>
 
-#include "switchtune/metrics.hpp"
-#include "switchtune/model_check.hpp"
-#include "switchtune/output.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/core/model_check.hpp"
+#include "switchtune/io/output.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/lyapunov.hpp"
 
 using namespace switchtune;

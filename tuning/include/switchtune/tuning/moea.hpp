@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/parameter_space.hpp"
+#include "switchtune/tuning/parameter_space.hpp"
 #include "switchtune/tuning/pareto.hpp"
 #include "switchtune/tuning/tuner.hpp"
 

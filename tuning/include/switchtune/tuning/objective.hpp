@@ -24,7 +24,7 @@
 #include <string_view>
 #include <vector>
 
-#include "switchtune/evaluation.hpp"
+#include "switchtune/core/evaluation.hpp"
 
 namespace switchtune::tuning {
 

@@ -5,7 +5,7 @@
 /// stages, a Ceres least-squares stage, epsilon-constraint runs for the
 /// Pareto front, trade-off sweeps and a gamma-epsilon grid, the knee, the
 /// sensitivity at the recommendation and where the paper's gains lie.
-/// No files here: the `tuner` program writes the results (tuning/apps).
+/// No files here: the `tuner` program writes the results (src/apps/tuner.cpp).
 
 #include <atomic>
 #include <chrono>
@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/evaluation.hpp"
-#include "switchtune/parameter_space.hpp"
+#include "switchtune/core/evaluation.hpp"
+#include "switchtune/tuning/parameter_space.hpp"
 #include "switchtune/tuning/objective.hpp"
 #include "switchtune/tuning/pareto.hpp"
 #include "switchtune/tuning/record_store.hpp"

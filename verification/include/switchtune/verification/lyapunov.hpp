@@ -4,8 +4,8 @@
 /// It belongs to verification, not to the simulation core: the core records
 /// what happened, this says what V did.
 
-#include "switchtune/simulator.hpp"
-#include "switchtune/trace.hpp"
+#include "switchtune/core/simulator.hpp"
+#include "switchtune/core/trace.hpp"
 
 namespace switchtune {
 

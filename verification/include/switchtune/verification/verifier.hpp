@@ -11,9 +11,10 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/model_check.hpp"
-#include "switchtune/scenario.hpp"
-#include "switchtune/simulator.hpp"
+#include "switchtune/core/model_check.hpp"
+#include "switchtune/io/initial_condition.hpp"
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/lyapunov.hpp"
 
 namespace switchtune {
@@ -32,11 +33,6 @@ struct VerifierOptions {
   double group_window_s = -1.0;       ///< reference events within this time of a switch count as simultaneous; < 0: one control period
   int threads = 0;                    ///< worker threads; 0 = all cores. Results do not depend on it.
   bool IsValid(std::string* why) const;
-};
-
-/// Initial condition of one trajectory.
-struct InitialCondition {
-  std::vector<double> q_rad, dq_rad_per_s, bhat0;
 };
 
 /// A constraint switch with the attribution of its Delta V.
@@ -173,19 +169,10 @@ struct VerificationReport {
   int failed_trajectory = -1;
 };
 
-/// The initial condition at a point of the verifier's box: end effector offset
-/// `du` [m] along the start segment from the reference start, speed `v` [m/s]
-/// along it, Bhat_i(0) = bhat_share_i * MB_i. @returns false if out of reach.
-bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double du, double v,
-                              const std::vector<double>& bhat_share, InitialCondition& out);
-
 /// Initial conditions: [0] nominal (the scenario's own), then `n` seeded draws
 /// from the box (positions on the start segment, velocities tangent to it,
 /// Bhat(0) uniform in [0, MB]). @throws InputError if a draw is out of reach.
 std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const VerifierOptions& opt);
-
-/// The scenario with a trajectory's initial condition written in (replayable).
-Scenario with_initial(const Scenario& sc, const InitialCondition& ic);
 
 /// The Lyapunov checks of SPEC section 6 on an existing trace (e.g. an
 /// Evaluation's): fills V in `trace` and the switch, reference-jump, flow,

@@ -1,0 +1,20 @@
+# The programs: thin mains over the libraries.
+add_executable(simulate simulate.cpp)
+# V (the trace's Lyapunov column) comes from verification/.
+target_link_libraries(simulate PRIVATE switchtune_io switchtune_verification CLI11::CLI11)
+
+add_executable(verifier verifier.cpp)
+target_link_libraries(verifier PRIVATE switchtune::verification CLI11::CLI11)
+
+add_executable(tuner tuner.cpp)
+target_compile_definitions(tuner PRIVATE SWITCHTUNE_VERSION="${PROJECT_VERSION}")
+target_link_libraries(tuner PRIVATE switchtune::tuning switchtune::verification CLI11::CLI11)
+
+foreach(app simulate verifier tuner)
+  target_compile_options(${app} PRIVATE -Wall -Wextra -Wpedantic)
+endforeach()
+install(TARGETS simulate verifier tuner RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Maintainer tool: docs/scenario.md's field tables from the field table (not installed).
+add_executable(scenario_docs scenario_docs.cpp)
+target_link_libraries(scenario_docs PRIVATE switchtune_io CLI11::CLI11)

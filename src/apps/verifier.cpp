@@ -1,0 +1,221 @@
+// verifier: switch-by-switch Lyapunov verification of a candidate gain set.
+// Exit codes: 0 VERIFIED, 1 VIOLATED, 2 bad input, 3 a simulation failed,
+// 4 cannot write results, 5 INCONCLUSIVE.
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include "switchtune/io/output.hpp"
+#include "switchtune/verification/falsify.hpp"
+#include "switchtune/verification/gains.hpp"
+#include "switchtune/verification/verifier.hpp"
+
+using namespace switchtune;
+
+namespace {
+
+std::string replay_yaml(const Scenario& sc, const std::string& why, const VerifierOptions& opt) {
+  YAML::Emitter e;
+  e << to_yaml(sc);
+  std::string head = "# " + why + "\n# Replay: simulate THIS_FILE   or   verifier --scenario THIS_FILE --trajectories 0";
+  if (opt.bound) {
+    head += " --bound ";
+    for (std::size_t i = 0; i < opt.bound->size(); ++i) head += (i ? "," : "") + std::to_string((*opt.bound)[i]);
+  }
+  return head + "\n" + e.c_str() + "\n";
+}
+
+// The trajectory that shows a violated check worst.
+int worst_for(const VerificationReport& r, const std::string& check) {
+  int best = 0;
+  double bv = -1e300;
+  for (const TrajectoryReport& t : r.trajectories) {
+    if (t.status != SimulationStatus::ok) continue;
+    double v = -1e300;
+    if (check == "switch_delta_v") v = t.switch_max_dv;
+    else if (check == "flow_rise") v = t.flow_max_rise;
+    else if (check == "vdot_bound") v = t.vdot_max_excess;
+    else if (check == "switch_sequence") v = t.sequence_max_rise;
+    else if (check == "mb_ge_bound") {
+      for (std::size_t i = 0; i < t.bound.size(); ++i) v = std::max(v, t.bound[i] - r.assumptions.mb[i]);
+    } else if (check == "ultimate_bound") {
+      for (double x : t.ub_excess) v = std::max(v, std::isnan(x) ? 1e300 : x);  // never in the layer: worst
+    } else {
+      v = (t.index == 0) ? 0.0 : -1e300;
+    }
+    if (v > bv) bv = v, best = t.index;
+  }
+  return best;
+}
+
+}  // namespace
+
+namespace {
+int run_main(int argc, char** argv) {
+  install_termination_cleanup();  // SIGINT/SIGTERM: no temporary left behind, exit 130/143
+  CLI::App app{"Verify the paper's common Lyapunov function across constraint switches for a gain set"};
+  std::string scenario_path, gains_path, out_dir;
+  std::vector<std::string> sets;
+  VerifierOptions vo;
+  FalsifyOptions fo;
+  int falsify_evals = 0;
+  std::vector<double> bound;
+  bool quiet = false;
+  app.add_option("--scenario", scenario_path, "Scenario YAML (default: the embedded paper scenario)");
+  app.add_option("--gains", gains_path, "Gains YAML (controller: {type, gamma, epsilon, kd, eta, mb}, source: ...)");
+  app.add_option("--set", sets, "Override a scenario field (after the gains file): --set controller.gamma=20");
+  app.add_option("--trajectories", vo.trajectories, "Perturbed trajectories besides the nominal one")->default_val(32);
+  app.add_option("--seed", vo.seed, "Seed of the initial-state draws and of the falsification")->default_val(1);
+  app.add_option("--falsify", falsify_evals, "Run an NLopt falsification with this many simulations");
+  app.add_option("--mismatch", fo.mismatch, "Falsification: plant mass mismatch within +/- this fraction")->default_val(0.0);
+  app.add_option("--tol", vo.tol_abs, "Absolute tolerance on V [J]")->default_val(1e-6);
+  app.add_option("--tol-rel", vo.tol_rel, "Relative tolerance, times the kinetic part 1/2 z'Mz of V")->default_val(1e-6);
+  app.add_option("--bound", bound, "B per joint used in V (default: each run's max |f_i|)")->delimiter(',');
+  app.add_option("--box-position", vo.box_position_m, "Initial-state box: +/- offset along the start segment [m]")->default_val(0.02);
+  app.add_option("--box-velocity", vo.box_velocity_m_per_s, "Initial-state box: +/- speed along the start segment [m/s]")->default_val(0.05);
+  app.add_option("--threads", vo.threads, "Worker threads (0 = all cores); results do not depend on it")->default_val(0);
+  app.add_option("--out", out_dir, "Results folder, replaced as a whole (default results/<scenario name>/verification)");
+  bool brief = false;
+  app.add_flag("--brief", brief, "Print only the nominal trajectory's table (report.json has all)");
+  app.add_flag("--quiet", quiet, "Print only the verdict line");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  if (!bound.empty()) vo.bound = bound;
+  fo.evaluations = falsify_evals;
+  fo.seed = vo.seed;
+  if (!quiet)
+    fo.progress = [](long done, long budget, double worst) {
+      if (done == budget || done % std::max(1L, budget / 10) == 0)
+        std::fprintf(stderr, "falsify: %ld/%ld simulations, worst excess over tolerance so far %.4g J\n", done, budget, worst);
+    };
+  if (app.count("--out") && out_dir.empty()) {
+    std::cerr << "error: --out: empty path: name a folder, or leave --out out for the default results/<scenario name>/...\n";
+    return 2;
+  }
+  Scenario sc;
+  std::string gains_source = "scenario";
+  try {
+    std::vector<OverrideGroup> groups;
+    if (!gains_path.empty()) {
+      const GainsFile g = load_gains_file(gains_path);
+      groups.push_back({g.overrides, gains_path});
+      gains_source = gains_path + (g.source.empty() ? "" : " (" + g.source + ")");
+    }
+    groups.push_back({sets, "--set"});
+    sc = load_scenario(scenario_path, groups);
+    std::string why;
+    if (!vo.IsValid(&why)) throw InputError(why);
+    if (falsify_evals != 0 && !fo.IsValid(&why)) throw InputError(why);
+    if (vo.bound && vo.bound->size() != sc.robot.link_length_m.size())
+      throw InputError("--bound: needs " + std::to_string(sc.robot.link_length_m.size()) + " entries (one per joint)");
+  } catch (const InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+  if (out_dir.empty()) out_dir = "results/" + sc.name + "/verification";
+  try {
+    check_results_folder(out_dir);  // before any work
+  } catch (const std::exception& e) {
+    std::cerr << "error: --out: " << e.what() << "\n";
+    return 4;
+  }
+  VerificationReport rep;
+  if (!quiet)
+    std::fprintf(stderr, "verifier: %d trajectories of %s (accurate integrator, %s threads)...\n", vo.trajectories + 1,
+                 sc.name.c_str(), vo.threads ? std::to_string(vo.threads).c_str() : "all");
+  try {
+    rep = verify(sc, vo);
+  } catch (const InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+  if (rep.threads_started < rep.threads_asked)
+    std::fprintf(stderr, "verifier: warning: %d of %d worker threads could be started (a process thread or memory limit); "
+                 "the started ones did the work, the results are the same\n", rep.threads_started, rep.threads_asked);
+  nlohmann::json j = report_json(sc, rep);
+  j["gains_source"] = gains_source;
+  std::vector<std::pair<std::string, std::string>> files;
+  for (const std::string& check : rep.violated_checks) {
+    const int w = worst_for(rep, check);
+    Scenario cx = with_initial(sc, rep.trajectories[w].initial);
+    cx.name = sc.name + "-" + check;
+    const std::string file = "counterexample-" + check + ".yaml";
+    files.emplace_back(file, replay_yaml(cx, "verifier counterexample for check '" + check + "' (trajectory " +
+                                                 std::to_string(w) + " of " + sc.source + ")", vo));
+    j["counterexamples"][check] = {{"file", file}, {"trajectory", w}};
+  }
+  int rc = rep.verdict == Verdict::verified ? 0 : (rep.verdict == Verdict::violated ? 1 : 5);
+  if (rep.simulation_failed) rc = 3;
+  std::string falsify_text;
+  std::atomic<bool> falsify_stop{false};
+  std::atomic<int> falsify_signal{0};
+  if (falsify_evals > 0) {
+    try {
+      // SIGINT/SIGTERM during the search: stop it, write what was found (marked interrupted), exit 130/143.
+      fo.stop = &falsify_stop;
+      defer_termination(&falsify_stop, &falsify_signal);
+      const FalsifyResult fr = falsify(sc, vo, fo);
+      defer_termination(nullptr, nullptr);
+      const bool found = fr.worst_score > 0.0;  // excess over the verifier's own tolerance
+      j["falsification"] = {{"simulations", fr.simulations},
+                            {"simulation_failures", fr.simulation_failures},
+                            {"worst_score", fr.worst_score},
+                            {"nominal_score", fr.score_nominal},
+                            {"violation_found", found},
+                            {"worst_initial", {{"q_rad", fr.worst.q_rad}, {"dq_rad_per_s", fr.worst.dq_rad_per_s}, {"bhat0", fr.worst.bhat0}}},
+                            {"mass_scale", fr.mass_scale},
+                            {"noise_seed", fr.noise_seed},
+                            {"algorithms", fr.global_algorithm + " then " + fr.local_algorithm},
+                            {"termination", fr.termination},
+                            {"seed", fo.seed},
+                            {"wall_time_s", fr.wall_time_s},
+                            {"interrupted", fr.interrupted},
+                            {"file", "falsified.yaml"}};
+      files.emplace_back("falsified.yaml", replay_yaml(fr.worst_scenario, "worst case found by verifier --falsify " +
+                                                                              std::to_string(falsify_evals) + " (score " +
+                                                                              std::to_string(fr.worst_score) + " J over tolerance)", vo));
+      char b[512];
+      std::snprintf(b, sizeof b,
+                    "falsification%s: %ld simulations (%d failed), worst excess over tolerance %.4g J (nominal %.4g J) -> %s; written to "
+                    "falsified.yaml\n",
+                    fr.interrupted ? " (interrupted)" : "", fr.simulations, fr.simulation_failures, fr.worst_score, fr.score_nominal,
+                    found ? "VIOLATION FOUND" : "no violation above tolerance");
+      falsify_text = b;
+      if (found && rc == 0) rc = 1;
+    } catch (const InputError& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      return 2;
+    }
+  }
+  files.emplace_back("report.json", j.dump(2) + "\n");
+  files.emplace_back("switches.csv", switches_csv(rep));
+  try {
+    write_results_folder(out_dir, files);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 4;
+  }
+  const std::string text = report_text(sc, rep, !brief);
+  if (quiet) std::cout << text.substr(0, text.find('\n')) << "\n";
+  else std::cout << text << falsify_text << "wrote " << out_dir << "/{report.json,switches.csv"
+                 << (files.size() > 2 ? ",counterexample-*.yaml" : "") << "}\n";
+  if (rep.simulation_failed) {
+    const TrajectoryReport& t = rep.trajectories[rep.failed_trajectory];
+    std::cerr << "error: trajectory " << t.index << " failed: " << t.message << "\n";
+  }
+  if (falsify_stop.load()) {
+    std::cerr << "verifier: interrupted; the falsification's findings so far are written (report.json: falsification.interrupted = true)\n";
+    return 128 + (falsify_signal.load() ? falsify_signal.load() : SIGINT);
+  }
+  return rc;
+}
+}  // namespace
+
+int main(int argc, char** argv) { return switchtune::guarded_main("verifier", argc, argv, run_main); }

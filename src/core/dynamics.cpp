@@ -1,0 +1,159 @@
+#include "switchtune/core/dynamics.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include <cmath>
+
+namespace switchtune {
+
+ConstraintMat constraint_rows(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q) {
+  const Jac jac = arm.jacobian(q);
+  const int m = guide.rows(mode);
+  ConstraintMat a(m, arm.dof());
+  for (int r = 0; r < m; ++r) a.row(r) = guide.row_normal(mode, r).transpose() * jac;
+  return a;
+}
+
+namespace {
+/// The paper's case of constrained_dynamics written out for fixed sizes:
+/// n = 2, one active row (not a corner), Christoffel C.
+bool fixed_size_case(const PlanarArm& arm, const Mode& mode) {
+  return arm.dof() == 2 && !mode.corner && arm.parameters().coriolis == CoriolisModel::christoffel;
+}
+/// PlanarArm::terms and the m = 1 solve of constrained_dynamics for n = 2:
+/// ddq, the multiplier and the row a0 = (n' J)'.
+void constrained_dynamics_2(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+                          const double* tau, double* ddq, double& lam, Eigen::Vector2d& a0) {
+  // PlanarArm::terms and the m = 1 branch of constrained_dynamics, written out for n = 2.
+  const double l1 = arm.parameters().link_length_m[0], l2 = arm.parameters().link_length_m[1];
+  double s1, c1, s2, c2;
+  joint_sincos(0, q[0], s1, c1);
+  joint_sincos(1, q[1], s2, c2);
+  const double a12 = arm.inertia_coefficient(0, 1);
+  const double m12 = a12 * (c1 * c2 + s1 * s2);
+  const double s12 = s1 * c2 - c1 * s2;  // sin(q1 - q2)
+  const double h1 = -arm.gravity_coefficient(0) * s1 + a12 * s12 * dq[1] * dq[1];
+  const double h2 = -arm.gravity_coefficient(1) * s2 - a12 * s12 * dq[0] * dq[0];
+  Eigen::Matrix2d mm;
+  mm << arm.inertia_coefficient(0, 0), m12, m12, arm.inertia_coefficient(1, 1);
+  Eigen::Matrix2d jac;
+  jac << l1 * c1, l2 * c2, -l1 * s1, -l2 * s2;
+  const Vec2 p(l1 * s1 + l2 * s2, l1 * c1 + l2 * c2);
+  const Vec2 jdq(-(l1 * dq[0] * dq[0] * s1 + l2 * dq[1] * dq[1] * s2), -(l1 * dq[0] * dq[0] * c1 + l2 * dq[1] * dq[1] * c2));
+  const double wb = guide.parameters().baumgarte_rate_per_s;
+  const Vec2& nr = guide.row_normal(mode, 0);
+  a0 = jac.transpose() * nr;
+  const Eigen::Vector2d dqv(dq[0], dq[1]);
+  const double rhs2 = -nr.dot(jdq) - 2.0 * wb * a0.dot(dqv) - wb * wb * guide.row_phi(mode, 0, p);
+  const Eigen::Matrix2d minv = mm.inverse();
+  const Eigen::Vector2d mr = minv * Eigen::Vector2d(tau[0] - h1, tau[1] - h2);
+  const Eigen::Vector2d ma = minv * a0;
+  lam = (rhs2 - a0.dot(mr)) / a0.dot(ma);
+  ddq[0] = mr[0] + ma[0] * lam;
+  ddq[1] = mr[1] + ma[1] * lam;
+}
+}  // namespace
+
+ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q,
+                                             const Vec& dq, const Vec& tau) {
+  if (fixed_size_case(arm, mode) && q.size() == 2 && dq.size() == 2 && tau.size() == 2) {
+    ConstrainedAcceleration out;
+    out.ddq.resize(2);
+    double lam;
+    Eigen::Vector2d a0;
+    constrained_dynamics_2(arm, guide, mode, q.data(), dq.data(), tau.data(), out.ddq.data(), lam, a0);
+    out.lambda = ConstraintVec::Constant(1, lam);
+    out.f = a0 * lam;
+    return out;
+  }
+  const int m = guide.rows(mode);
+  const double wb = guide.parameters().baumgarte_rate_per_s;
+  const ArmTerms t = arm.terms(q, dq);
+  const Vec rhs1 = tau - t.h;
+  ConstraintMat a(m, arm.dof());
+  ConstraintVec rhs2(m);
+  for (int r = 0; r < m; ++r) {
+    const Vec2& nr = guide.row_normal(mode, r);
+    a.row(r) = nr.transpose() * t.J;
+    rhs2[r] = -nr.dot(t.jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * guide.row_phi(mode, r, t.p);
+  }
+  ConstrainedAcceleration out;
+  if (arm.dof() == 2 && m == 1) {
+    // Fixed-size fast path for the paper's arm (the tuner's hot loop).
+    const Eigen::Matrix2d minv = Eigen::Matrix2d(t.M).inverse();
+    const Eigen::Vector2d a0 = a.row(0).transpose();
+    const Eigen::Vector2d mr = minv * Eigen::Vector2d(rhs1);
+    const Eigen::Vector2d ma = minv * a0;
+    const double lam = (rhs2[0] - a0.dot(mr)) / a0.dot(ma);
+    out.lambda = ConstraintVec::Constant(1, lam);
+    out.ddq = mr + ma * lam;
+    out.f = a0 * lam;
+    return out;
+  }
+  Eigen::LLT<Mat> llt(t.M);
+  const Vec minv_rhs1 = llt.solve(rhs1);
+  Mat minv_at(arm.dof(), m);
+  for (int r = 0; r < m; ++r) minv_at.col(r) = llt.solve(Vec(a.row(r).transpose()));
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxConstraints> s = a * minv_at;
+  if (m == 1) {
+    out.lambda = ConstraintVec::Constant(1, (rhs2[0] - a.row(0).dot(minv_rhs1)) / s(0, 0));
+  } else {
+    out.lambda = s.partialPivLu().solve(ConstraintVec(rhs2 - a * minv_rhs1));
+  }
+  out.ddq = minv_rhs1 + minv_at * out.lambda;
+  out.f = a.transpose() * out.lambda;
+  return out;
+}
+
+bool constrained_acceleration(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+                              const double* tau, double* ddq) {
+  const int n = arm.dof();
+  if (fixed_size_case(arm, mode)) {
+    double lam;
+    Eigen::Vector2d a0;
+    constrained_dynamics_2(arm, guide, mode, q, dq, tau, ddq, lam, a0);
+    return std::isfinite(ddq[0]) && std::isfinite(ddq[1]);
+  }
+  const Vec qv = Eigen::Map<const Eigen::VectorXd>(q, n);
+  const Vec dqv = Eigen::Map<const Eigen::VectorXd>(dq, n);
+  const Vec tv = Eigen::Map<const Eigen::VectorXd>(tau, n);
+  const ConstrainedAcceleration ca = constrained_dynamics(arm, guide, mode, qv, dqv, tv);
+  bool finite = true;
+  for (int i = 0; i < n; ++i) {
+    ddq[i] = ca.ddq[i];
+    finite = finite && std::isfinite(ddq[i]);
+  }
+  return finite;
+}
+
+Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double e) {
+  const Mat mm = arm.mass_matrix(q);
+  const ConstraintMat a = constraint_rows(arm, guide, mode, q);
+  Eigen::LLT<Mat> llt(mm);
+  const Mat minv_at = llt.solve(Mat(a.transpose()));
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxConstraints> s = a * minv_at;
+  const ConstraintVec impulse = s.partialPivLu().solve(ConstraintVec(a * dq));
+  return dq - (1.0 + e) * minv_at * impulse;
+}
+
+void guards(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
+            double g[kGuardCount]) {
+  const int k = mode.segment;
+  if (!mode.corner) {
+    const Vec2 p = arm.end_effector(q);
+    const double u = guide.arc(k, p);
+    g[0] = (k + 1 < guide.segment_count()) ? guide.length(k) - u : 1.0;
+    g[1] = (k > 0) ? u : 1.0;
+    return;
+  }
+  const ConstrainedAcceleration ca = constrained_dynamics(arm, guide, mode, q, dq, tau);
+  // Leave onto segment k: release row 1 (segment k+1), move along -t_k.
+  // kCornerReleaseForce keeps round-off-sized forces (Baumgarte terms of an arm
+  // at rest in the corner) from toggling the mode.
+  g[0] = ca.lambda[1] * guide.normal(k + 1).dot(-guide.tangent(k)) + kCornerReleaseForce;
+  // Leave onto segment k+1: release row 0 (segment k), move along +t_{k+1}.
+  g[1] = ca.lambda[0] * guide.normal(k).dot(guide.tangent(k + 1)) + kCornerReleaseForce;
+}
+
+}  // namespace switchtune

@@ -1,0 +1,52 @@
+#pragma once
+/// @file dynamics.hpp
+/// Constrained forward dynamics (index-1 form with Baumgarte stabilisation),
+/// the impact map and the switching guards (SPEC section 2).
+
+#include "switchtune/core/arm.hpp"
+#include "switchtune/core/guide.hpp"
+#include "switchtune/core/types.hpp"
+
+namespace switchtune {
+
+/// Result of the constrained dynamics at one state.
+struct ConstrainedAcceleration {
+  Vec ddq;                ///< joint accelerations [rad/s^2]
+  ConstraintVec lambda;   ///< Lagrange multipliers of the active rows [N]
+  Vec f;                  ///< f_sigma = J' D' lambda, the constraint torque [N m]
+};
+
+/// Active constraint rows A = D_sigma J(q), one per active segment normal.
+ConstraintMat constraint_rows(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q);
+
+/// Solves [M -A'; A 0][ddq; lambda] = [tau - C dq - G; -D Jdot dq - 2 wb A dq - wb^2 phi].
+ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q,
+                                             const Vec& dq, const Vec& tau);
+
+/// The joint accelerations of constrained_dynamics only, on raw arrays of
+/// size n (the integrators' right-hand side): the same formulas, with a
+/// fixed-size, allocation-free kernel for the paper's case (n = 2, one active
+/// row, Christoffel C) and constrained_dynamics otherwise. Returns whether
+/// every ddq is finite.
+bool constrained_acceleration(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+                              const double* tau, double* ddq);
+
+/// Impact map of a switch into `mode`: dq+ = dq- - (1+e) M^-1 A' (A M^-1 A')^-1 A dq-.
+Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
+
+/// A corner is left only once the released constraint pulls harder than this [N].
+inline constexpr double kCornerReleaseForce = 1e-6;
+
+/// Number of guard functions evaluated in every mode (unused ones are constant 1).
+inline constexpr int kGuardCount = 2;
+
+/// Guard values; an event is a crossing from positive to negative.
+///  - on segment k: g[0] = L_k - arc (forward corner), g[1] = arc (backward corner);
+///  - in a corner between k and k+1: g[0] = F . d_out for leaving onto k,
+///    g[1] = F . d_out for leaving onto k+1, F the force of the released row
+///    (negative when the constraint holds the end effector back from leaving),
+///    plus kCornerReleaseForce.
+void guards(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
+            double g[kGuardCount]);
+
+}  // namespace switchtune

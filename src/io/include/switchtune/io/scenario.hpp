@@ -1,0 +1,120 @@
+#pragma once
+/// @file scenario.hpp
+/// Scenario files (YAML): every input of a run, with documented defaults
+/// (docs/scenario.md). Parsing rejects unknown fields (with a did-you-mean),
+/// wrong types and out-of-range values with one InputError whose message
+/// names the file, the field and the value.
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "switchtune/core/metrics.hpp"
+#include "switchtune/core/simulator.hpp"
+
+namespace switchtune {
+
+struct Scenario {
+  std::string name = "paper";   ///< used for the default output folder results/<name>/
+  std::string source = "<embedded paper.yaml>";  ///< where it was read from (for messages)
+  ArmParameters robot;
+  GuideParameters environment;
+  ReferenceParameters reference;
+  ControllerParameters controller;
+  SensorParameters sensors;
+  std::optional<std::vector<double>> initial_q_rad;   ///< default qd(0)
+  std::vector<double> initial_dq_rad_per_s;           ///< default zeros
+  int initial_sigma = 1;                              ///< 1-based segment
+  SimulationOptions simulation;
+  MetricsOptions metrics;
+  std::vector<std::pair<std::string, std::string>> overridden_fields;  ///< (key, label) of overrides, for error messages
+};
+
+/// The YAML text of data/scenarios/paper.yaml, embedded at build time.
+const char* embedded_paper_scenario_yaml();
+/// The YAML text of data/scenarios/NAME.yaml for NAME in {paper, paper-encoder,
+/// paper-smoothed}, embedded at build time; nullptr for any other name.
+const char* embedded_scenario_yaml(const std::string& name);
+
+/// Parse a scenario from YAML text. `source` names it in error messages;
+/// `overrides` are "dotted.key=value" strings (value in YAML syntax) applied
+/// before validation. @throws InputError.
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
+                        const std::vector<std::string>& overrides = {});
+/// Overrides that share one source label in error messages (e.g. a gains file).
+struct OverrideGroup {
+  std::vector<std::string> overrides;  ///< "dotted.key=value"
+  std::string label = "--set";
+};
+/// As above with several groups applied in order (later groups win).
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source, const std::vector<OverrideGroup>& groups);
+/// Read a scenario file (or the embedded default if `path` is empty) with override groups.
+Scenario load_scenario(const std::string& path, const std::vector<OverrideGroup>& groups);
+
+/// Read and parse a scenario file. @throws InputError (also if unreadable).
+Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides = {});
+/// The embedded paper scenario with overrides.
+Scenario load_default_scenario(const std::vector<std::string>& overrides = {});
+
+/// Where a field's value came from: the label of the override that set it
+/// ("--set", a gains file) or the scenario's source. For error messages.
+std::string source_of(const Scenario& sc, const std::string& field);
+/// An InputError message "field: value: rule" prefixed with the field's source.
+std::string with_source(const Scenario& sc, const std::string& message);
+
+/// Build the immutable system from a scenario. @throws InputError naming the
+/// scenario source and field (reach, singularity, ranges).
+SystemModel build_system(const Scenario& sc);
+InitialState initial_state(const Scenario& sc);
+
+/// The scenario with every default filled in, as YAML (a replayable file).
+YAML::Node to_yaml(const Scenario& sc);
+/// One scenario field as documented: docs/scenario.md's tables are generated
+/// from the same table that drives parsing, the unknown-field check (with its
+/// did-you-mean) and to_yaml (src/io/scenario.cpp).
+struct ScenarioFieldDoc {
+  std::string section, key;  ///< key is empty for a top-level scalar (`name`)
+  std::string type, unit;
+  std::string default_value;  ///< markdown; rendered from the built-in defaults unless given
+  std::string valid_range, meaning;  ///< markdown
+};
+/// Every scenario field, in file order.
+const std::vector<ScenarioFieldDoc>& scenario_fields();
+/// Section names, in file order.
+std::vector<std::string> scenario_sections();
+/// The markdown table of one section's fields, as in docs/scenario.md. @throws InputError for an unknown section.
+std::string scenario_fields_markdown(const std::string& section);
+
+/// `doc` with the text between every pair of markers
+///   <!-- BEGIN scenario_fields SECTION ... -->  ...  <!-- END scenario_fields SECTION -->
+/// replaced by scenario_fields_markdown(SECTION). @throws InputError when a
+/// section has no marker pair or a marker names an unknown section.
+std::string splice_scenario_field_tables(const std::string& doc);
+
+/// Largest input file (scenario, gains, scenario set) read [bytes].
+inline constexpr std::size_t kMaxInputFileBytes = 4u << 20;
+/// The text of an input file: it must be a readable regular file of at most
+/// kMaxInputFileBytes (so not a directory, a device or a FIFO). `what` names
+/// it in messages ("scenario file"). @throws InputError.
+std::string read_input_file(const std::string& path, const std::string& what);
+
+/// Deepest nesting of lists and maps in an input file (a scenario needs 4).
+inline constexpr int kMaxYamlDepth = 64;
+/// Most lists, maps and values in an input file, each alias (*name) counted
+/// with everything it repeats (so a few aliases cannot expand exponentially).
+inline constexpr std::size_t kMaxYamlNodes = 100'000;
+
+/// Reject any map (at any depth) that holds a key twice, or a key that is not a
+/// plain scalar; reject nesting deeper than kMaxYamlDepth (also an alias inside
+/// the node it names, a cycle) and more than kMaxYamlNodes nodes. Every other
+/// traversal of an input's YAML comes after this check. `where` prefixes the
+/// message ("file.yaml"). @throws InputError.
+void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path = "");
+
+/// Generic YAML -> JSON conversion (numbers, booleans, strings, lists, maps).
+nlohmann::json yaml_to_json(const YAML::Node& node);
+
+}  // namespace switchtune

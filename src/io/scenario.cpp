@@ -1,0 +1,711 @@
+#include "switchtune/io/scenario.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <limits>
+#include <type_traits>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace switchtune {
+namespace {
+
+std::string did_you_mean(const std::string& key, const std::vector<std::string>& choices, const std::string& prefix) {
+  std::string best;
+  std::size_t bd = 1000;
+  for (const auto& c : choices) {
+    const std::size_t d = edit_distance(key, c);
+    if (d < bd) bd = d, best = c;
+  }
+  if (!best.empty() && bd <= std::max<std::size_t>(2, key.size() / 3)) return " (did you mean '" + prefix + best + "'?)";
+  return "";
+}
+
+/// A value as it appears in a message: flow YAML, cut after 80 characters.
+std::string scalar_text(const YAML::Node& n) {
+  std::string t;
+  if (!n.IsDefined() || n.IsNull()) {
+    t = "null";
+  } else if (n.IsScalar()) {
+    t = n.Scalar();
+  } else {
+    YAML::Emitter e;
+    e << YAML::Flow << n;
+    t = e.c_str();
+  }
+  if (t.size() > 80) t = t.substr(0, 77) + "... (" + std::to_string(t.size()) + " characters)";
+  return t;
+}
+
+class Reader {
+ public:
+  Reader(std::string source, std::vector<std::pair<std::string, std::string>> overridden)
+      : source_(std::move(source)), overridden_(std::move(overridden)) {}
+
+  [[noreturn]] void fail(const std::string& field, const YAML::Node& value, const std::string& why) const {
+    throw InputError(label(field) + ": " + field + ": " + scalar_text(value) + ": " + why);
+  }
+  /// The label of the last override that set the field (or its section, or a field inside it); else the file.
+  std::string label(const std::string& field) const { return label_of(field, overridden_, source_); }
+  static std::string label_of(const std::string& field, const std::vector<std::pair<std::string, std::string>>& ov,
+                              const std::string& source) {
+    // A list element ("controller.mb[1]") belongs to its field.
+    const std::string f = field.substr(0, field.find('['));
+    for (auto it = ov.rbegin(); it != ov.rend(); ++it) {
+      const std::string& k = it->first;
+      if (k == f || k.rfind(f + ".", 0) == 0 || f.rfind(k + ".", 0) == 0) return it->second;
+    }
+    return source;
+  }
+
+  double number(const YAML::Node& n, const std::string& field) const {
+    if (!n.IsScalar()) fail(field, n, "expected a number");
+    try {
+      return n.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(field, n, "expected a number");
+    }
+  }
+  /// An integer of type T, range-checked before narrowing (no silent wrap-around).
+  template <class T>
+  T integer(const YAML::Node& n, const std::string& field) const {
+    if (!n.IsScalar()) fail(field, n, "expected an integer");
+    long long v = 0;
+    try {
+      v = n.as<long long>();
+    } catch (const YAML::Exception&) {
+      fail(field, n, "expected an integer");
+    }
+    using L = std::numeric_limits<T>;
+    if (v < 0 && !L::is_signed) fail(field, n, "must be >= 0");
+    if ((L::is_signed && v < static_cast<long long>(L::min())) ||
+        (v > 0 && static_cast<unsigned long long>(v) > static_cast<unsigned long long>(L::max())))
+      fail(field, n, "out of the range of the integer type [" + std::to_string(L::min()) + ", " + std::to_string(L::max()) + "]");
+    return static_cast<T>(v);
+  }
+  std::string text(const YAML::Node& n, const std::string& field) const {
+    if (!n.IsScalar()) fail(field, n, "expected a string");
+    return n.Scalar();
+  }
+  std::vector<double> numbers(const YAML::Node& n, const std::string& field) const {
+    if (!n.IsSequence()) fail(field, n, "expected a list of numbers");
+    std::vector<double> v;
+    for (std::size_t i = 0; i < n.size(); ++i) v.push_back(number(n[i], field + "[" + std::to_string(i) + "]"));
+    return v;
+  }
+  /// A number (same for every joint) or a list of n numbers.
+  std::vector<double> per_joint(const YAML::Node& n, const std::string& field, std::size_t joints) const {
+    if (n.IsScalar()) return std::vector<double>(joints, number(n, field));
+    return numbers(n, field);
+  }
+  std::vector<Vec2> points(const YAML::Node& n, const std::string& field) const {
+    if (!n.IsSequence()) fail(field, n, "expected a list of [x, y] points");
+    std::vector<Vec2> pts;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const std::string f = field + "[" + std::to_string(i) + "]";
+      const std::vector<double> xy = numbers(n[i], f);
+      if (xy.size() != 2) fail(f, n[i], "expected a point [x, y]");
+      pts.emplace_back(xy[0], xy[1]);
+    }
+    return pts;
+  }
+  template <class E>
+  E choice(const YAML::Node& n, const std::string& field) const {
+    const std::string s = text(n, field);
+    E e{};
+    std::string choices;
+    if (!from_string(s, e, &choices)) fail(field, n, "unknown value; choose one of " + choices);
+    return e;
+  }
+
+  /// Read a field into `dst` by its C++ type.
+  template <class T>
+  void read(const YAML::Node& n, const std::string& field, T& dst) const {
+    if constexpr (std::is_same_v<T, double>) dst = number(n, field);
+    else if constexpr (std::is_same_v<T, std::string>) dst = text(n, field);
+    else if constexpr (std::is_enum_v<T>) dst = choice<T>(n, field);
+    else if constexpr (std::is_integral_v<T>) dst = integer<T>(n, field);
+    else if constexpr (std::is_same_v<T, std::vector<double>>) dst = numbers(n, field);
+    else if constexpr (std::is_same_v<T, std::vector<Vec2>>) dst = points(n, field);
+    else static_assert(sizeof(T) == 0, "no reader for this field type");
+  }
+
+ private:
+  std::string source_;
+  std::vector<std::pair<std::string, std::string>> overridden_;
+};
+
+void apply_override(YAML::Node& root, const std::string& ov) {
+  const auto eq = ov.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set: " + ov + ": expected key=value, e.g. controller.gamma=20");
+  const std::string key = ov.substr(0, eq), value = ov.substr(eq + 1);
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  YAML::Node parsed;
+  try {
+    parsed = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    throw InputError("--set: " + key + ": " + value + ": malformed value: " + e.msg);
+  }
+  if (parts.empty() || parts.size() > 2 || key.back() == '.' || std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); }))
+    throw InputError("--set: " + key + ": expected section.field (or section=map, or name=...)");
+  if (parts.size() == 1) {
+    root[parts[0]] = parsed;
+    return;
+  }
+  YAML::Node sec = root[parts[0]];
+  if (sec.IsDefined() && !sec.IsMap() && !sec.IsNull())
+    throw InputError("--set: " + key + ": section '" + parts[0] + "' is not a map");
+  root[parts[0]][parts[1]] = parsed;
+}
+
+// ----- the one table of scenario fields -----
+// Every field a scenario may hold, in file order: its documentation (docs/scenario.md's
+// tables are generated from it), how it is read, and how it is written back (to_yaml).
+// The schema used for unknown-field checks and the did-you-mean comes from it too.
+
+YAML::Node seq(const std::vector<double>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (double x : v) n.push_back(x);
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+YAML::Node emit(double v) { return YAML::Node(v); }
+YAML::Node emit(int v) { return YAML::Node(v); }
+YAML::Node emit(std::uint64_t v) { return YAML::Node(v); }
+YAML::Node emit(const std::string& v) { return YAML::Node(v); }
+template <class E>
+  requires std::is_enum_v<E>
+YAML::Node emit(E v) {
+  return YAML::Node(std::string(to_string(v)));
+}
+YAML::Node emit(const std::vector<double>& v) { return seq(v); }
+YAML::Node emit(const std::vector<Vec2>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (const auto& p : v) n.push_back(seq({p.x(), p.y()}));
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+YAML::Node emit(const std::optional<std::vector<double>>& v) {
+  return v ? seq(*v) : YAML::Node(YAML::NodeType::Null);
+}
+
+/// "`a`\|`b`" from an enum's accepted names.
+template <class E>
+std::string choices_md() {
+  E e{};
+  std::string c, out;
+  from_string("", e, &c);
+  std::stringstream ss(c);
+  for (std::string w; ss >> w;)
+    if (w != "|") out += (out.empty() ? "`" : "\\|`") + w + "`";
+  return out;
+}
+
+struct ParseState {
+  std::size_t joints = 0;
+  bool fast_step_given = false;
+};
+
+struct Field {
+  ScenarioFieldDoc doc;
+  /// Called when the field is present.
+  void (*read)(const Reader&, const YAML::Node&, const std::string& field, Scenario&, ParseState&);
+  /// Called when it is absent (defaults that depend on other fields); may be null.
+  void (*absent)(Scenario&, ParseState&);
+  YAML::Node (*write)(const Scenario&);
+};
+
+#define ST_FIELD(sec, key, member, type, unit, range, meaning)                                                   \
+  Field{{sec, key, type, unit, "", range, meaning},                                                                \
+        [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { rd.read(n, f, sc.member); }, \
+        nullptr, [](const Scenario& sc) { return emit(sc.member); }}
+#define ST_CHOICE(sec, key, member, range, meaning) \
+  ST_FIELD(sec, key, member, choices_md<std::remove_cvref_t<decltype(Scenario{}.member)>>(), "–", range, meaning)
+#define ST_PER_JOINT(sec, key, member, dflt, unit, default_text, range, meaning)                                 \
+  Field{{sec, key, "number\\|list", unit, default_text, range, meaning},                                            \
+        [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {            \
+          sc.member = rd.per_joint(n, f, st.joints);                                                               \
+        },                                                                                                         \
+        [](Scenario& sc, ParseState& st) { sc.member.assign(st.joints, dflt); },                                   \
+        [](const Scenario& sc) { return emit(sc.member); }}
+
+const std::vector<Field>& fields() {
+  static const std::vector<Field> t{
+      Field{{"name", "", "string", "–", "", "1–64 of `A-Za-z0-9-_.`, not starting with `.`", "Run name. The default output folders are `results/<name>/simulation`, `…/verification` and `…/tuning`."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              sc.name = rd.text(n, f);
+              // The default output folder is results/<name>/: the name must stay inside it.
+              const bool bad_char = std::any_of(sc.name.begin(), sc.name.end(), [](unsigned char c) {
+                return !(std::isalnum(c) || c == '-' || c == '_' || c == '.');
+              });
+              if (sc.name.empty() || sc.name.size() > 64 || bad_char || sc.name.front() == '.')
+                rd.fail(f, n, "must be 1-64 characters of letters, digits, '-', '_' and '.', not starting with '.' "
+                              "(it names the folder results/<name>/)");
+            },
+            nullptr, [](const Scenario& sc) { return emit(sc.name); }},
+      // robot
+      Field{{"robot", "link_lengths_m", "list", "m", "",
+             "1–8 entries, each in (0, 1000]. The reference's closed-form IK needs **exactly 2**.",
+             "Link lengths l_i. Their count fixes n."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
+              sc.robot.link_length_m = rd.numbers(n, f);
+              st.joints = sc.robot.link_length_m.size();
+            },
+            [](Scenario& sc, ParseState& st) { st.joints = sc.robot.link_length_m.size(); },
+            [](const Scenario& sc) { return emit(sc.robot.link_length_m); }},
+      ST_PER_JOINT("robot", "masses_kg", robot.mass_kg, 1.0, "kg", "1.0 per link",
+                   "n entries, each in [0, 1e6]; the tip mass (last entry) > 0, and M must be positive definite at a generic "
+                   "configuration (so not too many zero masses).",
+                   "Point mass at the tip of link i."),
+      ST_FIELD("robot", "gravity_m_per_s2", robot.gravity_m_per_s2, "number", "m/s²", "[−1000, 1000]", "g, acting along −y."),
+      ST_CHOICE("robot", "coriolis", robot.coriolis, "–",
+                "The plant's C. `paper_eq61` is eq. (61) as printed, with the wrong sign on (2,1), so it fails P2."),
+      // environment
+      ST_FIELD("environment", "vertices_m", environment.vertices_m, "point list", "m",
+               "≥ 2 finite points. Consecutive points must differ (≥ 1e-9 m).",
+               "Guide polyline (see above). The default is the paper's L with its corner at (0.5, 1.2)."),
+      ST_FIELD("environment", "restitution", environment.restitution, "number", "–", "0",
+               "Impact at a switch: normal velocity after = −e × before. Only 0 (plastic) is accepted on the bilateral "
+               "guide: with e > 0 the end effector would leave a guide that cannot be left (SPEC §2); restitution belongs "
+               "to a unilateral contact model."),
+      ST_FIELD("environment", "baumgarte_rate_per_s", environment.baumgarte_rate_per_s, "number", "1/s", "> 0, finite",
+               "ω_b: constraint drift decays like exp(−ω_b t)."),
+      // reference
+      ST_CHOICE("reference", "kind", reference.kind, "–", "See below."),
+      ST_FIELD("reference", "waypoints_m", reference.waypoints_m, "point list", "m",
+               "≥ 2 points, consecutive ones distinct (≥ 1e-9 m). Every waypoint within reach [\\|l1−l2\\|, l1+l2], and "
+               "every leg (sampled at 201 points) reachable with \\|sin(q1−q2)\\| ≥ 1e-3.",
+               "Straight legs between waypoints. If the last equals the first, the path repeats. Otherwise the reference "
+               "stops at the last waypoint."),
+      ST_FIELD("reference", "speed_m_per_s", reference.speed_m_per_s, "number", "m/s", "> 0, finite",
+               "Cruise speed on every leg."),
+      ST_FIELD("reference", "max_accel_m_per_s2", reference.max_accel_m_per_s2, "number", "m/s²",
+               "> 0, finite (checked for both kinds)", "`smoothed` only: acceleration bound."),
+      ST_CHOICE("reference", "elbow", reference.elbow, "–",
+                "IK branch. `positive` means q2 − q1 > 0, which gives q(0) ≈ (−0.6590, 1.1490) rad at (0.3, 1.2)."),
+      ST_FIELD("reference", "time_offset_s", reference.time_offset_s, "number", "s", "≥ 0",
+               "The reference runs this far ahead of the simulation clock: qd(t) is the path at t + offset. An offset in "
+               "[0, 1/control_rate) moves the vertices off the sample grid; the evaluator's phase averaging uses it "
+               "(docs/evaluation.md)."),
+      // controller
+      ST_CHOICE("controller", "type", controller.type, "–",
+                "`none`: τ = 0 (passive plant). `sliding_mode`: T1, which uses `mb` as the known bound B. `adaptive`: T2, "
+                "B̂ adapts on \\|s\\|. `robust_adaptive`: T3, B̂ adapts on \\|s_ε\\| (the paper's choice)."),
+      ST_FIELD("controller", "gamma", controller.gamma, "number", "1/s", "(0, 1e9]", "γ."),
+      ST_FIELD("controller", "epsilon", controller.epsilon, "number", "rad/s", "(0, 1e9]",
+               "ε: boundary-layer width, s_ε = s − ε sat(s/ε). Used by T3 only."),
+      ST_FIELD("controller", "kd", controller.kd, "number", "N m s/rad", "[−1e9, 1e9]",
+               "Damping gain on s. Theorems 1–3 need kd ≥ 0; a negative kd is accepted so that `verifier` can show what "
+               "breaks (its assumption check flags it)."),
+      ST_FIELD("controller", "eta", controller.eta, "number", "N m/rad", "(0, 1e9]",
+               "η: adaptation gain, B̂_{k+1} = min(MB, B̂_k + T_s η \\|s_ε\\|). Used by T2 and T3."),
+      ST_PER_JOINT("controller", "mb", controller.mb, 0.2, "N m", "0.2 per joint", "n entries, each in [0, 1e9]",
+                   "MB_i: projection bound of B̂_i. For T1 it is the fixed known bound B."),
+      ST_PER_JOINT("controller", "bhat0", controller.bhat0, 0.0, "N m", "0 per joint", "n entries, 0 ≤ bhat0_i ≤ mb_i",
+                   "B̂_i(0) for T2 and T3. T1 starts at `mb`, and `none` uses 0."),
+      ST_FIELD("controller", "torque_limit_nm", controller.torque_limit_nm, "number", "N m", "[0, 1e9]",
+               "Clips \\|τ_i\\| to this value. 0 = no limit."),
+      ST_FIELD("controller", "model_mass_scale", controller.model_mass_scale, "number", "–", "> 0",
+               "Scales the masses of the controller's own model (mismatch studies)."),
+      ST_FIELD("controller", "model_length_scale", controller.model_length_scale, "number", "–", "> 0",
+               "Scales the link lengths of the controller's model."),
+      ST_CHOICE("controller", "model_coriolis", controller.model_coriolis, "–", "The controller model's C."),
+      // sensors
+      ST_FIELD("sensors", "encoder_bits", sensors.encoder_bits, "integer", "bit", "[0, 52]",
+               "Quantisation to 2^bits counts per revolution (resolution 2π/2^bits rad). 0 = ideal position."),
+      ST_CHOICE("sensors", "velocity", sensors.velocity, "–",
+                "`ideal`: the true dq. `difference`: backward difference of the measured positions, (q_k − q_{k−1})/T_s. "
+                "The first sample gives 0."),
+      ST_FIELD("sensors", "velocity_filter_hz", sensors.velocity_filter_hz, "number", "Hz", "≥ 0",
+               "`difference` only: a first-order low-pass on the differenced velocity, α = exp(−2π f T_s), started at the "
+               "first sample. 0 = no filter."),
+      ST_FIELD("sensors", "noise_std_rad", sensors.noise_std_rad, "number", "rad", "≥ 0",
+               "Standard deviation of Gaussian noise added to the position before quantisation."),
+      ST_FIELD("sensors", "seed", sensors.seed, "integer", "–", "[0, 2^64 − 1]", "Seed of the noise generator."),
+      // initial
+      Field{{"initial", "q_rad", "list or `null`", "rad", "`null` = qd(0)",
+             "n entries; the end effector within 1e-6 m of the constraint of `sigma`", "Initial absolute joint angles."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              if (n.IsNull()) sc.initial_q_rad.reset();
+              else sc.initial_q_rad = rd.numbers(n, f);
+            },
+            nullptr, [](const Scenario& sc) { return emit(sc.initial_q_rad); }},
+      ST_PER_JOINT("initial", "dq_rad_per_s", initial_dq_rad_per_s, 0.0, "rad/s", "0 per joint",
+                   "n entries; end-effector velocity tangent to the constraint (normal part ≤ 1e-6 m/s + 1e-9 of the speed)",
+                   "Initial joint velocities."),
+      ST_FIELD("initial", "sigma", initial_sigma, "integer", "–", "[1, number of segments]",
+               "Initial segment. The corner mode (σ = k.5) cannot be chosen as the initial mode."),
+      // simulation
+      ST_CHOICE("simulation", "integrator", simulation.integrator.kind, "–",
+                "`accurate`: ARKODE ERKStep, adaptive, order 8 (Fehlberg 13-7-8) with `rtol`/`atol`. `fast`: a native "
+                "explicit RK of order `fast_order` (ARKODE's table) with a fixed step `fast_step_s`. Both find switches by "
+                "root finding."),
+      ST_FIELD("simulation", "control_rate_hz", simulation.control_rate_hz, "number", "Hz", "> 0",
+               "Controller sample rate (zero-order hold). T_s = 1/rate."),
+      ST_FIELD("simulation", "duration_s", simulation.duration_s, "number", "s", "> 0, and duration × rate in [1, 4e6] (a trace costs about 2.2 kB per sample)",
+               "Simulated time: K = round(duration × rate) samples, trace rows 0..K. The default is two cycles of the "
+               "`paper` reference."),
+      ST_FIELD("simulation", "rtol", simulation.integrator.rtol, "number", "–", "[1e-14, 1)",
+               "`accurate` only: relative tolerance."),
+      ST_FIELD("simulation", "atol", simulation.integrator.atol, "number", "–", "> 0",
+               "`accurate` only: absolute tolerance (a scalar)."),
+      Field{{"simulation", "fast_step_s", "number or `null`", "s", "`null` = 1/`control_rate_hz`", "> 0",
+             "`fast` only: fixed step, shortened to land on sample instants and events."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
+              if (n.IsNull()) return;
+              sc.simulation.integrator.fast_step_s = rd.number(n, f);
+              st.fast_step_given = true;
+            },
+            nullptr, [](const Scenario& sc) { return emit(sc.simulation.integrator.fast_step_s); }},
+      ST_FIELD("simulation", "fast_order", simulation.integrator.fast_order, "integer", "–", "[2, 8]",
+               "`fast` only: ERK order (ARKODE's default table of the order, 3 = Bogacki–Shampine)."),
+      ST_FIELD("simulation", "max_events_per_instant", simulation.max_events_per_instant, "integer", "–", "≥ 2",
+               "More switches than this within 1e-9 s stops the run with status `event_storm`."),
+      // metrics
+      ST_FIELD("metrics", "settle_window_s", metrics.settle_window_s, "number", "s", "≥ 0",
+               "Samples within this time after the start and after every reference vertex are left out of the "
+               "\"settled\" metrics (the windows come from the reference, so they are the same for every gain set; "
+               "chattering is measured on the settled samples, the windows are reported apart as `*_events`)."),
+      ST_FIELD("metrics", "hf_cutoff_hz", metrics.hf_cutoff_hz, "number", "Hz", "> 0",
+               "τ power above this frequency counts as high-frequency chattering."),
+  };
+  return t;
+}
+#undef ST_FIELD
+#undef ST_CHOICE
+#undef ST_PER_JOINT
+
+/// Section names in file order.
+std::vector<std::string> section_names() {
+  std::vector<std::string> s;
+  for (const auto& f : fields())
+    if (std::find(s.begin(), s.end(), f.doc.section) == s.end()) s.push_back(f.doc.section);
+  return s;
+}
+std::vector<std::string> keys_of(const std::string& section) {
+  std::vector<std::string> k;
+  for (const auto& f : fields())
+    if (f.doc.section == section) k.push_back(f.doc.key);
+  return k;
+}
+
+void check_unknown(const YAML::Node& root, const Reader& rd) {
+  const std::vector<std::string> sections = section_names();
+  for (const auto& kv : root) {
+    if (!kv.first.IsScalar()) throw InputError(rd.label("") + ": a section name must be a plain string, not " + scalar_text(kv.first));
+    const std::string sec = kv.first.Scalar();
+    if (std::find(sections.begin(), sections.end(), sec) == sections.end())
+      throw InputError(rd.label(sec) + ": " + sec + ": unknown section" + did_you_mean(sec, sections, ""));
+    if (sec == "name") continue;
+    if (!kv.second.IsMap()) {
+      if (kv.second.IsNull()) continue;
+      rd.fail(sec, kv.second, "expected a map of fields");
+    }
+    const std::vector<std::string> keys = keys_of(sec);
+    for (const auto& f : kv.second) {
+      if (!f.first.IsScalar())
+        throw InputError(rd.label(sec) + ": " + sec + ": a field name must be a plain string, not " + scalar_text(f.first));
+      const std::string key = f.first.Scalar();
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+        const std::string full = sec + "." + key;
+        throw InputError(rd.label(full) + ": " + full + ": unknown field" + did_you_mean(key, keys, sec + "."));
+      }
+    }
+  }
+}
+
+// Prefix an InputError raised by a parameter struct ("field: value: rule") with its source.
+[[noreturn]] void rethrow_with_source(const InputError& e, const Reader& rd) {
+  std::string msg = e.what();
+  std::string field = msg.substr(0, msg.find(':'));
+  const auto br = field.find('[');
+  const std::string base = br == std::string::npos ? field : field.substr(0, br);
+  throw InputError(rd.label(base) + ": " + msg);
+}
+
+}  // namespace
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source, const std::vector<std::string>& overrides) {
+  return parse_scenario(yaml_text, source, std::vector<OverrideGroup>{OverrideGroup{overrides, "--set"}});
+}
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source, const std::vector<OverrideGroup>& groups) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(source + ": line " + std::to_string(e.mark.line + 1) + ", column " + std::to_string(e.mark.column + 1) +
+                     ": malformed YAML: " + e.msg);
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) throw InputError(source + ": the scenario must be a YAML map of sections");
+  std::vector<std::pair<std::string, std::string>> overridden;
+  for (const auto& g : groups)
+    for (const auto& ov : g.overrides) {
+      try {
+        apply_override(root, ov);
+      } catch (const InputError& e) {
+        std::string m = e.what();
+        if (g.label != "--set" && m.rfind("--set: ", 0) == 0) m = g.label + ": " + m.substr(7);
+        throw InputError(m);
+      }
+      overridden.emplace_back(ov.substr(0, ov.find('=')), g.label);
+    }
+  const Reader rd(source, overridden);
+  check_yaml_keys(root, source);
+  check_unknown(root, rd);
+
+  Scenario sc;
+  sc.source = source;
+  sc.overridden_fields = overridden;
+  ParseState st;
+  for (const Field& fd : fields()) {
+    const std::string full = fd.doc.key.empty() ? fd.doc.section : fd.doc.section + "." + fd.doc.key;
+    // (yaml-cpp: Node::operator= assigns content, so the node is built in one expression.)
+    const YAML::Node n = [&] {
+      const YAML::Node& croot = root;
+      const YAML::Node s = croot[fd.doc.section];
+      if (fd.doc.key.empty() || !s || !s.IsMap()) return fd.doc.key.empty() ? s : YAML::Node(YAML::NodeType::Undefined);
+      return YAML::Node(s[fd.doc.key]);
+    }();
+    if (n.IsDefined()) fd.read(rd, n, full, sc, st);
+    else if (fd.absent) fd.absent(sc, st);
+  }
+  const std::size_t joints = st.joints;
+  auto get = [&](const char* sec, const char* key) -> std::optional<YAML::Node> {
+    const YAML::Node& croot = root;
+    const YAML::Node s = croot[sec];
+    if (!s || !s.IsMap()) return std::nullopt;
+    const YAML::Node v = s[key];
+    if (!v) return std::nullopt;
+    return v;
+  };
+
+  // Validate every value-level rule now, so a bad file fails before anything runs.
+  std::string why;
+  try {
+    if (!sc.robot.IsValid(&why)) throw InputError(why);
+    if (!sc.environment.IsValid(&why)) throw InputError(why);
+    if (!sc.reference.IsValid(&why)) throw InputError(why);
+    if (!sc.controller.IsValid(static_cast<int>(joints), &why)) throw InputError(why);
+    if (!sc.sensors.IsValid(&why)) throw InputError(why);
+    if (!sc.simulation.IsValid(&why)) throw InputError(why);
+    if (!sc.metrics.IsValid(&why)) throw InputError(why);
+  } catch (const InputError& e) {
+    rethrow_with_source(e, rd);
+  }
+  if (!st.fast_step_given) sc.simulation.integrator.fast_step_s = 1.0 / sc.simulation.control_rate_hz;
+  const int segs = static_cast<int>(sc.environment.vertices_m.size()) - 1;
+  if (sc.initial_sigma < 1 || sc.initial_sigma > segs)
+    rd.fail("initial.sigma", YAML::Node(sc.initial_sigma), "must be a segment index in [1, " + std::to_string(segs) + "]");
+  if (sc.initial_q_rad && sc.initial_q_rad->size() != joints)
+    rd.fail("initial.q_rad", *get("initial", "q_rad"), "needs " + std::to_string(joints) + " entries");
+  if (sc.initial_dq_rad_per_s.size() != joints)
+    rd.fail("initial.dq_rad_per_s", get("initial", "dq_rad_per_s").value_or(YAML::Node()), "needs " + std::to_string(joints) + " entries");
+  return sc;
+}
+
+std::string read_input_file(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st)) throw InputError(path + ": cannot open the " + what);
+  if (!std::filesystem::is_regular_file(st))
+    throw InputError(path + ": not a regular file (a " + what + " must be a file, not a directory or a device)");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) throw InputError(path + ": cannot open the " + what + ": " + ec.message());
+  if (size > kMaxInputFileBytes)
+    throw InputError(path + ": " + std::to_string(size) + " bytes: larger than the limit of " + std::to_string(kMaxInputFileBytes) +
+                     " bytes for a " + what);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the " + what);
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  return text;
+}
+
+Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides) {
+  return parse_scenario(read_input_file(path, "scenario file"), path, overrides);
+}
+
+Scenario load_scenario(const std::string& path, const std::vector<OverrideGroup>& groups) {
+  if (path.empty()) return parse_scenario(embedded_paper_scenario_yaml(), "<embedded paper.yaml>", groups);
+  return parse_scenario(read_input_file(path, "scenario file"), path, groups);
+}
+
+Scenario load_default_scenario(const std::vector<std::string>& overrides) {
+  return parse_scenario(embedded_paper_scenario_yaml(), "<embedded paper.yaml>", overrides);
+}
+
+SystemModel build_system(const Scenario& sc) {
+  try {
+    PlanarArm arm(sc.robot);
+    Guide guide(sc.environment);
+    Reference ref(sc.reference, arm);
+    ControlLaw law(sc.controller, arm);
+    SensorModel sensors(sc.sensors);
+    return SystemModel{arm, guide, ref, law, sensors};
+  } catch (const InputError& e) {
+    throw InputError(with_source(sc, e.what()));
+  }
+}
+
+std::string source_of(const Scenario& sc, const std::string& field) {
+  return Reader::label_of(field, sc.overridden_fields, sc.source);
+}
+
+std::string with_source(const Scenario& sc, const std::string& msg) {
+  std::string field = msg.substr(0, msg.find(':'));
+  field = field.substr(0, field.find('['));
+  return source_of(sc, field) + ": " + msg;
+}
+
+InitialState initial_state(const Scenario& sc) {
+  InitialState is;
+  const int n = static_cast<int>(sc.robot.link_length_m.size());
+  if (sc.initial_q_rad) is.q = Vec(Eigen::Map<const Eigen::VectorXd>(sc.initial_q_rad->data(), n));
+  is.dq = Eigen::Map<const Eigen::VectorXd>(sc.initial_dq_rad_per_s.data(), n);
+  is.mode = Mode{sc.initial_sigma - 1, false};
+  return is;
+}
+
+YAML::Node to_yaml(const Scenario& sc) {
+  YAML::Node r;
+  for (const Field& fd : fields()) {
+    if (fd.doc.key.empty()) r[fd.doc.section] = fd.write(sc);
+    else r[fd.doc.section][fd.doc.key] = fd.write(sc);
+  }
+  return r;
+}
+
+const std::vector<ScenarioFieldDoc>& scenario_fields() {
+  static const std::vector<ScenarioFieldDoc> d = [] {
+    std::vector<ScenarioFieldDoc> v;
+    const nlohmann::json defaults = yaml_to_json(to_yaml(parse_scenario("", "<defaults>")));
+    for (const Field& fd : fields()) {
+      ScenarioFieldDoc doc = fd.doc;
+      if (doc.default_value.empty()) {
+        const nlohmann::json& j = doc.key.empty() ? defaults.at(doc.section) : defaults.at(doc.section).at(doc.key);
+        doc.default_value = j.is_string() ? j.get<std::string>() : j.dump();
+        doc.default_value.insert(doc.default_value.begin(), '`');
+        doc.default_value.push_back('`');
+      }
+      v.push_back(std::move(doc));
+    }
+    return v;
+  }();
+  return d;
+}
+
+std::string scenario_fields_markdown(const std::string& section) {
+  std::string md = "| field | type | unit | default | valid range | meaning |\n|---|---|---|---|---|---|\n";
+  bool any = false;
+  for (const auto& d : scenario_fields()) {
+    if (d.section != section) continue;
+    any = true;
+    md += "| `" + (d.key.empty() ? d.section : d.key) + "` | " + d.type + " | " + d.unit + " | " + d.default_value + " | " +
+          d.valid_range + " | " + d.meaning + " |\n";
+  }
+  if (!any) throw InputError("scenario section " + section + ": unknown");
+  return md;
+}
+
+std::vector<std::string> scenario_sections() { return section_names(); }
+
+std::string splice_scenario_field_tables(const std::string& doc) {
+  std::string out = doc;
+  for (const std::string& sec : section_names()) {
+    const std::string begin = "<!-- BEGIN scenario_fields " + sec + " ", end = "<!-- END scenario_fields " + sec + " -->";
+    const auto b = out.find(begin);
+    const auto e = out.find(end);
+    if (b == std::string::npos || e == std::string::npos || e < b)
+      throw InputError("docs: no marker pair '" + begin + "...-->' / '" + end + "' for section " + sec);
+    const auto body = out.find("-->\n", b);
+    if (body == std::string::npos || body > e) throw InputError("docs: unterminated marker " + begin);
+    out.replace(body + 4, e - (body + 4), scenario_fields_markdown(sec));
+  }
+  const auto stray = out.find("<!-- BEGIN scenario_fields ");
+  for (auto p = stray; p != std::string::npos; p = out.find("<!-- BEGIN scenario_fields ", p + 1)) {
+    const std::string name = out.substr(p + 27, out.find(' ', p + 27) - (p + 27));
+    const auto secs = section_names();
+    if (std::find(secs.begin(), secs.end(), name) == secs.end())
+      throw InputError("docs: marker names an unknown section: " + name);
+  }
+  return out;
+}
+
+namespace {
+// yaml-cpp resolves an alias to the very node of its anchor: `a: &x [*x]` is a
+// list that holds itself, and ten aliases of ten aliases of ... are 10^k nodes
+// to walk. Depth and node count are bounded here, before any other traversal.
+void check_yaml_keys_at(const YAML::Node& node, const std::string& where, const std::string& path, int depth,
+                        std::size_t& nodes) {
+  auto here = [&] {  // a path of a cycle is long: cut like a value
+    return where + ": " + (path.empty() ? std::string("") : (path.size() > 80 ? path.substr(0, 77) + "..." : path) + ": ");
+  };
+  if (++nodes > kMaxYamlNodes)
+    throw InputError(here() + "more than " + std::to_string(kMaxYamlNodes) +
+                     " lists, maps and values (aliases *name count with all they repeat)");
+  if (!node.IsSequence() && !node.IsMap()) return;
+  if (depth >= kMaxYamlDepth)
+    throw InputError(here() + "nested deeper than " + std::to_string(kMaxYamlDepth) +
+                     " levels (or an alias *name inside the node it names)");
+  if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i)
+      check_yaml_keys_at(node[i], where, path + "[" + std::to_string(i) + "]", depth + 1, nodes);
+    return;
+  }
+  std::set<std::string> seen;
+  for (const auto& kv : node) {
+    if (!kv.first.IsScalar()) {
+      check_yaml_keys_at(kv.first, where, path, depth + 1, nodes);  // bounded before it is shown
+      throw InputError(here() + "a key must be a plain string, not " + scalar_text(kv.first));
+    }
+    const std::string key = kv.first.Scalar();
+    const std::string full = path.empty() ? key : path + "." + key;
+    if (!seen.insert(key).second) throw InputError(where + ": " + full + ": duplicate key (each key may appear once)");
+    check_yaml_keys_at(kv.second, where, full, depth + 1, nodes);
+  }
+}
+}  // namespace
+
+void check_yaml_keys(const YAML::Node& node, const std::string& where, const std::string& path) {
+  std::size_t nodes = 0;
+  check_yaml_keys_at(node, where, path, 0, nodes);
+}
+
+nlohmann::json yaml_to_json(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Null:
+    case YAML::NodeType::Undefined: return nullptr;
+    case YAML::NodeType::Sequence: {
+      nlohmann::json a = nlohmann::json::array();
+      for (const auto& e : n) a.push_back(yaml_to_json(e));
+      return a;
+    }
+    case YAML::NodeType::Map: {
+      nlohmann::json o = nlohmann::json::object();
+      for (const auto& kv : n) o[kv.first.as<std::string>()] = yaml_to_json(kv.second);
+      return o;
+    }
+    case YAML::NodeType::Scalar: {
+      const std::string& s = n.Scalar();
+      if (n.Tag() == "!") return s;  // quoted
+      if (s == "true" || s == "false") return s == "true";
+      long long i;
+      double d;
+      if (YAML::convert<long long>::decode(n, i) && s.find_first_of(".eE") == std::string::npos) return i;
+      if (YAML::convert<double>::decode(n, d)) return d;
+      return s;
+    }
+  }
+  return nullptr;
+}
+
+}  // namespace switchtune
