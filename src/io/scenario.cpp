@@ -272,7 +272,7 @@ const std::vector<Field>& fields() {
                "Guide polyline (see above). The default is the paper's L with its corner at (0.5, 1.2)."),
       ST_FIELD("environment", "restitution", environment.restitution, "number", "–", "0",
                "Impact at a switch: normal velocity after = −e × before. Only 0 (plastic) is accepted on the bilateral "
-               "guide: with e > 0 the end effector would leave a guide that cannot be left (SPEC §2); restitution belongs "
+               "guide: with e > 0 the end effector would leave a guide that cannot be left (docs/model.md); restitution belongs "
                "to a unilateral contact model."),
       ST_FIELD("environment", "baumgarte_rate_per_s", environment.baumgarte_rate_per_s, "number", "1/s", "> 0, finite",
                "ω_b: constraint drift decays like exp(−ω_b t)."),
