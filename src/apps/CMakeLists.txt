@@ -1,14 +1,20 @@
-# The programs: thin mains over the libraries.
+# The programs: thin mains over the libraries, sharing one command-line layer
+# (cli.hpp: exit codes, parse-or-exit, output-folder checks).
+add_library(switchtune_cli STATIC cli.cpp)
+target_include_directories(switchtune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(switchtune_cli PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(switchtune_cli PUBLIC switchtune_io CLI11::CLI11)
+
 add_executable(simulate simulate.cpp)
 # V (the trace's Lyapunov column) comes from verification/.
-target_link_libraries(simulate PRIVATE switchtune_io switchtune_verification CLI11::CLI11)
+target_link_libraries(simulate PRIVATE switchtune_cli switchtune_io switchtune_verification CLI11::CLI11)
 
 add_executable(verifier verifier.cpp)
-target_link_libraries(verifier PRIVATE switchtune::verification CLI11::CLI11)
+target_link_libraries(verifier PRIVATE switchtune_cli switchtune::verification CLI11::CLI11)
 
 add_executable(tuner tuner.cpp)
 target_compile_definitions(tuner PRIVATE SWITCHTUNE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(tuner PRIVATE switchtune::tuning switchtune::verification CLI11::CLI11)
+target_link_libraries(tuner PRIVATE switchtune_cli switchtune::tuning switchtune::verification CLI11::CLI11)
 
 foreach(app simulate verifier tuner)
   target_compile_options(${app} PRIVATE -Wall -Wextra -Wpedantic)

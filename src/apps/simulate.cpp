@@ -16,7 +16,10 @@
 #include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/lyapunov.hpp"
 
+#include "cli.hpp"
+
 using namespace switchtune;
+using cli::ExitCode;
 
 namespace {
 int run_main(int argc, char** argv) {
@@ -29,37 +32,22 @@ int run_main(int argc, char** argv) {
   app.add_option("--set", sets, "Override a field: --set controller.gamma=20 (repeatable)");
   app.add_option("--out", out_dir, "Results folder, replaced as a whole (default results/<scenario name>/simulation)");
   app.add_flag("--quiet", quiet, "Print nothing but errors");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-  if (app.count("--out") && out_dir.empty()) {
-    std::cerr << "error: --out: empty path: name a folder, or leave --out out for the default results/<scenario name>/...\n";
-    return 2;
-  }
+  if (auto rc = cli::parse(app, argc, argv)) return *rc;
+  if (auto rc = cli::check_out_not_empty(app, out_dir)) return *rc;
   Scenario sc;
   try {
     sc = scenario_path.empty() ? load_default_scenario(sets) : load_scenario_file(scenario_path, sets);
   } catch (const InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
+    return cli::fail(ExitCode::bad_input, e.what());
   }
   if (out_dir.empty()) out_dir = "results/" + sc.name + "/simulation";
-  try {
-    check_results_folder(out_dir);  // before any work
-  } catch (const std::exception& e) {
-    std::cerr << "error: --out: " << e.what() << "\n";
-    return 4;
-  }
+  if (auto rc = cli::check_output_folder(out_dir)) return *rc;  // before any work
   SimulationResult res;
   SystemModel sys = [&]() -> SystemModel {
     try {
       return build_system(sc);
     } catch (const InputError& e) {
-      std::cerr << "error: " << e.what() << "\n";
-      std::exit(2);
+      std::exit(cli::fail(ExitCode::bad_input, e.what()));
     }
   }();
   // The model checks (P1, P2 at 2000 random states each) do not depend on
@@ -68,21 +56,18 @@ int run_main(int argc, char** argv) {
   try {
     res = simulate(sys, sc.simulation, initial_state(sc));
   } catch (const InputError& e) {
-    std::cerr << "error: " << with_source(sc, e.what()) << "\n";
-    return 2;
+    return cli::fail(ExitCode::bad_input, with_source(sc, e.what()));
   }
-  if (!res.ok()) {
-    std::cerr << "error: " << sc.source << ": simulation failed (" << to_string(res.status) << "): " << res.message << "\n";
-    return 3;
-  }
+  if (!res.ok())
+    return cli::fail(ExitCode::simulation_failed,
+                     sc.source + ": simulation failed (" + std::string(to_string(res.status)) + "): " + res.message);
   const Vec bound = run_bound(res.trace);
   fill_lyapunov(sys, bound, res.trace);
   std::optional<ResultsFolder> folder;
   try {
     folder.emplace(out_dir);
   } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 4;
+    return cli::fail(ExitCode::cannot_write, e.what());
   }
   // trace.csv is formatted (on two threads) and written piece by piece here
   // while another thread computes the metrics, the summary and events.csv,
@@ -119,8 +104,7 @@ int run_main(int argc, char** argv) {
     folder->write("summary.json", done->summary);
     folder->commit();
   } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 4;
+    return cli::fail(ExitCode::cannot_write, e.what());
   }
   const Metrics& m = done->m;
   const ModelCheckResult& plant_check = done->plant_check;
@@ -147,7 +131,7 @@ int run_main(int argc, char** argv) {
                 res.stats.wall_time_s);
     std::printf("  wrote %s/{trace.csv,events.csv,summary.json}\n", out_dir.c_str());
   }
-  return 0;
+  return cli::code(ExitCode::ok);
 }
 }  // namespace
 

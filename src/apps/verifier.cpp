@@ -13,7 +13,10 @@
 #include "switchtune/verification/gains.hpp"
 #include "switchtune/verification/verifier.hpp"
 
+#include "cli.hpp"
+
 using namespace switchtune;
+using cli::ExitCode;
 
 namespace {
 
@@ -81,12 +84,7 @@ int run_main(int argc, char** argv) {
   bool brief = false;
   app.add_flag("--brief", brief, "Print only the nominal trajectory's table (report.json has all)");
   app.add_flag("--quiet", quiet, "Print only the verdict line");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
+  if (auto rc = cli::parse(app, argc, argv)) return *rc;
   if (!bound.empty()) vo.bound = bound;
   fo.evaluations = falsify_evals;
   fo.seed = vo.seed;
@@ -95,10 +93,7 @@ int run_main(int argc, char** argv) {
       if (done == budget || done % std::max(1L, budget / 10) == 0)
         std::fprintf(stderr, "falsify: %ld/%ld simulations, worst excess over tolerance so far %.4g J\n", done, budget, worst);
     };
-  if (app.count("--out") && out_dir.empty()) {
-    std::cerr << "error: --out: empty path: name a folder, or leave --out out for the default results/<scenario name>/...\n";
-    return 2;
-  }
+  if (auto rc = cli::check_out_not_empty(app, out_dir)) return *rc;
   Scenario sc;
   std::string gains_source = "scenario";
   try {
@@ -116,16 +111,10 @@ int run_main(int argc, char** argv) {
     if (vo.bound && vo.bound->size() != sc.robot.link_length_m.size())
       throw InputError("--bound: needs " + std::to_string(sc.robot.link_length_m.size()) + " entries (one per joint)");
   } catch (const InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
+    return cli::fail(ExitCode::bad_input, e.what());
   }
   if (out_dir.empty()) out_dir = "results/" + sc.name + "/verification";
-  try {
-    check_results_folder(out_dir);  // before any work
-  } catch (const std::exception& e) {
-    std::cerr << "error: --out: " << e.what() << "\n";
-    return 4;
-  }
+  if (auto rc = cli::check_output_folder(out_dir)) return *rc;  // before any work
   VerificationReport rep;
   if (!quiet)
     std::fprintf(stderr, "verifier: %d trajectories of %s (accurate integrator, %s threads)...\n", vo.trajectories + 1,
@@ -133,8 +122,7 @@ int run_main(int argc, char** argv) {
   try {
     rep = verify(sc, vo);
   } catch (const InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
+    return cli::fail(ExitCode::bad_input, e.what());
   }
   if (rep.threads_started < rep.threads_asked)
     std::fprintf(stderr, "verifier: warning: %d of %d worker threads could be started (a process thread or memory limit); "
@@ -151,8 +139,10 @@ int run_main(int argc, char** argv) {
                                                  std::to_string(w) + " of " + sc.source + ")", vo));
     j["counterexamples"][check] = {{"file", file}, {"trajectory", w}};
   }
-  int rc = rep.verdict == Verdict::verified ? 0 : (rep.verdict == Verdict::violated ? 1 : 5);
-  if (rep.simulation_failed) rc = 3;
+  ExitCode rc = rep.verdict == Verdict::verified ? ExitCode::ok
+                : rep.verdict == Verdict::violated ? ExitCode::negative_verdict
+                                                   : ExitCode::incomplete;
+  if (rep.simulation_failed) rc = ExitCode::simulation_failed;
   std::string falsify_text;
   std::atomic<bool> falsify_stop{false};
   std::atomic<int> falsify_signal{0};
@@ -188,10 +178,9 @@ int run_main(int argc, char** argv) {
                     fr.interrupted ? " (interrupted)" : "", fr.simulations, fr.simulation_failures, fr.worst_score, fr.score_nominal,
                     found ? "VIOLATION FOUND" : "no violation above tolerance");
       falsify_text = b;
-      if (found && rc == 0) rc = 1;
+      if (found && rc == ExitCode::ok) rc = ExitCode::negative_verdict;
     } catch (const InputError& e) {
-      std::cerr << "error: " << e.what() << "\n";
-      return 2;
+      return cli::fail(ExitCode::bad_input, e.what());
     }
   }
   files.emplace_back("report.json", j.dump(2) + "\n");
@@ -199,8 +188,7 @@ int run_main(int argc, char** argv) {
   try {
     write_results_folder(out_dir, files);
   } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 4;
+    return cli::fail(ExitCode::cannot_write, e.what());
   }
   const std::string text = report_text(sc, rep, !brief);
   if (quiet) std::cout << text.substr(0, text.find('\n')) << "\n";
@@ -212,9 +200,9 @@ int run_main(int argc, char** argv) {
   }
   if (falsify_stop.load()) {
     std::cerr << "verifier: interrupted; the falsification's findings so far are written (report.json: falsification.interrupted = true)\n";
-    return 128 + (falsify_signal.load() ? falsify_signal.load() : SIGINT);
+    return cli::signal_code(falsify_signal.load() ? falsify_signal.load() : SIGINT);
   }
-  return rc;
+  return cli::code(rc);
 }
 }  // namespace
 

@@ -1,0 +1,37 @@
+#include "cli.hpp"
+
+#include <iostream>
+
+namespace switchtune::cli {
+
+int fail(ExitCode c, const std::string& message) {
+  std::cerr << "error: " << message << "\n";
+  return code(c);
+}
+
+std::optional<int> parse(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? code(ExitCode::ok) : code(ExitCode::bad_input);
+  }
+  return std::nullopt;
+}
+
+std::optional<int> check_out_not_empty(const CLI::App& app, const std::string& out_dir, const std::string& default_folder) {
+  if (app.count("--out") && out_dir.empty())
+    return fail(ExitCode::bad_input, "--out: empty path: name a folder, or leave --out out for the default " + default_folder);
+  return std::nullopt;
+}
+
+std::optional<int> check_output_folder(const std::string& dir) {
+  try {
+    check_results_folder(dir);
+  } catch (const std::exception& e) {
+    return fail(ExitCode::cannot_write, std::string("--out: ") + e.what());
+  }
+  return std::nullopt;
+}
+
+}  // namespace switchtune::cli

@@ -1,0 +1,50 @@
+#pragma once
+/// @file cli.hpp
+/// The programs' shared command-line layer: one set of exit codes (README,
+/// "Exit codes"), parse-or-exit, and the checks every program makes on its
+/// output folder before any work. Only the programs include it; the libraries
+/// report through exceptions and options' IsValid and never name a flag.
+
+#include <CLI/CLI.hpp>
+
+#include <optional>
+#include <string>
+
+#include "switchtune/io/output.hpp"
+
+namespace switchtune::cli {
+
+/// Exit codes of simulate, verifier, tuner and reproduce (one table in the README).
+enum class ExitCode : int {
+  ok = 0,
+  negative_verdict = 1,   ///< verifier VIOLATED / a falsified run; tuner --require verified and nothing verified
+  bad_input = 2,          ///< a bad option, scenario, gains or set file: one line on stderr, nothing written
+  simulation_failed = 3,  ///< an integrator failure, NaN, singular configuration, event storm
+  cannot_write = 4,       ///< the results folder cannot be written or replaced
+  incomplete = 5,         ///< verifier INCONCLUSIVE; reproduce: a sub-run or a figure failed
+  tool_missing = 6,       ///< reproduce: gnuplot missing
+  internal_error = kExitInternalError,  ///< an exception no input should cause (guarded_main)
+};
+constexpr int code(ExitCode c) { return static_cast<int>(c); }
+/// 128 + the signal number (130 SIGINT, 143 SIGTERM), the shell's convention.
+constexpr int signal_code(int signal) { return 128 + signal; }
+
+/// Prints "error: MESSAGE" on stderr; @returns code(c).
+int fail(ExitCode c, const std::string& message);
+
+/// Parses the command line. @returns the exit code if the program should stop
+/// here (--help: ok, a parse error: bad_input, with CLI11's message), or
+/// nullopt to go on.
+std::optional<int> parse(CLI::App& app, int argc, char** argv);
+
+/// `--out ''`: a given but empty folder is bad input (naming the option), not
+/// a run into the default folder `default_folder`. @returns the exit code, or
+/// nullopt if fine.
+std::optional<int> check_out_not_empty(const CLI::App& app, const std::string& out_dir,
+                                       const std::string& default_folder = "results/<scenario name>/...");
+
+/// The results folder `dir` can be created or replaced (check_results_folder),
+/// checked before any work. @returns cannot_write with the reason, or nullopt.
+std::optional<int> check_output_folder(const std::string& dir);
+
+}  // namespace switchtune::cli
