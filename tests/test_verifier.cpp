@@ -483,7 +483,7 @@ TEST(VerifierTest, FalsificationFindsPlantedViolationAndReplaysIt) {
 
 TEST(VerifierTest, GainsFileRoundTripAndOverridesScenario) {
   TempDir tmp;
-  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", 12.5, 0.02, 25, 2, {0.3, 0.4}, "unit test"));
+  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", Gains{12.5, 0.02, 25, 2, {0.3, 0.4}}, "unit test"));
   const GainsFile g = load_gains_file((tmp / "g.yaml").string());
   EXPECT_EQ(g.source, "unit test");
   const Scenario sc = load_scenario("", {{g.overrides, g.path}});
@@ -527,7 +527,7 @@ TEST(VerifierCliTest, PaperGainsViolatedWithReportFilesAndReplayableCounterexamp
 
 TEST(VerifierCliTest, VerifiedCaseExitsZero) {
   TempDir tmp;
-  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", 10, 0.05, 30, 1, {20, 20}, "must-pass case"));
+  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", Gains{10, 0.05, 30, 1, {20, 20}}, "must-pass case"));
   const CliResult r = run_command(kVerifier, tmp,
                                   {"--scenario", kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--gains", (tmp / "g.yaml").string(),
                                    "--trajectories", "0", "--quiet", "--out", (tmp / "v").string()});

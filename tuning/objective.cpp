@@ -177,17 +177,19 @@ std::vector<Column> make_columns(int joints) {
   auto at = [](const std::vector<double>& v, std::size_t i) { return i < v.size() ? v[i] : std::nan(""); };
   text("stage", &EvalRecord::stage);
   text("sensors", &EvalRecord::sensors);
-  real("gamma", [](EvalRecord& r) -> double& { return r.gains.gamma; });
-  real("epsilon", [](EvalRecord& r) -> double& { return r.gains.epsilon; });
-  real("kd", [](EvalRecord& r) -> double& { return r.gains.kd; });
-  real("eta", [](EvalRecord& r) -> double& { return r.gains.eta; });
-  for (int i = 0; i < joints; ++i)
-    real_rw(
-        "mb" + std::to_string(i + 1), [i, at](const EvalRecord& r) { return at(r.gains.mb, i); },
-        [i](EvalRecord& r) -> double& {
-          if (static_cast<int>(r.gains.mb.size()) <= i) r.gains.mb.resize(i + 1, 0.0);
-          return r.gains.mb[i];
-        });
+  for (const GainField& f : kGainFields) {  // the gain table's order: gamma, epsilon, kd, eta, mb1..mbn
+    if (!f.per_joint()) {
+      real(std::string(f.name), [m = f.member](EvalRecord& r) -> double& { return r.gains.*m; });
+      continue;
+    }
+    for (int i = 0; i < joints; ++i)
+      real_rw(
+          std::string(f.name) + std::to_string(i + 1), [i, at](const EvalRecord& r) { return at(r.gains.mb, i); },
+          [i](EvalRecord& r) -> double& {
+            if (static_cast<int>(r.gains.mb.size()) <= i) r.gains.mb.resize(i + 1, 0.0);
+            return r.gains.mb[i];
+          });
+  }
   text("status", &EvalRecord::status);
   for (const auto& [name, m] : kPerJoint)
     for (int i = 0; i < joints; ++i)

@@ -16,38 +16,28 @@ std::string fmt(double v) {
 bool is_mb(const std::string& n) { return n.rfind("mb", 0) == 0; }
 }  // namespace
 
-bool gains_valid(const Gains& g, int joints, std::string* why) {
-  auto bad = [&](const std::string& name, double v, const char* rule) {
-    if (why) *why = name + ": " + fmt(v) + ": " + rule;
-    return false;
-  };
-  if (!(g.gamma > 0.0) || !std::isfinite(g.gamma)) return bad("gamma", g.gamma, "must be > 0");
-  if (!(g.epsilon > 0.0) || !std::isfinite(g.epsilon)) return bad("epsilon", g.epsilon, "must be > 0");
-  if (!std::isfinite(g.kd)) return bad("kd", g.kd, "must be finite");
-  if (!(g.eta > 0.0) || !std::isfinite(g.eta)) return bad("eta", g.eta, "must be > 0");
-  if (static_cast<int>(g.mb.size()) != joints) {
-    if (why) *why = "mb: needs " + std::to_string(joints) + " entries (one per joint), got " + std::to_string(g.mb.size());
-    return false;
-  }
-  for (int i = 0; i < joints; ++i)
-    if (!(g.mb[i] >= 0.0) || !std::isfinite(g.mb[i])) return bad("mb" + std::to_string(i + 1), g.mb[i], "must be >= 0");
-  return true;
+GainParameter ParameterSpace::parameter(const ParameterSpec& s) const {
+  const std::optional<GainParameter> p = gain_parameter(s.name, joints_);
+  if (!p) throw InputError(s.name + ": not a parameter of " + std::to_string(joints_) + " joints");
+  return *p;
 }
 
 ParameterSpace ParameterSpace::standard(const Gains& start, bool mb_per_joint) {
   ParameterSpace ps;
   ps.mb_per_joint_ = mb_per_joint;
   ps.joints_ = static_cast<int>(start.mb.size());
-  ps.specs_.push_back({"gamma", 1.0, 100.0, true, false, start.gamma});
-  ps.specs_.push_back({"epsilon", 1e-4, 0.1, true, false, start.epsilon});
-  ps.specs_.push_back({"kd", 1.0, 100.0, true, false, start.kd});
-  ps.specs_.push_back({"eta", 0.01, 100.0, true, false, start.eta});
-  if (mb_per_joint) {
-    for (int i = 0; i < ps.joints_; ++i) ps.specs_.push_back({"mb" + std::to_string(i + 1), 0.0, 50.0, false, false, start.mb[i]});
-  } else {
-    double m = 0.0;
-    for (double v : start.mb) m = std::max(m, v);
-    ps.specs_.push_back({"mb", 0.0, 50.0, false, false, m});
+  for (const GainField& f : kGainFields) {
+    const std::string name(f.name);
+    if (!f.per_joint()) {
+      ps.specs_.push_back({name, f.lower, f.upper, f.log_scale, false, start.*(f.member)});
+    } else if (mb_per_joint) {
+      for (int i = 0; i < ps.joints_; ++i)
+        ps.specs_.push_back({name + std::to_string(i + 1), f.lower, f.upper, f.log_scale, false, start.mb[i]});
+    } else {
+      double m = 0.0;
+      for (double v : start.mb) m = std::max(m, v);
+      ps.specs_.push_back({name, f.lower, f.upper, f.log_scale, false, m});
+    }
   }
   return ps;
 }
@@ -102,11 +92,12 @@ bool ParameterSpace::IsValid(std::string* why) const {
     return false;
   };
   for (const ParameterSpec& s : specs_) {
-    const bool positive = s.name == "gamma" || s.name == "epsilon" || s.name == "eta";
+    const GainRule rule = parameter(s).field->rule;
+    const bool positive = rule == GainRule::positive, nonnegative = rule == GainRule::nonnegative;
     if (s.fixed) {
       if (!std::isfinite(s.value)) return bad(s.name + ": fixed value " + fmt(s.value) + ": must be finite");
       if (positive && !(s.value > 0.0)) return bad(s.name + ": fixed value " + fmt(s.value) + ": must be > 0");
-      if (is_mb(s.name) && !(s.value >= 0.0)) return bad(s.name + ": fixed value " + fmt(s.value) + ": must be >= 0");
+      if (nonnegative && !(s.value >= 0.0)) return bad(s.name + ": fixed value " + fmt(s.value) + ": must be >= 0");
       continue;
     }
     const std::string b = s.name + ": bounds [" + fmt(s.lower) + ", " + fmt(s.upper) + "]: ";
@@ -114,7 +105,7 @@ bool ParameterSpace::IsValid(std::string* why) const {
     if (!(s.lower <= s.upper)) return bad(b + "lower must be <= upper");
     if (s.log_scale && !(s.lower > 0.0)) return bad(b + "log scaling needs lower > 0");
     if (positive && !(s.lower > 0.0)) return bad(b + "must be > 0 over the whole range");
-    if (is_mb(s.name) && !(s.lower >= 0.0)) return bad(b + "must be >= 0 over the whole range");
+    if (nonnegative && !(s.lower >= 0.0)) return bad(b + "must be >= 0 over the whole range");
   }
   return true;
 }
@@ -126,29 +117,13 @@ Gains ParameterSpace::to_gains(const std::vector<double>& x) const {
   Gains g;
   g.mb.assign(joints_, 0.0);
   std::size_t j = 0;
-  for (const ParameterSpec& s : specs_) {
-    const double v = s.fixed ? s.value : x[j++];
-    if (s.name == "gamma") g.gamma = v;
-    else if (s.name == "epsilon") g.epsilon = v;
-    else if (s.name == "kd") g.kd = v;
-    else if (s.name == "eta") g.eta = v;
-    else if (s.name == "mb") std::fill(g.mb.begin(), g.mb.end(), v);
-    else g.mb[std::stoi(s.name.substr(2)) - 1] = v;
-  }
+  for (const ParameterSpec& s : specs_) parameter(s).set(g, s.fixed ? s.value : x[j++]);
   return g;
 }
 
 std::vector<double> ParameterSpace::from_gains(const Gains& g) const {
   std::vector<double> x;
-  for (const ParameterSpec* s : free_specs()) {
-    const std::string& n = s->name;
-    if (n == "gamma") x.push_back(g.gamma);
-    else if (n == "epsilon") x.push_back(g.epsilon);
-    else if (n == "kd") x.push_back(g.kd);
-    else if (n == "eta") x.push_back(g.eta);
-    else if (n == "mb") x.push_back(*std::max_element(g.mb.begin(), g.mb.end()));
-    else x.push_back(g.mb[std::stoi(n.substr(2)) - 1]);
-  }
+  for (const ParameterSpec* s : free_specs()) x.push_back(parameter(*s).get(g));
   return x;
 }
 
@@ -186,16 +161,11 @@ bool ParameterSpace::contains(const Gains& g) const {
   if (static_cast<int>(g.mb.size()) != joints_) return false;
   for (const ParameterSpec& s : specs_) {
     auto inside = [&](double v) { return s.fixed ? v == s.value : (v >= s.lower && v <= s.upper); };
-    if (s.name == "gamma" ? !inside(g.gamma)
-        : s.name == "epsilon" ? !inside(g.epsilon)
-        : s.name == "kd"      ? !inside(g.kd)
-        : s.name == "eta"     ? !inside(g.eta)
-                              : false)
-      return false;
-    if (s.name == "mb") {
+    const GainParameter p = parameter(s);
+    if (p.field->per_joint() && p.joint < 0) {  // a shared value: equal on every joint
       for (double m : g.mb)
         if (m != g.mb[0] || !inside(m)) return false;
-    } else if (is_mb(s.name) && !inside(g.mb[std::stoi(s.name.substr(2)) - 1])) {
+    } else if (!inside(p.get(g))) {
       return false;
     }
   }

@@ -68,8 +68,11 @@ bool front_eligible(const ObjectiveSpec& spec, const RecordHead& r) {
 }
 
 std::vector<double> gains_key(const Gains& g) {
-  std::vector<double> k{g.gamma, g.epsilon, g.kd, g.eta};
-  k.insert(k.end(), g.mb.begin(), g.mb.end());
+  std::vector<double> k;
+  for (const GainField& f : kGainFields) {
+    if (f.per_joint()) k.insert(k.end(), g.mb.begin(), g.mb.end());
+    else k.push_back(g.*(f.member));
+  }
   return k;
 }
 
@@ -561,25 +564,20 @@ SensitivityRow move_row(const EvalRecord& base, const EvalRecord& moved, const s
   return s;
 }
 
+/// The named parameter of the gain table (an unknown name is a programming error here:
+/// the names come from the parameter space).
+GainParameter parameter_named(const std::string& p, const Gains& g) {
+  const std::optional<GainParameter> gp = gain_parameter(p, static_cast<int>(g.mb.size()));
+  if (!gp) throw std::logic_error("tuner: " + p + ": not a gain of " + std::to_string(g.mb.size()) + " joints");
+  return *gp;
+}
 /// g with the named parameter set to v (mb: every joint; mb1, mb2, ...: one).
 Gains with_value(Gains g, const std::string& p, double v) {
-  if (p == "gamma") g.gamma = v;
-  else if (p == "epsilon") g.epsilon = v;
-  else if (p == "kd") g.kd = v;
-  else if (p == "eta") g.eta = v;
-  else if (p == "mb") std::fill(g.mb.begin(), g.mb.end(), v);
-  else g.mb[static_cast<std::size_t>(std::stoi(p.substr(2)) - 1)] = v;
+  parameter_named(p, g).set(g, v);
   return g;
 }
 /// The named parameter of g (mb: the largest joint's).
-double value_of(const Gains& g, const std::string& p) {
-  if (p == "gamma") return g.gamma;
-  if (p == "epsilon") return g.epsilon;
-  if (p == "kd") return g.kd;
-  if (p == "eta") return g.eta;
-  if (p == "mb") return g.mb.empty() ? kNaN : *std::max_element(g.mb.begin(), g.mb.end());
-  return g.mb[static_cast<std::size_t>(std::stoi(p.substr(2)) - 1)];
-}
+double value_of(const Gains& g, const std::string& p) { return parameter_named(p, g).get(g); }
 
 /// g with the named parameter scaled by f (mb: every joint's).
 Gains scaled(Gains g, const std::string& p, double f, double* value) {

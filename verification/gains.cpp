@@ -1,10 +1,13 @@
 #include "switchtune/verification/gains.hpp"
 
+#include <algorithm>
+
 #include <yaml-cpp/yaml.h>
 
 #include <fstream>
 #include <sstream>
 
+#include "switchtune/core/gains.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/types.hpp"
 
@@ -35,14 +38,16 @@ GainsFile parse_gains(const std::string& text, const std::string& path) {
   }
   const YAML::Node c = root["controller"];
   if (!c || !c.IsMap()) throw InputError(path + ": controller: missing or not a map of gains");
-  static const char* allowed[] = {"type", "gamma", "epsilon", "kd", "eta", "mb", "bhat0", "torque_limit_nm"};
+  // The gain table's keys, and the controller fields a gain set goes with.
+  std::vector<std::string> allowed{"type"};
+  for (const GainField& f : kGainFields) allowed.emplace_back(f.name);
+  allowed.insert(allowed.end(), {"bhat0", "torque_limit_nm"});
+  std::string list;
+  for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
   for (const auto& kv : c) {
     const std::string key = kv.first.as<std::string>();
-    bool ok = false;
-    for (const char* a : allowed) ok = ok || key == a;
-    if (!ok)
-      throw InputError(path + ": controller." + key +
-                       ": unknown field (gains files take type, gamma, epsilon, kd, eta, mb, bhat0, torque_limit_nm)");
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+      throw InputError(path + ": controller." + key + ": unknown field (gains files take " + list + ")");
     YAML::Emitter e;
     e << YAML::Flow << kv.second;
     g.overrides.push_back("controller." + key + "=" + e.c_str());
@@ -50,16 +55,15 @@ GainsFile parse_gains(const std::string& text, const std::string& path) {
   return g;
 }
 
-std::string gains_yaml(const std::string& type, double gamma, double epsilon, double kd, double eta,
-                       const std::vector<double>& mb, const std::string& source) {
+std::string gains_yaml(const std::string& type, const Gains& g, const std::string& source) {
   YAML::Emitter e;
   e << YAML::BeginMap << YAML::Key << "controller" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "type" << YAML::Value << type;
-  e << YAML::Key << "gamma" << YAML::Value << gamma;
-  e << YAML::Key << "epsilon" << YAML::Value << epsilon;
-  e << YAML::Key << "kd" << YAML::Value << kd;
-  e << YAML::Key << "eta" << YAML::Value << eta;
-  e << YAML::Key << "mb" << YAML::Value << YAML::Flow << mb;
+  for (const GainField& f : kGainFields) {  // the gain table's order
+    e << YAML::Key << std::string(f.name) << YAML::Value;
+    if (f.per_joint()) e << YAML::Flow << g.mb;
+    else e << g.*(f.member);
+  }
   e << YAML::EndMap;
   e << YAML::Key << "source" << YAML::Value << source << YAML::EndMap;
   return std::string(e.c_str()) + "\n";

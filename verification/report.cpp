@@ -67,9 +67,8 @@ nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
                   {"group_window_s", r.options.group_window_s < 0 ? 1.0 / sc.simulation.control_rate_hz : r.options.group_window_s},
                   {"bound", r.options.bound ? nlohmann::json(*r.options.bound) : nlohmann::json("run's max |f_i|")}};
   j["scenario"] = yaml_to_json(to_yaml(sc));
-  j["gains"] = {{"type", std::string(to_string(sc.controller.type))}, {"gamma", sc.controller.gamma},
-                {"epsilon", sc.controller.epsilon}, {"kd", sc.controller.kd}, {"eta", sc.controller.eta},
-                {"mb", sc.controller.mb}};
+  j["gains"] = gains_json(Gains::of(sc.controller));
+  j["gains"]["type"] = std::string(to_string(sc.controller.type));
   const AssumptionReport& a = r.assumptions;
   j["assumptions"] = {{"mb_ge_bound", {{"holds", a.mb_ok}, {"mb", a.mb}, {"bound_max", a.bound_max}, {"margin", a.mb_margin}}},
                       {"kd_nonnegative", a.kd_ok},

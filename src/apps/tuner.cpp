@@ -74,9 +74,6 @@ std::string sensors_label(const Scenario& sc) {
              : "encoder";
 }
 
-nlohmann::json gains_json(const Gains& g) {
-  return {{"gamma", g.gamma}, {"epsilon", g.epsilon}, {"kd", g.kd}, {"eta", g.eta}, {"mb", g.mb}};
-}
 nlohmann::json nanable(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 nlohmann::json record_json(const EvalRecord& r) {
@@ -689,8 +686,7 @@ int run_main(int argc, char** argv) {
                                "# verdict " + s.rec_check.label() + ". The same check again, inside this results folder:\n"
                                "#   " + replay + "\n"
                                "# (more trajectories, e.g. --trajectories 32, is a stronger check than the one recorded).\n";
-      gains_files.emplace_back(gname, head + gains_yaml(std::string(to_string(s.scenario.controller.type)), r.gains.gamma,
-                                                      r.gains.epsilon, r.gains.kd, r.gains.eta, r.gains.mb, src));
+      gains_files.emplace_back(gname, head + gains_yaml(std::string(to_string(s.scenario.controller.type)), r.gains, src));
       YAML::Emitter em;
       em << to_yaml(s.scenario);
       gains_files.emplace_back(sname, "# The scenario the tuner evaluated and verified (" + s.scenario.source + ", every --set applied).\n" +

@@ -1,5 +1,7 @@
 #include "switchtune/core/controller.hpp"
 
+#include "switchtune/core/gains.hpp"
+
 #include <cmath>
 #include <sstream>
 
@@ -32,14 +34,14 @@ bool ControllerParameters::IsValid(int n, std::string* why) const {
     }
     return false;
   };
-  if (!(gamma > 0.0)) return bad("gamma", gamma, "must be > 0");
-  if (!(gamma <= kMaxGain)) return bad("gamma", gamma, "must be <= 1e9");
-  if (!(epsilon > 0.0)) return bad("epsilon", epsilon, "must be > 0");
-  if (!(epsilon <= kMaxGain)) return bad("epsilon", epsilon, "must be <= 1e9");
-  // kd < 0 breaks Theorems 1-3 but is accepted: the verifier must be able to show what fails.
-  if (!(std::abs(kd) <= kMaxGain)) return bad("kd", kd, "must be in [-1e9, 1e9]");
-  if (!(eta > 0.0)) return bad("eta", eta, "must be > 0");
-  if (!(eta <= kMaxGain)) return bad("eta", eta, "must be <= 1e9");
+  // The gains' rules are the table's (gains.hpp); kd < 0 breaks Theorems 1-3
+  // but is accepted: the verifier must be able to show what fails.
+  const Gains gains = Gains::of(*this);
+  for (const GainField& f : kGainFields) {
+    if (f.per_joint()) continue;  // mb: per joint, below
+    const std::string_view rule = violated_rule(f, gains.*(f.member));
+    if (!rule.empty()) return bad(std::string(f.name).c_str(), gains.*(f.member), std::string(rule).c_str());
+  }
   if (!(torque_limit_nm >= 0.0 && torque_limit_nm <= kMaxGain))
     return bad("torque_limit_nm", torque_limit_nm, "must be in [0, 1e9] (0 = no limit)");
   if (!(model_mass_scale > 0.0) || !std::isfinite(model_mass_scale))
@@ -56,9 +58,9 @@ bool ControllerParameters::IsValid(int n, std::string* why) const {
     return false;
   }
   for (int i = 0; i < n; ++i) {
-    if (!(mb[i] >= 0.0 && mb[i] <= kMaxGain)) {
+    if (const std::string_view rule = violated_rule(kMbField, mb[i]); !rule.empty()) {
       std::ostringstream s;
-      s << "controller.mb[" << i << "]: " << mb[i] << ": must be in [0, 1e9]";
+      s << "controller.mb[" << i << "]: " << mb[i] << ": " << rule;
       if (why) *why = s.str();
       return false;
     }

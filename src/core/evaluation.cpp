@@ -9,27 +9,6 @@
 
 namespace switchtune {
 
-Gains Gains::of(const ControllerParameters& p) {
-  Gains g;
-  g.gamma = p.gamma;
-  g.epsilon = p.epsilon;
-  g.kd = p.kd;
-  g.eta = p.eta;
-  g.mb = p.mb;
-  return g;
-}
-
-ControllerParameters Gains::apply_to(ControllerParameters p) const {
-  p.gamma = gamma;
-  p.epsilon = epsilon;
-  p.kd = kd;
-  p.eta = eta;
-  p.mb = mb;
-  // Bhat(0) must stay in [0, MB]: a smaller MB clips it.
-  for (std::size_t i = 0; i < p.bhat0.size() && i < mb.size(); ++i) p.bhat0[i] = std::min(p.bhat0[i], mb[i]);
-  return p;
-}
-
 bool EvaluationOptions::IsValid(std::string* why) const {
   if (phases < 1 || phases > 64) {
     if (why) *why = "evaluation.phases: " + std::to_string(phases) + ": must be in [1, 64]";

@@ -227,6 +227,15 @@ std::string events_csv(const Trace& tr) {
   return os.take();
 }
 
+nlohmann::json gains_json(const Gains& g) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const GainField& f : kGainFields) {
+    if (f.per_joint()) j[std::string(f.name)] = g.mb;
+    else j[std::string(f.name)] = g.*(f.member);
+  }
+  return j;
+}
+
 nlohmann::json metrics_json(const Metrics& m) {
   nlohmann::json j;
   j["e_rms"] = m.e_rms;

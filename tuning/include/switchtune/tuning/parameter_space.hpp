@@ -44,7 +44,8 @@ class ParameterSpace {
   int dimension() const { return static_cast<int>(free_names().size()); }
 
   /// Checks every spec: finite, lower <= upper, lower > 0 for log scaling,
-  /// gamma/epsilon/eta > 0 and mb >= 0 over the whole box, fixed values inside
+  /// gamma/epsilon/eta > 0 and mb >= 0 over the whole box (the rules of the
+  /// gain table, gains.hpp), fixed values inside
   /// their parameter's range. The message names the parameter.
   bool IsValid(std::string* why) const;
 
@@ -70,10 +71,8 @@ class ParameterSpace {
   bool mb_per_joint_ = false;
   int joints_ = 2;
   std::vector<const ParameterSpec*> free_specs() const;
+  /// The gain a spec names (the table in gains.hpp).
+  GainParameter parameter(const ParameterSpec& s) const;
 };
-
-/// Checks one gain set against the controller's rules, naming the parameter
-/// ("gamma: -1: must be > 0"). @returns false with `why` set if invalid.
-bool gains_valid(const Gains& g, int joints, std::string* why);
 
 }  // namespace switchtune

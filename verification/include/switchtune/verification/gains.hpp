@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "switchtune/core/gains.hpp"
+
 namespace switchtune {
 
 struct GainsFile {
@@ -29,8 +31,8 @@ GainsFile load_gains_file(const std::string& path);
 /// result). load_gains_file reads the file and calls this. @throws InputError.
 GainsFile parse_gains(const std::string& yaml_text, const std::string& path);
 
-/// Write a gains file (atomically) from a resolved controller section.
-std::string gains_yaml(const std::string& type, double gamma, double epsilon, double kd, double eta,
-                       const std::vector<double>& mb, const std::string& source);
+/// The text of a gains file: the controller type, the gains in the gain
+/// table's order (gains.hpp), and where they came from.
+std::string gains_yaml(const std::string& type, const Gains& g, const std::string& source);
 
 }  // namespace switchtune

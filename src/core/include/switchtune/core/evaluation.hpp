@@ -10,24 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "switchtune/core/gains.hpp"
 #include "switchtune/core/metrics.hpp"
 #include "switchtune/core/simulator.hpp"
 
 namespace switchtune {
-
-/// The controller gains a tuner varies (SPEC section 7). Everything else of
-/// the controller (type, model, torque limit, Bhat(0)) stays the system's.
-struct Gains {
-  double gamma = 10.0;             ///< > 0 [1/s]
-  double epsilon = 0.01;           ///< > 0 [rad/s]
-  double kd = 30.0;                ///< [N m s/rad], finite
-  double eta = 1.0;                ///< > 0
-  std::vector<double> mb{0.2, 0.2};  ///< MB_i >= 0 [N m], one per joint
-  /// The gains of a controller's parameters.
-  static Gains of(const ControllerParameters& p);
-  /// `p` with these gains written in (Bhat(0) clipped into [0, MB]).
-  ControllerParameters apply_to(ControllerParameters p) const;
-};
 
 struct EvaluationOptions {
   /// Reference phase offsets averaged over: the reference is shifted by

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "switchtune/core/gains.hpp"
 #include "switchtune/core/metrics.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/trace.hpp"
@@ -44,6 +45,8 @@ std::string trace_csv(const Trace& trace, std::size_t threads = trace_csv_thread
 /// events.csv: t,kind,from,to,dq{i}_minus,dq{i}_plus,dqd{i}_minus,dqd{i}_plus.
 std::string events_csv(const Trace& trace);
 nlohmann::json metrics_json(const Metrics& m);
+/// The gains as a JSON object, one key per gain of the gain table (gains.hpp).
+nlohmann::json gains_json(const Gains& g);
 /// summary.json of a simulate run.
 nlohmann::json summary_json(const Scenario& sc, const SimulationResult& res, const Metrics& m, const Vec& bound);
 
