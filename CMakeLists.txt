@@ -59,10 +59,13 @@ if(SWITCHTUNE_FUZZ)
 endif()
 
 # --- package config so other projects can find_package(switchtune) ---
+# tests/install/ (ctest InstallConsumer) builds a consumer of each target against an install.
 include(CMakePackageConfigHelpers)
+set(SWITCHTUNE_INSTALL_SCENARIODIR ${CMAKE_INSTALL_DATADIR}/switchtune/scenarios)
 configure_package_config_file(cmake/switchtuneConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/switchtuneConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/switchtune)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/switchtune
+  PATH_VARS SWITCHTUNE_INSTALL_SCENARIODIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/switchtuneConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(EXPORT switchtuneTargets NAMESPACE switchtune::
