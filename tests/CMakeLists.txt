@@ -19,3 +19,21 @@ target_compile_definitions(switchtune_tests PRIVATE
 add_dependencies(switchtune_tests simulate verifier tuner reproduce)
 include(GoogleTest)
 gtest_discover_tests(switchtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
+# The installed package: install this build into a temporary prefix and build
+# one downstream project per exported target against it (tests/install/).
+# Same compiler, launcher, build type and flags as this build, so under
+# scripts/test-sanitizers.sh the consumers link with the same -fsanitize flags.
+string(REPLACE ";" "$<SEMICOLON>" _launcher "${CMAKE_CXX_COMPILER_LAUNCHER}")
+string(REPLACE ";" "$<SEMICOLON>" _prefix_path "${CMAKE_PREFIX_PATH}")
+add_test(NAME InstallConsumer COMMAND ${CMAKE_COMMAND}
+  -DBUILD_DIR=${PROJECT_BINARY_DIR}
+  -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
+  -DCONFIG=$<CONFIG>
+  -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+  "-DCXX_LAUNCHER=${_launcher}"
+  "-DCXX_FLAGS=${CMAKE_CXX_FLAGS}"
+  "-DEXE_LINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
+  "-DPREFIX_PATH=${_prefix_path}"
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumers.cmake)
+set_tests_properties(InstallConsumer PROPERTIES TIMEOUT 600 LABELS install)
