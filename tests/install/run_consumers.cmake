@@ -75,9 +75,15 @@ set(expect_verification "^verdict VIOLATED switches 4 simulations 1 violated [a-
 set(expect_tuning "^space 5 mid gamma 10\nfront 0 1 3 knee 1 hypervolume 0.7281\n$")
 
 string(TIMESTAMP t0 "%s")
+# COMPONENTS core must need none of the other layers' dependencies.
+set(args_core)
+foreach(pkg yaml-cpp nlohmann_json NLopt Ceres Pagmo)
+  list(APPEND args_core -DCMAKE_DISABLE_FIND_PACKAGE_${pkg}=ON)
+endforeach()
+
 foreach(target core io verification tuning)
   set(bin "${tmp}/build-${target}")
-  run("configure the ${target} consumer" "${CMAKE_COMMAND}" -S "${CONSUMER_DIR}/${target}" -B "${bin}" ${common_args})
+  run("configure the ${target} consumer" "${CMAKE_COMMAND}" -S "${CONSUMER_DIR}/${target}" -B "${bin}" ${common_args} ${args_${target}})
   file(STRINGS "${bin}/CMakeCache.txt" found REGEX "^switchtune_DIR:")
   if(NOT found MATCHES "=${prefix}/")
     fail("finding switchtune in ${prefix} for ${target}" "${found}")
