@@ -5,7 +5,7 @@
 
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/types.hpp"
-#include "switchtune/verification/gains.hpp"
+#include "switchtune/io/gains_file.hpp"
 
 namespace switchtune_fuzz {
 

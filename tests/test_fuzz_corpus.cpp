@@ -16,7 +16,7 @@
 #include "cli_support.hpp"
 #include "fuzz_entries.hpp"
 #include "switchtune/io/scenario.hpp"
-#include "switchtune/verification/gains.hpp"
+#include "switchtune/io/gains_file.hpp"
 
 namespace {
 

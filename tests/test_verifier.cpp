@@ -22,7 +22,7 @@
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/simulator.hpp"
 #include "switchtune/verification/falsify.hpp"
-#include "switchtune/verification/gains.hpp"
+#include "switchtune/io/gains_file.hpp"
 #include "switchtune/verification/verifier.hpp"
 
 namespace {

@@ -1,7 +1,7 @@
 # tuning: parameter space, objective, Pareto front, searches, record store,
 # robust sets, plots.
 add_library(switchtune_tuning parameter_space.cpp objective.cpp pareto.cpp record_store.cpp tuner.cpp moea.cpp plots.cpp
-  robust_set.cpp)
+  robust_set.cpp options.cpp report.cpp)
 add_library(switchtune::tuning ALIAS switchtune_tuning)
 set_target_properties(switchtune_tuning PROPERTIES EXPORT_NAME tuning)
 target_compile_features(switchtune_tuning PUBLIC cxx_std_20)

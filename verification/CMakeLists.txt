@@ -1,6 +1,6 @@
 # verification: the paper's common Lyapunov function across switches, the
 # report, the falsification.
-add_library(switchtune_verification gains.cpp lyapunov.cpp verifier.cpp report.cpp falsify.cpp)
+add_library(switchtune_verification lyapunov.cpp verifier.cpp report.cpp falsify.cpp)
 add_library(switchtune::verification ALIAS switchtune_verification)
 set_target_properties(switchtune_verification PROPERTIES EXPORT_NAME verification)
 target_compile_features(switchtune_verification PUBLIC cxx_std_20)

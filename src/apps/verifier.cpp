@@ -10,7 +10,7 @@
 
 #include "switchtune/io/output.hpp"
 #include "switchtune/verification/falsify.hpp"
-#include "switchtune/verification/gains.hpp"
+#include "switchtune/io/gains_file.hpp"
 #include "switchtune/verification/verifier.hpp"
 
 #include "cli.hpp"

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <type_traits>
 #include <filesystem>
@@ -574,6 +576,22 @@ InitialState initial_state(const Scenario& sc) {
   is.mode = Mode{sc.initial_sigma - 1, false};
   return is;
 }
+
+std::string scenario_yaml(const Scenario& sc) {
+  YAML::Emitter em;
+  em << to_yaml(sc);
+  return em.c_str();
+}
+
+std::string fnv1a_hex(std::string_view text) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : text) h = (h ^ c) * 1099511628211ULL;
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+  return b;
+}
+
+std::string scenario_hash(const Scenario& sc) { return fnv1a_hex(YAML::Dump(to_yaml(sc))); }
 
 YAML::Node to_yaml(const Scenario& sc) {
   YAML::Node r;

@@ -10,6 +10,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "switchtune/core/metrics.hpp"
@@ -72,6 +73,13 @@ InitialState initial_state(const Scenario& sc);
 
 /// The scenario with every default filled in, as YAML (a replayable file).
 YAML::Node to_yaml(const Scenario& sc);
+/// The scenario as YAML text (to_yaml, emitted): what a tuned_scenario file holds.
+std::string scenario_yaml(const Scenario& sc);
+/// 64-bit FNV-1a of `text`, as 16 hex digits (a content hash, not a secure one).
+std::string fnv1a_hex(std::string_view text);
+/// fnv1a_hex of the scenario's YAML (YAML::Dump of to_yaml): the hash the
+/// tuner's files and resume key name a scenario by.
+std::string scenario_hash(const Scenario& sc);
 /// One scenario field as documented: docs/scenario.md's tables are generated
 /// from the same table that drives parsing, the unknown-field check (with its
 /// did-you-mean) and to_yaml (src/io/scenario.cpp).

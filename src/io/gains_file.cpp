@@ -1,4 +1,4 @@
-#include "switchtune/verification/gains.hpp"
+#include "switchtune/io/gains_file.hpp"
 
 #include <algorithm>
 

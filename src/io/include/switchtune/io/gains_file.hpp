@@ -1,5 +1,5 @@
 #pragma once
-/// @file gains.hpp
+/// @file gains_file.hpp
 /// The gains file shared by the tuner (writes it) and the verifier (reads it):
 ///
 ///     controller:            # any subset of the scenario's controller fields

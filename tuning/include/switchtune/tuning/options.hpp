@@ -1,0 +1,50 @@
+#pragma once
+/// @file options.hpp
+/// The tuner's command line as data, and what it asks for: the scenarios
+/// (one per sensor setting), the parameter space (--tune, --fix, --bounds),
+/// the objective, the search options, and the resume key (what must match
+/// for --resume). The messages name the option a value came from: this is
+/// the model of the `tuner` command line, which the program fills with CLI11.
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "switchtune/tuning/report.hpp"
+#include "switchtune/tuning/tuner.hpp"
+
+namespace switchtune::tuning {
+
+/// The tuner's options as given (defaults as `tuner --help` shows them).
+struct TunerRequest {
+  std::string scenario_path, tune_list = "gamma,epsilon,kd,eta,mb", objective = "weighted", weights, algorithm = "GN_DIRECT_L",
+              local_alg = "LN_BOBYQA", chatter_metric = "tv_tau", require, robust, resume_dir, out_dir, moea = "nsga2";
+  std::vector<std::string> fixes, bounds, sets;
+  double max_track = 0.0, max_torque = 0.0, time_limit = 0.0;
+  long max_evals = 600;
+  long long seed = 1;
+  int threads = 0, phases = 1, grid_n = 20, sweep_n = 15, moea_population = 32;
+  bool paper_study = false, quick = false, no_plots = false;
+  /// Which options were given (a default that --paper-study or --quick changes, or an optional bound).
+  bool given_tune = false, given_max_evals = false, given_grid = false, given_sweep = false, given_max_track = false,
+       given_max_torque = false, given_out = false;
+};
+
+/// A tuner run ready to start: its settings (scenario, label, robust set),
+/// the options of every setting's search, the resume key and the output folder.
+struct TunerSetup {
+  std::vector<TuningSetting> settings;
+  TunerOptions base;
+  std::string resume_key;  ///< JSON text
+  std::string out_dir;
+};
+
+/// Checks the request and builds the run; `stop` is the search's stop flag.
+/// Reads --resume's summary.json and evaluations.csv. Does not check the
+/// output folder. @throws InputError naming the option and the value.
+TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop);
+
+/// "ideal" for exact sensors, else "encoder".
+std::string sensors_label(const Scenario& sc);
+
+}  // namespace switchtune::tuning

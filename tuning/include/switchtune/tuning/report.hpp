@@ -1,0 +1,72 @@
+#pragma once
+/// @file report.hpp
+/// The tuner's report (as verification/report.cpp is the verifier's): the
+/// per-setting results, summary.json, the result CSVs, the gains and tuned
+/// scenario files, and the printed table. No search here, no verifier: the
+/// program runs those and hands the results in.
+
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "switchtune/io/scenario.hpp"
+#include "switchtune/tuning/robust_set.hpp"
+#include "switchtune/tuning/tuner.hpp"
+
+namespace switchtune::tuning {
+
+/// The verifier's verdict on one gain set (accurate integrator, nominal trajectory).
+struct VerifierCheck {
+  std::string verdict;
+  std::vector<std::string> failed;
+  std::string error;
+  bool robust_active = false;  ///< the robust term acted on the checked trajectory (false: a VERIFIED is vacuous)
+  /// The verdict as printed: a VERIFIED with the robust term silent is marked vacuous.
+  std::string label() const { return verdict + (verdict == "VERIFIED" && !robust_active ? " (vacuous: the robust term never acted)" : ""); }
+};
+
+/// One sensor setting of a tuner run (ideal, encoder) and what came of it.
+struct TuningSetting {
+  double eval_duration_s = 0.0, cycles = 0.0;
+  Scenario scenario;
+  std::optional<RobustSet> robust;
+  std::string label;  ///< ideal | encoder
+  TuningRun run;
+  VerifierCheck rec_check, ref_check;
+  std::size_t recommended = 0;  ///< after the verifier's veto under --require verified
+  bool verified_found = false;
+};
+
+/// What the report says about the run as a whole.
+struct ReportInputs {
+  std::string version;                   ///< the tuner's version
+  std::string objective, chatter_metric;  ///< as given on the command line
+  ObjectiveSpec spec;
+  long long seed = 1;
+  int phases = 1, threads = 0;
+  std::string resume_key;  ///< JSON text (resume_key_json)
+  bool interrupted = false;
+  double wall_s = 0.0;
+};
+
+/// The files of a tuner run but evaluations.csv (streamed from the record
+/// files) and the figures, in the order they are written.
+struct TuningReport {
+  std::vector<std::pair<std::string, std::string>> files;  ///< pareto.csv, sweeps, grid, summary.json, then per setting the gains file and the tuned scenario
+  std::vector<std::string> gains_files;                    ///< the names of the per-setting files among them
+  std::vector<std::pair<std::string, std::string>> replays;  ///< per setting: label, the verifier command of the recorded verdict
+};
+TuningReport tuning_report(const std::vector<TuningSetting>& settings, const ReportInputs& in);
+
+/// The non-empty items of a `sep`-separated list ("gamma,epsilon", "a;b").
+std::vector<std::string> split_list(const std::string& s, char sep);
+
+/// Where the paper gains lie against the front, in words (docs/tuning.md).
+std::string paper_point_wording(const TuningRun& run);
+/// The printed table of one setting (recommendation, paper gains, moves,
+/// sensitivity) on `out`.
+void print_table(std::FILE* out, const TuningSetting& s, bool require_verified);
+
+}  // namespace switchtune::tuning

@@ -1,0 +1,190 @@
+#include "switchtune/tuning/options.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "switchtune/tuning/objective.hpp"
+
+namespace switchtune::tuning {
+
+namespace {
+
+double parse_double(const std::string& opt, const std::string& text) {
+  try {
+    std::size_t pos = 0;
+    const double v = std::stod(text, &pos);
+    if (pos != text.size()) throw std::invalid_argument(text);
+    return v;
+  } catch (const std::exception&) {
+    throw InputError(opt + ": " + text + ": expected a number");
+  }
+}
+
+}  // namespace
+
+std::string sensors_label(const Scenario& sc) {
+  return sc.sensors.encoder_bits == 0 && sc.sensors.velocity == VelocityEstimate::ideal && sc.sensors.noise_std_rad == 0.0
+             ? "ideal"
+             : "encoder";
+}
+
+TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop) {
+  TunerSetup setup;
+  std::vector<TuningSetting>& settings = setup.settings;
+  TunerOptions& base = setup.base;
+  long max_evals = req.max_evals;
+  int grid_n = req.grid_n, sweep_n = req.sweep_n;
+  std::string& out_dir = setup.out_dir;
+  out_dir = req.out_dir;
+  nlohmann::json resume_key;
+  if (!req.require.empty() && req.require != "verified") throw InputError("--require: " + req.require + ": the only requirement is 'verified'");
+  if (req.seed < 0) throw InputError("--seed: " + std::to_string(req.seed) + ": must be >= 0");
+  if (req.paper_study) {
+    // 650 evaluations per sensor setting in all (docs/tuning.md, "Budget of the paper study"): the reference,
+    // a 10 x 10 grid (the trade-off maps; the multi-objective stage starts from it), 2 x 3 sweeps of 15 points,
+    // a 420-evaluation search, the 4 paper moves and up to 8 rounds of 4 sensitivity probes (1 + 100 + 90 + 420 + 4 + 32 = 647).
+    if (!req.given_max_evals) max_evals = 420;
+    if (!req.given_grid) grid_n = 10;
+  }
+  if (req.quick) {
+    if (!req.given_max_evals) max_evals = 60;
+    if (!req.given_grid) grid_n = 6;
+    if (!req.given_sweep) sweep_n = 5;
+  }
+  // Scenarios.
+  if (req.paper_study) {
+    if (!req.scenario_path.empty()) throw InputError("--paper-study: takes no scenario (it uses paper.yaml and paper-encoder.yaml)");
+    for (const char* name : {"paper", "paper-encoder"}) {
+      TuningSetting s;
+      s.scenario = parse_scenario(embedded_scenario_yaml(name), std::string("<embedded ") + name + ".yaml>",
+                                  std::vector<OverrideGroup>{{req.sets, "--set"}});
+      s.label = sensors_label(s.scenario);
+      settings.push_back(std::move(s));
+    }
+  } else {
+    TuningSetting s;
+    s.scenario = load_scenario(req.scenario_path, {{req.sets, "--set"}});
+    s.label = sensors_label(s.scenario);
+    settings.push_back(std::move(s));
+  }
+  if (!req.robust.empty()) {
+    if (req.paper_study) throw InputError("--robust: not with --paper-study (the paper tuned on the nominal scenario)");
+    for (TuningSetting& s : settings) s.robust = load_robust_set(req.robust, s.scenario);
+  }
+  const Scenario& sc0 = settings[0].scenario;
+  const int joints = static_cast<int>(sc0.robot.link_length_m.size());
+  const Gains ref = Gains::of(sc0.controller);
+  // Parameter space.
+  std::vector<std::string> tune = split_list(req.paper_study && !req.given_tune ? std::string("gamma,epsilon") : req.tune_list, ',');
+  bool per_joint = false;
+  for (const auto& t : tune)
+    if (t.rfind("mb", 0) == 0 && t != "mb") per_joint = true;
+  ParameterSpace space = ParameterSpace::standard(ref, per_joint);
+  // Errors of the parameter space name the option they came from.
+  auto from = [](const std::string& opt, auto&& f) {
+    try {
+      f();
+    } catch (const InputError& e) {
+      throw InputError(opt + ": " + e.what());
+    }
+  };
+  for (const auto& t : tune) from("--tune", [&] { (void)space.spec(t); });  // unknown names: did-you-mean
+  for (const ParameterSpec& p : std::vector<ParameterSpec>(space.all()))
+    if (std::find(tune.begin(), tune.end(), p.name) == tune.end()) space.fix(p.name, p.value);
+  for (const auto& b : req.bounds) {
+    const auto eq = b.find('='), colon = b.find(':');
+    if (eq == std::string::npos || colon == std::string::npos || colon < eq)
+      throw InputError("--bounds: " + b + ": expected name=lower:upper, e.g. gamma=1:100");
+    from("--bounds", [&] { (void)space.spec(b.substr(0, eq)); });
+    const double lo = parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
+                 hi = parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1));
+    if (!(lo < hi))
+      throw InputError("--bounds: " + b + ": " + (lo == hi ? "empty range (to fix a parameter use --fix " + b.substr(0, eq) + "=VALUE)"
+                                                             : std::string("inverted range: lower > upper")));
+    from("--bounds", [&] { space.set_bounds(b.substr(0, eq), lo, hi); });
+  }
+  for (const auto& f : req.fixes) {
+    const auto eq = f.find('=');
+    if (eq == std::string::npos) throw InputError("--fix: " + f + ": expected name=value, e.g. kd=30");
+    const ParameterSpec* psp = nullptr;
+    from("--fix", [&] { psp = &space.spec(f.substr(0, eq)); });
+    const ParameterSpec& ps = *psp;
+    const double v = parse_double("--fix " + f.substr(0, eq), f.substr(eq + 1));
+    if (!(v >= ps.lower && v <= ps.upper))
+      throw InputError("--fix: " + f + ": outside the bounds [" + num(ps.lower) + ", " + num(ps.upper) + "] of " + ps.name +
+                       " (widen them with --bounds " + ps.name + "=LOWER:UPPER)");
+    space.fix(f.substr(0, eq), v);
+  }
+  std::string why;
+  if (!space.IsValid(&why)) throw InputError("--bounds/--fix: " + why);
+  // Objective.
+  ObjectiveSpec spec;
+  std::string choices;
+  if (!from_string(req.objective, spec.kind, &choices)) throw InputError("--objective: " + req.objective + ": choose one of " + choices);
+  if (!from_string(req.chatter_metric, spec.chatter, &why)) throw InputError("--chatter-metric: " + req.chatter_metric + ": " + why);
+  if (!req.weights.empty()) {
+    for (const auto& w : split_list(req.weights, ',')) {
+      const auto eq = w.find('=');
+      const std::string k = eq == std::string::npos ? w : w.substr(0, eq);
+      if (eq == std::string::npos || (k != "track" && k != "chatter"))
+        throw InputError("--weights: " + w + ": expected track=W or chatter=W");
+      (k == "track" ? spec.w_track : spec.w_chatter) = parse_double("--weights " + k, w.substr(eq + 1));
+    }
+  }
+  if (req.given_max_track) spec.max_track = req.max_track;
+  if (req.given_max_torque) spec.max_torque = req.max_torque;
+  spec.require_verified = req.require == "verified";
+  base.space = space;
+  base.objective = spec;
+  base.user_weights = !req.weights.empty() || spec.max_track.has_value();
+  base.global_algorithm = req.algorithm;
+  base.local_algorithm = req.local_alg;
+  base.moea_algorithm = req.moea;
+  base.moea_population = req.moea_population;
+  base.max_evals = max_evals;
+  base.time_limit_s = req.time_limit;
+  base.seed = static_cast<std::uint64_t>(req.seed);
+  base.threads = req.threads;
+  base.phases = req.phases;
+  base.grid_n = grid_n;
+  base.sweep_n = sweep_n;
+  base.reference_gains = ref;
+  base.stop = stop;
+  if (!base.IsValid(&why)) throw InputError(why);
+  // Output folder and the resume key (what must match for --resume).
+  if (out_dir.empty()) out_dir = req.resume_dir.empty() ? "results/" + (req.paper_study ? std::string("paper-study") : sc0.name) + "/tuning" : req.resume_dir;
+  nlohmann::json space_j = nlohmann::json::array();
+  for (const ParameterSpec& p : space.all())
+    space_j.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}, {"log", p.log_scale}, {"fixed", p.fixed}, {"value", p.value}});
+  nlohmann::json scen = nlohmann::json::array();
+  for (const TuningSetting& s : settings) scen.push_back({{"name", s.scenario.name}, {"hash", scenario_hash(s.scenario)}});
+  resume_key = {{"scenarios", scen}, {"parameters", space_j}, {"objective", req.objective}, {"chatter_metric", req.chatter_metric},
+                {"seed", req.seed}, {"algorithm", req.algorithm}, {"local_algorithm", req.local_alg}, {"moea", req.moea},
+                {"moea_population", req.moea_population}, {"phases", req.phases},
+                {"require", req.require},
+                {"robust", req.robust.empty() ? nlohmann::json(nullptr) : nlohmann::json(fnv1a_hex(settings[0].robust->text))}};
+  if (!req.resume_dir.empty()) {
+    std::ifstream sj(req.resume_dir + "/summary.json"), ev(req.resume_dir + "/evaluations.csv");
+    if (!sj || !ev) throw InputError("--resume: " + req.resume_dir + ": no summary.json and evaluations.csv of a tuner run there");
+    nlohmann::json old;
+    try {
+      old = nlohmann::json::parse(sj).at("resume_key");
+    } catch (const std::exception& e) {
+      throw InputError("--resume: " + req.resume_dir + "/summary.json: not a tuner summary (" + e.what() + ")");
+    }
+    for (auto it = resume_key.begin(); it != resume_key.end(); ++it)
+      if (!old.contains(it.key()) || old[it.key()] != it.value())
+        throw InputError("--resume: " + req.resume_dir + ": differs in " + it.key() + ": was " +
+                         (old.contains(it.key()) ? old[it.key()].dump() : "absent") + ", now " + it.value().dump());
+    std::stringstream ss;
+    ss << ev.rdbuf();
+    base.resume = std::make_shared<const std::vector<EvalRecord>>(parse_records_csv(ss.str(), req.resume_dir + "/evaluations.csv", joints));
+  }
+  setup.resume_key = resume_key.dump();
+  return setup;
+}
+
+}  // namespace switchtune::tuning
