@@ -150,6 +150,288 @@ std::vector<InitialCondition> draw_initial_conditions(const Scenario& sc, const 
   return out;
 }
 
+namespace {
+
+// What every step of check_lyapunov reads: the system, the controller's
+// parameters, the bound B used in V and the options' tolerances.
+struct LyapunovContext {
+  const SystemModel& sys;
+  const ControllerParameters& cp;
+  const Vec& bound;
+  const VerifierOptions& opt;
+  bool adaptive;  ///< the bound term (Bhat - B)^2 / 2 eta is part of V
+  Vec mb;         ///< MB per joint (adaptive laws only)
+  // The relative tolerance applies to the kinetic part 1/2 z'Mz only: the
+  // bound term (Bhat - B)^2 / 2 eta carries no integration error and does not
+  // change across an event, so scaling with it would make the verdict depend
+  // on an arbitrary constant (the bound).
+  double tol(double v_kinetic) const { return opt.tol_abs + opt.tol_rel * std::abs(v_kinetic); }
+  double V(const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) const {
+    return lyapunov_value(sys, q, dq, r.q, r.dq, bhat, bound);
+  }
+  double Vkin(const Vec& q, const Vec& dq, const JointReference& r) const { return lyapunov_kinetic(sys, q, dq, r.q, r.dq); }
+  // The bound term of V (lyapunov_value adds it to the kinetic part the same way).
+  double bound_term(const Vec& bhat) const { return adaptive ? (bhat - bound).squaredNorm() / (2.0 * cp.eta) : 0.0; }
+};
+
+// The reference event not yet grouped that lies nearest the switch `e`, within
+// `window`; events.size() if none.
+std::size_t nearest_reference_event(const std::vector<Event>& events, const std::vector<char>& grouped, const Event& e,
+                                    double window) {
+  std::size_t best = events.size();
+  for (std::size_t j = 0; j < events.size(); ++j)
+    if (events[j].kind == EventKind::reference && !grouped[j] && std::abs(events[j].t - e.t) <= window &&
+        (best == events.size() || std::abs(events[j].t - e.t) < std::abs(events[best].t - e.t)))
+      best = j;
+  return best;
+}
+
+// The jump of V across the switch `e` and the reference event `r` grouped with
+// it (nullptr if none), judged against the tolerance; `kin_plus` gets the
+// kinetic part of V just after both.
+SwitchCheck switch_jump(const LyapunovContext& c, const Event& e, const Event* r, double* kin_plus) {
+  SwitchCheck sw;
+  sw.t = e.t;
+  sw.sigma_from = e.from;
+  sw.sigma_to = e.to;
+  if (r) sw.t_reference = r->t;
+  // Each jump at its own event's state; the reference is continuous at the
+  // switch instant unless a vertex falls exactly there (then left/right limits).
+  const JointReference rs_minus = c.sys.reference.joint_left(e.t), rs_plus = c.sys.reference.joint(e.t);
+  const double vs_minus = c.V(e.q, e.dq_minus, rs_minus, e.bhat);
+  const double vs_plus = c.V(e.q, e.dq_plus, rs_plus, e.bhat);
+  double kin_minus = c.Vkin(e.q, e.dq_minus, rs_minus);
+  *kin_plus = c.Vkin(e.q, e.dq_plus, rs_plus);
+  sw.dv_impact = vs_plus - vs_minus;
+  if (r) {
+    const JointReference rr_minus = c.sys.reference.joint_left(r->t), rr_plus = c.sys.reference.joint(r->t);
+    const double vr_minus = c.V(r->q, r->dq_minus, rr_minus, r->bhat);
+    const double vr_plus = c.V(r->q, r->dq_plus, rr_plus, r->bhat);
+    sw.dv_reference = vr_plus - vr_minus;
+    sw.v_minus = (r->t < e.t) ? vr_minus : vs_minus;
+    sw.v_plus = (r->t < e.t) ? vs_plus : vr_plus;
+    if (r->t < e.t) kin_minus = c.Vkin(r->q, r->dq_minus, rr_minus);
+    else *kin_plus = c.Vkin(r->q, r->dq_plus, rr_plus);
+  } else {
+    sw.v_minus = vs_minus;
+    sw.v_plus = vs_plus;
+  }
+  sw.v_impact = sw.v_minus + sw.dv_impact;
+  sw.dv = sw.v_plus - sw.v_minus;
+  sw.dv_flow = sw.dv - sw.dv_impact - sw.dv_reference;
+  sw.tolerance = c.tol(kin_minus);
+  sw.violated = sw.dv > sw.tolerance;
+  return sw;
+}
+
+// 1. Across every constraint switch (with any reference event within
+// `window`, marked in `grouped`), and 2. the switching sequence: V after
+// successive switches non-increasing.
+void check_switches(const LyapunovContext& c, const std::vector<Event>& events, double window, std::vector<char>& grouped,
+                    TrajectoryReport& tr) {
+  double prev_vplus = std::numeric_limits<double>::quiet_NaN(), prev_vplus_kin = 0.0;
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    const Event& e = events[i];
+    if (e.kind != EventKind::constraint_switch) continue;
+    const std::size_t best = nearest_reference_event(events, grouped, e, window);
+    if (best < events.size()) grouped[best] = 1;
+    double kin_plus = 0.0;
+    const SwitchCheck sw = switch_jump(c, e, best < events.size() ? &events[best] : nullptr, &kin_plus);
+    tr.worst_excess = std::max(tr.worst_excess, sw.dv - sw.tolerance);
+    if (tr.switches.empty() || sw.dv > tr.switch_max_dv) {
+      tr.switch_max_dv = sw.dv;
+      tr.switch_max_dv_t = sw.t;
+    }
+    if (sw.violated) tr.switch_ok = false;
+    if (!std::isnan(prev_vplus)) {
+      const double rise = sw.v_plus - prev_vplus;
+      if (rise > tr.sequence_max_rise) {
+        tr.sequence_max_rise = rise;
+        tr.sequence_max_rise_t = sw.t;
+      }
+      if (rise > c.tol(prev_vplus_kin)) tr.sequence_ok = false;
+      tr.worst_excess = std::max(tr.worst_excess, rise - c.tol(prev_vplus_kin));
+    }
+    prev_vplus = sw.v_plus;
+    prev_vplus_kin = kin_plus;
+    tr.switches.push_back(sw);
+  }
+}
+
+// 3. Reference events not grouped with a switch: their own Delta V.
+void check_reference_jumps(const LyapunovContext& c, const std::vector<Event>& events, const std::vector<char>& grouped,
+                           TrajectoryReport& tr) {
+  for (std::size_t j = 0; j < events.size(); ++j) {
+    const Event& e = events[j];
+    if (e.kind != EventKind::reference || grouped[j]) continue;
+    ReferenceJumpCheck rj;
+    rj.t = e.t;
+    rj.from_leg = static_cast<int>(e.from);
+    rj.to_leg = static_cast<int>(e.to);
+    const JointReference rm = c.sys.reference.joint_left(e.t), rp = c.sys.reference.joint(e.t);
+    rj.v_minus = c.V(e.q, e.dq_minus, rm, e.bhat);
+    rj.v_plus = c.V(e.q, e.dq_plus, rp, e.bhat);
+    rj.dv = rj.v_plus - rj.v_minus;
+    rj.dqd_jump = (e.dqd_plus - e.dqd_minus).norm();
+    tr.reference_jumps.push_back(rj);
+  }
+}
+
+// A state of the flow check: V, z'z and the kinetic part of V at t.
+struct FlowPoint {
+  double t, v, z2, kin;
+  Vec s, z;  // s and z = s_eps (T3) or s (T1, T2)
+};
+
+// z: the error the proof damps, s_eps for T3, s for T1/T2.
+FlowPoint flow_point(const LyapunovContext& c, double t, const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) {
+  Vec s = (dq - r.dq) + c.cp.gamma * (q - r.q);
+  Vec z = (c.cp.type == ControllerType::robust_adaptive) ? boundary_layer_error(s, c.cp.epsilon) : s;
+  const double kin = c.Vkin(q, dq, r);
+  const double z2v = z.squaredNorm();
+  return FlowPoint{t, kin + c.bound_term(bhat), z2v, kin, std::move(s), std::move(z)};
+}
+
+// 4a. One piece a -> b of the flow. What the flow checks judge: the flow share
+// (Bhat held at Bhat_k) plus the adaptation step's per-joint shares that lower
+// V (Bhat_k,i < B_i). The shares that raise V (Bhat_k,i >= B_i) are set apart
+// and reported: in continuous time the flow's -Bhat o sgn(z) term cancels them
+// exactly, the digital step overshoots that by (Bhat_k - B)(Ts |z_k| - int |z|
+// dt) + eta/2 (Ts z_k)^2 = O(Ts) (issue 18). The lowering shares stay with the
+// flow, where they always were: there the flow share alone may rise by up to
+// (B_i - Bhat_i) int |z_i| dt (the constraint torque against an
+// under-estimated bound), which Theorem 3 cancels with exactly them.
+// `credit` is that sum (<= 0), nonzero only on the piece ending at t_k+1.
+void check_flow_piece(const LyapunovContext& c, const FlowPoint& a, const FlowPoint& b, double credit, TrajectoryReport& tr) {
+  const double dv = b.v - a.v;
+  const double tl = c.tol(a.kin);
+  const double judged = dv + credit;
+  if (dv > tr.flow_max_rise) {
+    tr.flow_max_rise = dv;
+    tr.flow_max_rise_t = a.t;
+  }
+  if (judged > tr.flow_max_net_rise) {
+    tr.flow_max_net_rise = judged;
+    tr.flow_max_net_rise_t = a.t;
+  }
+  if (judged > tl) tr.flow_ok = false;
+  tr.worst_excess = std::max(tr.worst_excess, judged - tl);
+  // Vdot <= -kd z'z, integrated over the piece by the trapezoidal rule.
+  const double excess = judged + c.cp.kd * (b.t - a.t) * 0.5 * (a.z2 + b.z2);
+  if (excess > tr.vdot_max_excess) {
+    tr.vdot_max_excess = excess;
+    tr.vdot_max_excess_t = a.t;
+  }
+  if (excess > tl) tr.vdot_ok = false;
+  tr.worst_excess = std::max(tr.worst_excess, excess - tl);
+}
+
+// 4b. The adaptation step Bhat_k -> Bhat_k+1 at t_k+1 = t1: exact (no
+// integration error in the bound term), against its continuous-time
+// counterpart over the interval (`int_abs_z`: the integral of |z_i| over it);
+// `raising`: the step's per-joint shares that raise V, set apart.
+void record_adaptation_step(const LyapunovContext& c, const Vec& bk, const Vec& bk1, const Vec& int_abs_z, double raising, double t1,
+                            TrajectoryReport& tr) {
+  const double dv_adapt = c.bound_term(bk1) - c.bound_term(bk);
+  // Its continuous-time counterpart: (1/eta) sum (Bhat_i - B_i) dBhat_i/dt with
+  // dBhat_i/dt = eta |z_i| (0 at the projection, Bhat_i = MB_i), integrated over
+  // the interval with Bhat held at Bhat_k. Theorem 3's proof cancels it exactly
+  // against the -Bhat o sgn(z) term of the flow; the digital law's step differs
+  // from it by (Bhat_k - B) (Ts |z_k| - int |z| dt) + eta/2 (Ts z_k)^2 = O(Ts).
+  double counterpart = 0.0;
+  for (int i = 0; i < static_cast<int>(c.bound.size()); ++i)
+    if (bk[i] < c.mb[i]) counterpart += (bk[i] - c.bound[i]) * int_abs_z[i];
+  const double mismatch = dv_adapt - counterpart;
+  ++tr.adapt_steps;
+  tr.adapt_sum_dv += dv_adapt;
+  tr.adapt_apart_sum_dv += raising;
+  if (raising > tr.adapt_apart_max_dv) {
+    tr.adapt_apart_max_dv = raising;
+    tr.adapt_apart_max_dv_t = t1;
+  }
+  tr.adapt_sum_mismatch += mismatch;
+  if (tr.adapt_steps == 1 || dv_adapt > tr.adapt_max_dv) {
+    tr.adapt_max_dv = dv_adapt;
+    tr.adapt_max_dv_t = t1;
+  }
+  if (tr.adapt_steps == 1 || mismatch > tr.adapt_max_mismatch) {
+    tr.adapt_max_mismatch = mismatch;
+    tr.adapt_max_mismatch_t = t1;
+  }
+}
+
+// 4. The flow between events, piece by piece: every sample interval, and
+// inside an interval that holds events, t_k -> t_e- and t_e+ -> t_k+1 from
+// the states the events store (the jumps themselves are checked in 1 and 3).
+// Bhat is held at Bhat_k over the whole interval (the controller applies
+// Bhat_k on [t_k, t_k+1)); the digital adaptation step Bhat_k -> Bhat_k+1 at
+// t_k+1 is a discrete update with its own Delta V share (SPEC section 6,
+// item 2), checked apart from the flow: V_k+1 - V_k = [V(x_k+1, Bhat_k) -
+// V(x_k, Bhat_k)] (flow) + [V(x_k+1, Bhat_k+1) - V(x_k+1, Bhat_k)] (adaptation).
+void check_flow(const LyapunovContext& c, const Trace& trace, TrajectoryReport& tr) {
+  const auto& events = trace.events;
+  const int n = static_cast<int>(c.bound.size());
+  const double z_eps = (c.cp.type == ControllerType::robust_adaptive) ? c.cp.epsilon : 0.0;
+  const auto& smp = trace.samples;
+  std::size_t ev = 0;
+  FlowPoint next_start{};
+  for (std::size_t k = 0; k + 1 < smp.size(); ++k) {
+    const double t0 = smp[k].t, t1 = smp[k + 1].t;
+    const Vec& bk = smp[k].bhat;
+    while (ev < events.size() && events[ev].t <= t0) ++ev;
+    if (k == 0) {
+      const JointReference r0{smp[0].qd, smp[0].dqd, smp[0].ddqd, smp[0].pd, 0};
+      next_start = flow_point(c, t0, smp[0].q, smp[0].dq, r0, bk);
+    }
+    FlowPoint a = std::move(next_start);
+    Vec int_abs_z = Vec::Zero(n);  // integral of |z_i| over [t_k, t_k+1], piecewise
+    auto piece = [&](const FlowPoint& from, const FlowPoint& to, double credit) {
+      check_flow_piece(c, from, to, credit, tr);
+      for (int i = 0; i < n; ++i) int_abs_z[i] += dead_zone_integral(from.s[i], to.s[i], z_eps, to.t - from.t);
+    };
+    bool had_event = false;
+    for (; ev < events.size() && events[ev].t <= t1; ++ev) {
+      const Event& e = events[ev];
+      const JointReference rm = c.sys.reference.joint_left(e.t), rp = c.sys.reference.joint(e.t);
+      // With Bhat_k: an event at t_k+1 emitted by the next sample step already holds Bhat_k+1.
+      const FlowPoint em = flow_point(c, e.t, e.q, e.dq_minus, rm, bk);
+      piece(a, em, 0.0);
+      a = flow_point(c, e.t, e.q, e.dq_plus, rp, bk);
+      had_event = true;
+    }
+    const JointReference r1{smp[k + 1].qd, smp[k + 1].dqd, smp[k + 1].ddqd, smp[k + 1].pd, 0};
+    FlowPoint end = flow_point(c, t1, smp[k + 1].q, smp[k + 1].dq, r1, bk);
+    // The adaptation step's share per joint (exact: the bound term carries no integration error).
+    const Vec& bk1 = smp[k + 1].bhat;
+    double lowering = 0.0, raising = 0.0;
+    if (c.adaptive)
+      for (int i = 0; i < n; ++i) {
+        const double share =
+            ((bk1[i] - c.bound[i]) * (bk1[i] - c.bound[i]) - (bk[i] - c.bound[i]) * (bk[i] - c.bound[i])) / (2.0 * c.cp.eta);
+        (share < 0.0 ? lowering : raising) += share;
+      }
+    piece(a, end, lowering);
+    if (had_event) ++tr.flow_event_intervals;
+    // The next interval starts at the same state with Bhat_k+1.
+    next_start = std::move(end);
+    next_start.v = next_start.kin + c.bound_term(bk1);
+    if (!c.adaptive || (bk1.array() == bk.array()).all()) continue;
+    record_adaptation_step(c, bk, bk1, int_abs_z, raising, t1, tr);
+  }
+}
+
+// 5. Ultimate bound of Theorem 3, from the run's metrics.
+void check_ultimate_bound(TrajectoryReport& tr) {
+  tr.ub_t_enter = tr.metrics.ub_t_enter;
+  tr.ub_held_share = tr.metrics.ub_held_share;
+  tr.ub_excess = tr.metrics.ub_excess;
+  tr.ub_excess_t = tr.metrics.ub_excess_t;
+  for (std::size_t i = 0; i < tr.ub_t_enter.size(); ++i)
+    if (tr.ub_t_enter[i] < 0.0 || tr.ub_held_share[i] < 1.0) tr.ub_ok = false;
+}
+
+}  // namespace
+
 TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions& sim, const MetricsOptions& metrics,
                                 Trace& trace, const VerifierOptions& opt) {
   TrajectoryReport tr;
@@ -161,239 +443,16 @@ TrajectoryReport check_lyapunov(const SystemModel& sys, const SimulationOptions&
   fill_lyapunov(sys, bound, trace);
   tr.metrics = compute_metrics(trace, cp.gamma, cp.epsilon, metrics, sim.control_rate_hz);
   tr.robust = robust_activity(trace, cp);
-  const ControllerType type = cp.type;
-  const double kd = cp.kd;
+  const bool adaptive = cp.type == ControllerType::adaptive || cp.type == ControllerType::robust_adaptive;
+  const Vec mb = adaptive ? Vec(Eigen::Map<const Eigen::VectorXd>(cp.mb.data(), static_cast<long>(cp.mb.size()))) : Vec();
+  const LyapunovContext c{sys, cp, bound, opt, adaptive, mb};
   const double ts = 1.0 / sim.control_rate_hz;
   const double window = opt.group_window_s < 0.0 ? ts : opt.group_window_s;
-  // The relative tolerance applies to the kinetic part 1/2 z'Mz only: the
-  // bound term (Bhat - B)^2 / 2 eta carries no integration error and does not
-  // change across an event, so scaling with it would make the verdict depend
-  // on an arbitrary constant (the bound).
-  auto tol = [&](double v_kinetic) { return opt.tol_abs + opt.tol_rel * std::abs(v_kinetic); };
-  auto V = [&](const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) {
-    return lyapunov_value(sys, q, dq, r.q, r.dq, bhat, bound);
-  };
-  auto Vkin = [&](const Vec& q, const Vec& dq, const JointReference& r) { return lyapunov_kinetic(sys, q, dq, r.q, r.dq); };
-
-  const auto& events = trace.events;
-  std::vector<char> grouped(events.size(), 0);
-  // 1. Across every constraint switch (with any reference event within `window`).
-  double prev_vplus = std::numeric_limits<double>::quiet_NaN(), prev_vplus_kin = 0.0;
-  for (std::size_t i = 0; i < events.size(); ++i) {
-    const Event& e = events[i];
-    if (e.kind != EventKind::constraint_switch) continue;
-    std::size_t best = events.size();
-    for (std::size_t j = 0; j < events.size(); ++j)
-      if (events[j].kind == EventKind::reference && !grouped[j] && std::abs(events[j].t - e.t) <= window &&
-          (best == events.size() || std::abs(events[j].t - e.t) < std::abs(events[best].t - e.t)))
-        best = j;
-    SwitchCheck sw;
-    sw.t = e.t;
-    sw.sigma_from = e.from;
-    sw.sigma_to = e.to;
-    if (best < events.size()) {
-      grouped[best] = 1;
-      sw.t_reference = events[best].t;
-    }
-    // Each jump at its own event's state; the reference is continuous at the
-    // switch instant unless a vertex falls exactly there (then left/right limits).
-    const JointReference rs_minus = sys.reference.joint_left(e.t), rs_plus = sys.reference.joint(e.t);
-    const double vs_minus = V(e.q, e.dq_minus, rs_minus, e.bhat);
-    const double vs_plus = V(e.q, e.dq_plus, rs_plus, e.bhat);
-    double kin_minus = Vkin(e.q, e.dq_minus, rs_minus), kin_plus = Vkin(e.q, e.dq_plus, rs_plus);
-    sw.dv_impact = vs_plus - vs_minus;
-    if (best < events.size()) {
-      const Event& r = events[best];
-      const JointReference rr_minus = sys.reference.joint_left(r.t), rr_plus = sys.reference.joint(r.t);
-      const double vr_minus = V(r.q, r.dq_minus, rr_minus, r.bhat);
-      const double vr_plus = V(r.q, r.dq_plus, rr_plus, r.bhat);
-      sw.dv_reference = vr_plus - vr_minus;
-      sw.v_minus = (r.t < e.t) ? vr_minus : vs_minus;
-      sw.v_plus = (r.t < e.t) ? vs_plus : vr_plus;
-      if (r.t < e.t) kin_minus = Vkin(r.q, r.dq_minus, rr_minus);
-      else kin_plus = Vkin(r.q, r.dq_plus, rr_plus);
-    } else {
-      sw.v_minus = vs_minus;
-      sw.v_plus = vs_plus;
-    }
-    sw.v_impact = sw.v_minus + sw.dv_impact;
-    sw.dv = sw.v_plus - sw.v_minus;
-    sw.dv_flow = sw.dv - sw.dv_impact - sw.dv_reference;
-    sw.tolerance = tol(kin_minus);
-    sw.violated = sw.dv > sw.tolerance;
-    tr.worst_excess = std::max(tr.worst_excess, sw.dv - sw.tolerance);
-    if (tr.switches.empty() || sw.dv > tr.switch_max_dv) {
-      tr.switch_max_dv = sw.dv;
-      tr.switch_max_dv_t = sw.t;
-    }
-    if (sw.violated) tr.switch_ok = false;
-    // 3. Switching sequence: V after successive switches non-increasing.
-    if (!std::isnan(prev_vplus)) {
-      const double rise = sw.v_plus - prev_vplus;
-      if (rise > tr.sequence_max_rise) {
-        tr.sequence_max_rise = rise;
-        tr.sequence_max_rise_t = sw.t;
-      }
-      if (rise > tol(prev_vplus_kin)) tr.sequence_ok = false;
-      tr.worst_excess = std::max(tr.worst_excess, rise - tol(prev_vplus_kin));
-    }
-    prev_vplus = sw.v_plus;
-    prev_vplus_kin = kin_plus;
-    tr.switches.push_back(sw);
-  }
-  // Reference events not grouped with a switch: their own Delta V.
-  for (std::size_t j = 0; j < events.size(); ++j) {
-    const Event& e = events[j];
-    if (e.kind != EventKind::reference || grouped[j]) continue;
-    ReferenceJumpCheck rj;
-    rj.t = e.t;
-    rj.from_leg = static_cast<int>(e.from);
-    rj.to_leg = static_cast<int>(e.to);
-    const JointReference rm = sys.reference.joint_left(e.t), rp = sys.reference.joint(e.t);
-    rj.v_minus = V(e.q, e.dq_minus, rm, e.bhat);
-    rj.v_plus = V(e.q, e.dq_plus, rp, e.bhat);
-    rj.dv = rj.v_plus - rj.v_minus;
-    rj.dqd_jump = (e.dqd_plus - e.dqd_minus).norm();
-    tr.reference_jumps.push_back(rj);
-  }
-  // 2. The flow between events, piece by piece: every sample interval, and
-  // inside an interval that holds events, t_k -> t_e- and t_e+ -> t_k+1 from
-  // the states the events store (the jumps themselves are checked above).
-  // Bhat is held at Bhat_k over the whole interval (the controller applies
-  // Bhat_k on [t_k, t_k+1)); the digital adaptation step Bhat_k -> Bhat_k+1 at
-  // t_k+1 is a discrete update with its own Delta V share (SPEC section 6,
-  // item 2), checked apart from the flow: V_k+1 - V_k = [V(x_k+1, Bhat_k) -
-  // V(x_k, Bhat_k)] (flow) + [V(x_k+1, Bhat_k+1) - V(x_k+1, Bhat_k)] (adaptation).
-  const bool adaptive = type == ControllerType::adaptive || type == ControllerType::robust_adaptive;
-  const int n = static_cast<int>(bound.size());
-  struct Point {
-    double t, v, z2, kin;
-    Vec s, z;  // s and z = s_eps (T3) or s (T1, T2)
-  };
-  const Vec mb = adaptive ? Vec(Eigen::Map<const Eigen::VectorXd>(cp.mb.data(), static_cast<long>(cp.mb.size()))) : Vec();
-  const double z_eps = (type == ControllerType::robust_adaptive) ? cp.epsilon : 0.0;
-  // The bound term of V (lyapunov_value adds it to the kinetic part the same way).
-  auto bound_term = [&](const Vec& bhat) { return adaptive ? (bhat - bound).squaredNorm() / (2.0 * cp.eta) : 0.0; };
-  // z: the error the proof damps, s_eps for T3, s for T1/T2.
-  auto point = [&](double t, const Vec& q, const Vec& dq, const JointReference& r, const Vec& bhat) {
-    Vec s = (dq - r.dq) + cp.gamma * (q - r.q);
-    Vec z = (type == ControllerType::robust_adaptive) ? boundary_layer_error(s, cp.epsilon) : s;
-    const double kin = Vkin(q, dq, r);
-    const double z2v = z.squaredNorm();
-    return Point{t, kin + bound_term(bhat), z2v, kin, std::move(s), std::move(z)};
-  };
-  // What the flow checks judge: the flow share (Bhat held at Bhat_k) plus the
-  // adaptation step's per-joint shares that lower V (Bhat_k,i < B_i). The
-  // shares that raise V (Bhat_k,i >= B_i) are set apart and reported: in
-  // continuous time the flow's -Bhat o sgn(z) term cancels them exactly, the
-  // digital step overshoots that by (Bhat_k - B)(Ts |z_k| - int |z| dt) +
-  // eta/2 (Ts z_k)^2 = O(Ts) (issue 18). The lowering shares stay with the
-  // flow, where they always were: there the flow share alone may rise by up to
-  // (B_i - Bhat_i) int |z_i| dt (the constraint torque against an
-  // under-estimated bound), which Theorem 3 cancels with exactly them.
-  // `credit` is that sum (<= 0), nonzero only on the piece ending at t_k+1.
-  auto flow_piece = [&](const Point& a, const Point& b, double credit) {
-    const double dv = b.v - a.v;
-    const double tl = tol(a.kin);
-    const double judged = dv + credit;
-    if (dv > tr.flow_max_rise) {
-      tr.flow_max_rise = dv;
-      tr.flow_max_rise_t = a.t;
-    }
-    if (judged > tr.flow_max_net_rise) {
-      tr.flow_max_net_rise = judged;
-      tr.flow_max_net_rise_t = a.t;
-    }
-    if (judged > tl) tr.flow_ok = false;
-    tr.worst_excess = std::max(tr.worst_excess, judged - tl);
-    // Vdot <= -kd z'z, integrated over the piece by the trapezoidal rule.
-    const double excess = judged + kd * (b.t - a.t) * 0.5 * (a.z2 + b.z2);
-    if (excess > tr.vdot_max_excess) {
-      tr.vdot_max_excess = excess;
-      tr.vdot_max_excess_t = a.t;
-    }
-    if (excess > tl) tr.vdot_ok = false;
-    tr.worst_excess = std::max(tr.worst_excess, excess - tl);
-  };
-  const auto& smp = trace.samples;
-  std::size_t ev = 0;
-  Point next_start{};
-  for (std::size_t k = 0; k + 1 < smp.size(); ++k) {
-    const double t0 = smp[k].t, t1 = smp[k + 1].t;
-    const Vec& bk = smp[k].bhat;
-    while (ev < events.size() && events[ev].t <= t0) ++ev;
-    if (k == 0) {
-      const JointReference r0{smp[0].qd, smp[0].dqd, smp[0].ddqd, smp[0].pd, 0};
-      next_start = point(t0, smp[0].q, smp[0].dq, r0, bk);
-    }
-    Point a = std::move(next_start);
-    Vec int_abs_z = Vec::Zero(n);  // integral of |z_i| over [t_k, t_k+1], piecewise
-    auto piece = [&](const Point& from, const Point& to, double credit) {
-      flow_piece(from, to, credit);
-      for (int i = 0; i < n; ++i) int_abs_z[i] += dead_zone_integral(from.s[i], to.s[i], z_eps, to.t - from.t);
-    };
-    bool had_event = false;
-    for (; ev < events.size() && events[ev].t <= t1; ++ev) {
-      const Event& e = events[ev];
-      const JointReference rm = sys.reference.joint_left(e.t), rp = sys.reference.joint(e.t);
-      // With Bhat_k: an event at t_k+1 emitted by the next sample step already holds Bhat_k+1.
-      const Point em = point(e.t, e.q, e.dq_minus, rm, bk);
-      piece(a, em, 0.0);
-      a = point(e.t, e.q, e.dq_plus, rp, bk);
-      had_event = true;
-    }
-    const JointReference r1{smp[k + 1].qd, smp[k + 1].dqd, smp[k + 1].ddqd, smp[k + 1].pd, 0};
-    Point end = point(t1, smp[k + 1].q, smp[k + 1].dq, r1, bk);
-    // The adaptation step's share per joint (exact: the bound term carries no integration error).
-    const Vec& bk1 = smp[k + 1].bhat;
-    double lowering = 0.0, raising = 0.0;
-    if (adaptive)
-      for (int i = 0; i < n; ++i) {
-        const double share = ((bk1[i] - bound[i]) * (bk1[i] - bound[i]) - (bk[i] - bound[i]) * (bk[i] - bound[i])) / (2.0 * cp.eta);
-        (share < 0.0 ? lowering : raising) += share;
-      }
-    piece(a, end, lowering);
-    if (had_event) ++tr.flow_event_intervals;
-    // The next interval starts at the same state with Bhat_k+1.
-    next_start = std::move(end);
-    next_start.v = next_start.kin + bound_term(bk1);
-    if (!adaptive) continue;
-    // The adaptation step at t_k+1: exact (no integration error in the bound term).
-    if ((bk1.array() == bk.array()).all()) continue;
-    const double dv_adapt = bound_term(bk1) - bound_term(bk);
-    // Its continuous-time counterpart: (1/eta) sum (Bhat_i - B_i) dBhat_i/dt with
-    // dBhat_i/dt = eta |z_i| (0 at the projection, Bhat_i = MB_i), integrated over
-    // the interval with Bhat held at Bhat_k. Theorem 3's proof cancels it exactly
-    // against the -Bhat o sgn(z) term of the flow; the digital law's step differs
-    // from it by (Bhat_k - B) (Ts |z_k| - int |z| dt) + eta/2 (Ts z_k)^2 = O(Ts).
-    double counterpart = 0.0;
-    for (int i = 0; i < n; ++i)
-      if (bk[i] < mb[i]) counterpart += (bk[i] - bound[i]) * int_abs_z[i];
-    const double mismatch = dv_adapt - counterpart;
-    ++tr.adapt_steps;
-    tr.adapt_sum_dv += dv_adapt;
-    tr.adapt_apart_sum_dv += raising;
-    if (raising > tr.adapt_apart_max_dv) {
-      tr.adapt_apart_max_dv = raising;
-      tr.adapt_apart_max_dv_t = t1;
-    }
-    tr.adapt_sum_mismatch += mismatch;
-    if (tr.adapt_steps == 1 || dv_adapt > tr.adapt_max_dv) {
-      tr.adapt_max_dv = dv_adapt;
-      tr.adapt_max_dv_t = t1;
-    }
-    if (tr.adapt_steps == 1 || mismatch > tr.adapt_max_mismatch) {
-      tr.adapt_max_mismatch = mismatch;
-      tr.adapt_max_mismatch_t = t1;
-    }
-  }
-  // Ultimate bound of Theorem 3.
-  tr.ub_t_enter = tr.metrics.ub_t_enter;
-  tr.ub_held_share = tr.metrics.ub_held_share;
-  tr.ub_excess = tr.metrics.ub_excess;
-  tr.ub_excess_t = tr.metrics.ub_excess_t;
-  for (std::size_t i = 0; i < tr.ub_t_enter.size(); ++i)
-    if (tr.ub_t_enter[i] < 0.0 || tr.ub_held_share[i] < 1.0) tr.ub_ok = false;
+  std::vector<char> grouped(trace.events.size(), 0);
+  check_switches(c, trace.events, window, grouped, tr);  // 1 and 2
+  check_reference_jumps(c, trace.events, grouped, tr);   // 3
+  check_flow(c, trace, tr);                              // 4
+  check_ultimate_bound(tr);                              // 5
   return tr;
 }
 
