@@ -1,6 +1,6 @@
 # reproduce/: one command for the paper's simulation, figures, verification,
 # tuning and a report (runs the sibling programs simulate, verifier, tuner).
-add_executable(reproduce reproduce.cpp figures.cpp)
+add_executable(reproduce reproduce.cpp figures.cpp summaries.cpp)
 target_compile_options(reproduce PRIVATE -Wall -Wextra -Wpedantic -Wno-missing-field-initializers)  # designated panels/series
 target_compile_definitions(reproduce PRIVATE SWITCHTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(reproduce PRIVATE switchtune_cli switchtune_io switchtune::tuning CLI11::CLI11 nlohmann_json::nlohmann_json)

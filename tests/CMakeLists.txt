@@ -6,6 +6,7 @@ if(NOT SWITCHTUNE_TEST_SOURCES)
 endif()
 # test_fuzz_corpus.cpp runs the fuzz corpora through the fuzz entries (fuzz/).
 add_executable(switchtune_tests ${SWITCHTUNE_TEST_SOURCES} ${PROJECT_SOURCE_DIR}/fuzz/fuzz_entries.cpp)
+target_sources(switchtune_tests PRIVATE ${PROJECT_SOURCE_DIR}/reproduce/summaries.cpp)  # test_reproduce_summaries.cpp
 # src/core for its private nvector_kernels.hpp (test_fast_paths.cpp checks it against SUNDIALS).
 target_include_directories(switchtune_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_SOURCE_DIR}/src/core)
 target_compile_options(switchtune_tests PRIVATE -Wall -Wextra -Wpedantic)
