@@ -4,14 +4,15 @@
 // figures with gnuplot from their CSV files, and writes report.md and a
 // self-contained report.html whose every number is read from those files.
 // Exit codes: 0 done; 2 bad input; 4 DIR cannot be written (before any work);
-// 5 a sub-run failed (the report says which and why; the rest is produced);
+// 5 a sub-run failed or its summary is unreadable (the report says which and
+// why; the rest is produced);
 // 6 gnuplot is missing (data files and the report are written, figures not).
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -22,9 +23,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 
+#include "cli.hpp"
 #include "figures.hpp"
+#include "summaries.hpp"
 #include "switchtune/io/output.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/tuning/plots.hpp"
@@ -32,7 +38,7 @@
 using namespace switchtune;
 using namespace switchtune::reproduce;
 namespace fs = std::filesystem;
-using json = nlohmann::json;
+using cli::ExitCode;
 
 namespace {
 
@@ -44,11 +50,9 @@ std::string fmt(double v, int digits = 4) {
   std::snprintf(b, sizeof b, "%.*g", digits, v);
   return b;
 }
-std::string fmt_json(const json& j, int digits = 4) { return j.is_number() ? fmt(j.get<double>(), digits) : std::string("n/a"); }
-std::string pair(const json& a, int digits = 4) {
-  if (!a.is_array()) return fmt_json(a, digits);
+std::string pair(const std::vector<double>& a, int digits = 4) {
   std::string s = "(";
-  for (std::size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + fmt_json(a[i], digits);
+  for (std::size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + fmt(a[i], digits);
   return s + ")";
 }
 
@@ -56,7 +60,8 @@ struct SubRun {
   std::string what, command;
   int rc = -1;
   bool ok = false;
-  std::string error;  // last stderr line on failure
+  std::string error;          // last stderr line on failure
+  std::string summary_error;  // its summary file is there but unreadable (SummaryError)
   double wall_s = 0.0;
 };
 
@@ -226,212 +231,265 @@ class Report {
   std::string md_, html_;
 };
 
-json load_json(const std::string& path) {
-  try {
-    return json::parse(read_file(path));
-  } catch (const std::exception&) {
-    return json();
-  }
+std::string joined(const std::vector<std::string>& items) {
+  std::string s;
+  for (const std::string& x : items) s += (s.empty() ? "" : ", ") + x;
+  return s;
 }
 
-}  // namespace
-
-namespace {
-int run_main(int argc, char** argv) {
-  install_termination_cleanup();
-  defer_termination(&g_stop, &g_signal);  // stop at the next safe point, leave the results folder as it was
-  CLI::App app{"Reproduce the paper's simulation, figures, verification and gamma-epsilon tuning, with a report"};
+struct Options {
   std::string out = "results/reproduce";
   bool quick = false;
   int threads = 0;
-  app.add_option("--out", out, "Output folder");
-  app.add_flag("--quick", quick, "Coarse grid and small budgets (under 30 s)");
-  app.add_option("--threads", threads, "Worker threads for the verifier and the tuner (0 = all cores)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-  if (threads < 0 || threads > 1024) {
-    std::cerr << "error: --threads: " << threads << ": must be in [0, 1024]\n";
-    return 2;
-  }
-  // Everything goes into a private folder beside the target, which then
-  // replaces the target as a whole. It must be writable before any work.
-  const std::string target = out;
-  std::unique_ptr<ResultsFolder> folder;
-  try {
-    folder = std::make_unique<ResultsFolder>(target);
-  } catch (const std::exception& e) {
-    std::cerr << "error: --out: " << e.what() << "\n";
-    return 4;
-  }
-  out = folder->staging();
-  // Commands as the report shows them: with the final folder's name.
-  auto shown = [&](std::string c) {
+};
+
+// The command line. @returns the exit code if the program should stop here.
+std::optional<int> parse_options(int argc, char** argv, Options& o) {
+  CLI::App app{"Reproduce the paper's simulation, figures, verification and gamma-epsilon tuning, with a report"};
+  app.add_option("--out", o.out, "Output folder");
+  app.add_flag("--quick", o.quick, "Coarse grid and small budgets (under 30 s)");
+  app.add_option("--threads", o.threads, "Worker threads for the verifier and the tuner (0 = all cores)");
+  if (auto rc = cli::parse(app, argc, argv)) return rc;
+  if (o.threads < 0 || o.threads > 1024)
+    return cli::fail(ExitCode::bad_input, "--threads: " + std::to_string(o.threads) + ": must be in [0, 1024]");
+  return std::nullopt;
+}
+
+// What every phase reads.
+struct Context {
+  std::string out;     ///< the private folder everything is written into
+  std::string target;  ///< the folder it then replaces
+  bool quick = false;
+  int threads = 0;
+  bool have_gnuplot = false;
+  /// A command as the report shows it: with the final folder's name.
+  std::string shown(std::string c) const {
     for (std::size_t k; (k = c.find(out)) != std::string::npos;) c.replace(k, out.size(), target);
     return c;
-  };
-  auto interrupted = [&] {
-    folder->discard();
-    std::fprintf(stderr, "reproduce: interrupted; %s is left as it was\n", target.c_str());
-    return 128 + (g_signal.load() ? g_signal.load() : SIGINT);
-  };
-  const auto wall0 = std::chrono::steady_clock::now();
+  }
+};
+
+const std::vector<std::string> kScenarios{"paper", "paper-encoder", "paper-smoothed"};
+
+// simulate and verifier on each scenario, then the tuner's paper study.
+std::vector<SubRun> run_programs(const Context& c) {
+  const std::string& out = c.out;
   const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
   const std::string simulate = (bin / "simulate").string(), verifier = (bin / "verifier").string(), tuner = (bin / "tuner").string();
-  const bool have_gnuplot = tuning::gnuplot_available();
-  const std::string th = std::to_string(threads);
+  const std::string th = std::to_string(c.threads);
   std::vector<SubRun> runs;
   fs::create_directories(out + "/logs");
   fs::create_directories(out + "/scenarios");
-  const std::vector<std::string> names{"paper", "paper-encoder", "paper-smoothed"};
-  for (const std::string& n : names) {
+  for (const std::string& n : kScenarios) {
     write_files_atomically(out + "/scenarios", {{n + ".yaml", embedded_scenario_yaml(n)}});
     const std::string sc = out + "/scenarios/" + n + ".yaml";
     const std::string sim_cmd = q(simulate) + " " + q(sc) + " --out " + q(out + "/" + n + "/simulation");
-    runs.push_back(run("simulate " + n, sim_cmd, out + "/logs/simulate-" + n, {0}, shown(sim_cmd)));
-    const std::string ver_cmd = q(verifier) + " --scenario " + q(sc) + " --trajectories " + (quick ? "0" : "8") + " --threads " + th +
+    runs.push_back(run("simulate " + n, sim_cmd, out + "/logs/simulate-" + n, {0}, c.shown(sim_cmd)));
+    const std::string ver_cmd = q(verifier) + " --scenario " + q(sc) + " --trajectories " + (c.quick ? "0" : "8") + " --threads " + th +
                                 " --quiet --out " + q(out + "/" + n + "/verification");
-    runs.push_back(run("verifier " + n, ver_cmd, out + "/logs/verifier-" + n, {0, 1, 5}, shown(ver_cmd)));
+    runs.push_back(run("verifier " + n, ver_cmd, out + "/logs/verifier-" + n, {0, 1, 5}, c.shown(ver_cmd)));
   }
-  const std::string tun_cmd = q(tuner) + " --paper-study" + (quick ? " --quick" : "") + " --threads " + th + " --out " + q(out + "/tuning") +
-                              (have_gnuplot ? "" : " --no-plots");
-  runs.push_back(run("tuner --paper-study", tun_cmd, out + "/logs/tuner", {0, 1}, shown(tun_cmd)));
-  if (g_stop.load()) return interrupted();
+  const std::string tun_cmd = q(tuner) + " --paper-study" + (c.quick ? " --quick" : "") + " --threads " + th + " --out " + q(out + "/tuning") +
+                              (c.have_gnuplot ? "" : " --no-plots");
+  runs.push_back(run("tuner --paper-study", tun_cmd, out + "/logs/tuner", {0, 1}, c.shown(tun_cmd)));
+  return runs;
+}
 
-  // ----- figures -----
-  std::vector<std::string> figure_errors;
-  const std::string figs = out + "/figures";
-  fs::create_directories(figs);
-  struct Fig {
-    std::string name, caption;
-  };
+// ----- figures -----
+
+struct Fig {
+  std::string name, caption;
+};
+
+struct Figures {
+  std::string dir;  ///< out/figures
   std::vector<Fig> drawn;
-  auto try_csv = [&](const std::string& path) -> std::optional<Csv> {
-    try {
-      return read_csv(path);
-    } catch (const std::exception& e) {
-      figure_errors.push_back(e.what());
-      return std::nullopt;
-    }
+  std::vector<std::string> errors;
+  std::optional<Csv> switches;  ///< paper/verification/switches.csv, which the report reads too
+};
+
+std::optional<Csv> try_csv(const std::string& path, Figures& f) {
+  try {
+    return read_csv(path);
+  } catch (const std::exception& e) {
+    f.errors.push_back(e.what());
+    return std::nullopt;
+  }
+}
+
+void figure(const Context& c, Figures& f, const std::string& name, const std::string& caption, const std::vector<Panel>& panels,
+            const std::vector<Marker>& m, const std::vector<Label>& labels = {}) {
+  if (!c.have_gnuplot) return;
+  std::string msg;
+  if (draw(f.dir, name, timeseries_script(name + ".csv", panels, m, labels), 1000, 330 * static_cast<int>(panels.size()) + 60, &msg))
+    f.drawn.push_back({name, caption});
+  else
+    f.errors.push_back(msg);
+}
+
+// The paper's Figs. 2 to 8 from the paper scenario's trace.
+void paper_figures(const Context& c, const Csv& trace, const std::vector<Marker>& m, Figures& f) {
+  auto csv = [&](const std::string& name, const std::vector<std::string>& cols) {
+    write_files_atomically(f.dir, {{name + ".csv", extract(trace, cols)}});
   };
-  const auto trace = try_csv(out + "/paper/simulation/trace.csv");
-  const auto events = try_csv(out + "/paper/simulation/events.csv");
-  const auto trace_s = try_csv(out + "/paper-smoothed/simulation/trace.csv");
-  const auto events_s = try_csv(out + "/paper-smoothed/simulation/events.csv");
-  const auto sw = try_csv(out + "/paper/verification/switches.csv");
-  std::vector<std::pair<std::string, std::string>> fig_csv;
-  auto figure = [&](const std::string& name, const std::string& caption, const std::vector<Panel>& panels, const std::vector<Marker>& m,
-                    const std::vector<Label>& labels = {}) {
-    if (!have_gnuplot) return;
-    std::string msg;
-    if (draw(figs, name, timeseries_script(name + ".csv", panels, m, labels), 1000, 330 * static_cast<int>(panels.size()) + 60, &msg))
-      drawn.push_back({name, caption});
-    else
-      figure_errors.push_back(msg);
-  };
+  for (int j = 1; j <= 2; ++j) {
+    const std::string J = std::to_string(j), name = "fig" + std::to_string(j + 1) + "_link" + J;
+    csv(name, {"t", "q" + J, "qd" + J, "dq" + J, "dqd" + J});
+    figure(c, f, name, "Fig. " + std::to_string(j + 1) + ": link " + J + " desired vs actual position and velocity (paper scenario, paper gains)",
+           {{"Link " + J + " position", "q" + J + " [rad]", {{"qd" + J, "desired", true}, {"q" + J, "actual"}}},
+            {"Link " + J + " velocity", "dq" + J + " [rad/s]", {{"dqd" + J, "desired", true}, {"dq" + J, "actual"}}}},
+           m);
+  }
+  csv("fig4_joint_errors", {"t", "e1", "e2"});
+  figure(c, f, "fig4_joint_errors", "Fig. 4: joint position errors q~ = q - qd", {{"Joint position errors", "q~ [rad]", {{"e1", "joint 1"}, {"e2", "joint 2"}}}}, m);
+  {
+    // End-effector errors x - xd, y - yd, computed from the trace's columns.
+    std::string e = "t,ex,ey\n";
+    for (std::size_t i = 0; i < trace.rows.size(); ++i)
+      e += trace.text(i, "t") + "," + fmt(trace.num(i, "x") - trace.num(i, "xd"), 17) + "," + fmt(trace.num(i, "y") - trace.num(i, "yd"), 17) + "\n";
+    write_files_atomically(f.dir, {{"fig5_ee_errors.csv", e}});
+    figure(c, f, "fig5_ee_errors", "Fig. 5: end-effector errors x - xd and y - yd", {{"End-effector errors", "[m]", {{"ex", "x - xd"}, {"ey", "y - yd"}}}}, m);
+  }
+  csv("fig6_se", {"t", "se1", "se2"});
+  figure(c, f, "fig6_se", "Fig. 6: modified filtered errors s_eps = s - eps sat(s/eps)", {{"Modified filtered errors", "s_eps [rad/s]", {{"se1", "joint 1"}, {"se2", "joint 2"}}}}, m);
+  csv("fig7_bhat", {"t", "Bhat1", "Bhat2"});
+  figure(c, f, "fig7_bhat", "Fig. 7: adaptive bound estimates B^ per link (projected onto [0, MB])", {{"Adaptive bounds", "B^ [N m]", {{"Bhat1", "link 1"}, {"Bhat2", "link 2"}}}}, m);
+  csv("fig8_torques", {"t", "tau1", "tau2"});
+  figure(c, f, "fig8_torques", "Fig. 8: joint torques", {{"Torques", "tau [N m]", {{"tau1", "joint 1"}, {"tau2", "joint 2"}}}}, m);
+}
+
+// V(t) with every switch's Delta V (impact and reference shares) from the
+// verifier, and beside it V(t) with the smoothed reference if that ran.
+void lyapunov_figures(const Context& c, const Csv& trace, const std::vector<Marker>& m, const std::optional<Csv>& trace_s,
+                      const std::optional<Csv>& events_s, Figures& f) {
+  write_files_atomically(f.dir, {{"V_paper.csv", extract(trace, {"t", "V"})}});
+  std::vector<Label> labels;
+  if (const auto& sw = f.switches)
+    for (std::size_t i = 0; i < sw->rows.size(); ++i)
+      if (sw->text(i, "trajectory") == "0")
+        labels.push_back({sw->num(i, "t") + 0.06, 0.05,
+                          "dV " + fmt(sw->num(i, "dV"), 2) + " (imp " + fmt(sw->num(i, "dV_impact"), 2) + ", ref " + fmt(sw->num(i, "dV_reference"), 2) + ")"});
+  figure(c, f, "V_paper", "Lyapunov function V(t), paper reference; red lines: switches with their Delta V (impact and reference shares)",
+         {{"V(t), paper reference", "V [J]", {{"V", "V"}}}}, m, labels);
+  if (trace_s && events_s) {
+    write_files_atomically(f.dir, {{"V_smoothed.csv", extract(*trace_s, {"t", "V"})}});
+    Panel a{"V(t), paper reference (velocity jumps at the vertices)", "V [J]", {{"V", "paper", false, "V_paper.csv"}}, m};
+    Panel b{"V(t), smoothed reference (paper-smoothed.yaml)", "V [J]", {{"V", "smoothed", false, "V_smoothed.csv"}}, markers_of(*events_s)};
+    figure(c, f, "V_smoothed_vs_paper", "V(t) with the smoothed reference beside the paper reference", {a, b}, m);
+  }
+}
+
+Figures draw_figures(const Context& c) {
+  Figures f;
+  f.dir = c.out + "/figures";
+  fs::create_directories(f.dir);
+  const auto trace = try_csv(c.out + "/paper/simulation/trace.csv", f);
+  const auto events = try_csv(c.out + "/paper/simulation/events.csv", f);
+  const auto trace_s = try_csv(c.out + "/paper-smoothed/simulation/trace.csv", f);
+  const auto events_s = try_csv(c.out + "/paper-smoothed/simulation/events.csv", f);
+  f.switches = try_csv(c.out + "/paper/verification/switches.csv", f);
   if (trace && events) {
     const std::vector<Marker> m = markers_of(*events);
-    auto csv = [&](const std::string& name, const std::vector<std::string>& cols) {
-      write_files_atomically(figs, {{name + ".csv", extract(*trace, cols)}});
-    };
-    for (int j = 1; j <= 2; ++j) {
-      const std::string J = std::to_string(j), name = "fig" + std::to_string(j + 1) + "_link" + J;
-      csv(name, {"t", "q" + J, "qd" + J, "dq" + J, "dqd" + J});
-      figure(name, "Fig. " + std::to_string(j + 1) + ": link " + J + " desired vs actual position and velocity (paper scenario, paper gains)",
-             {{"Link " + J + " position", "q" + J + " [rad]", {{"qd" + J, "desired", true}, {"q" + J, "actual"}}},
-              {"Link " + J + " velocity", "dq" + J + " [rad/s]", {{"dqd" + J, "desired", true}, {"dq" + J, "actual"}}}},
-             m);
-    }
-    csv("fig4_joint_errors", {"t", "e1", "e2"});
-    figure("fig4_joint_errors", "Fig. 4: joint position errors q~ = q - qd", {{"Joint position errors", "q~ [rad]", {{"e1", "joint 1"}, {"e2", "joint 2"}}}}, m);
-    {
-      // End-effector errors x - xd, y - yd, computed from the trace's columns.
-      std::string c = "t,ex,ey\n";
-      for (std::size_t i = 0; i < trace->rows.size(); ++i)
-        c += trace->text(i, "t") + "," + fmt(trace->num(i, "x") - trace->num(i, "xd"), 17) + "," + fmt(trace->num(i, "y") - trace->num(i, "yd"), 17) + "\n";
-      write_files_atomically(figs, {{"fig5_ee_errors.csv", c}});
-      figure("fig5_ee_errors", "Fig. 5: end-effector errors x - xd and y - yd", {{"End-effector errors", "[m]", {{"ex", "x - xd"}, {"ey", "y - yd"}}}}, m);
-    }
-    csv("fig6_se", {"t", "se1", "se2"});
-    figure("fig6_se", "Fig. 6: modified filtered errors s_eps = s - eps sat(s/eps)", {{"Modified filtered errors", "s_eps [rad/s]", {{"se1", "joint 1"}, {"se2", "joint 2"}}}}, m);
-    csv("fig7_bhat", {"t", "Bhat1", "Bhat2"});
-    figure("fig7_bhat", "Fig. 7: adaptive bound estimates B^ per link (projected onto [0, MB])", {{"Adaptive bounds", "B^ [N m]", {{"Bhat1", "link 1"}, {"Bhat2", "link 2"}}}}, m);
-    csv("fig8_torques", {"t", "tau1", "tau2"});
-    figure("fig8_torques", "Fig. 8: joint torques", {{"Torques", "tau [N m]", {{"tau1", "joint 1"}, {"tau2", "joint 2"}}}}, m);
-    // V(t) with every switch's Delta V (impact and reference shares) from the verifier.
-    csv("V_paper", {"t", "V"});
-    std::vector<Label> labels;
-    if (sw)
-      for (std::size_t i = 0; i < sw->rows.size(); ++i)
-        if (sw->text(i, "trajectory") == "0")
-          labels.push_back({sw->num(i, "t") + 0.06, 0.05,
-                            "dV " + fmt(sw->num(i, "dV"), 2) + " (imp " + fmt(sw->num(i, "dV_impact"), 2) + ", ref " + fmt(sw->num(i, "dV_reference"), 2) + ")"});
-    figure("V_paper", "Lyapunov function V(t), paper reference; red lines: switches with their Delta V (impact and reference shares)",
-           {{"V(t), paper reference", "V [J]", {{"V", "V"}}}}, m, labels);
-    if (trace_s && events_s) {
-      write_files_atomically(figs, {{"V_smoothed.csv", extract(*trace_s, {"t", "V"})}});
-      Panel a{"V(t), paper reference (velocity jumps at the vertices)", "V [J]", {{"V", "paper", false, "V_paper.csv"}}, m};
-      Panel b{"V(t), smoothed reference (paper-smoothed.yaml)", "V [J]", {{"V", "smoothed", false, "V_smoothed.csv"}}, markers_of(*events_s)};
-      figure("V_smoothed_vs_paper", "V(t) with the smoothed reference beside the paper reference", {a, b}, m);
-    }
+    paper_figures(c, *trace, m, f);
+    lyapunov_figures(c, *trace, m, trace_s, events_s, f);
   }
+  return f;
+}
 
-  // ----- the report: every number read from the files -----
-  Report R;
-  const json tsum = load_json(out + "/tuning/summary.json");
+// ----- the sub-runs' summaries -----
+
+/// The summaries the report reads; nullopt where a sub-run wrote none or
+/// where it is unreadable (then its SubRun holds the error).
+struct Summaries {
+  std::map<std::string, std::optional<SimulationSummary>> simulation;  ///< by scenario
+  std::map<std::string, std::optional<VerifierSummary>> verifier;      ///< by scenario
+  std::optional<TunerSummary> tuner;
+  std::set<std::string> unreadable;  ///< files (relative to the results folder) that are there but unreadable
+};
+
+// Reads the summary `file` (relative to `out`) of the sub-run `what` with
+// `read`; an unreadable one is marked on that sub-run and on stderr.
+template <class Read>
+auto read_summary(const std::string& out, const std::string& file, const std::string& what, std::vector<SubRun>& runs, Summaries& s,
+                  Read read) -> decltype(read(out, file)) {
+  try {
+    return read(out + "/" + file, file);
+  } catch (const SummaryError& e) {
+    s.unreadable.insert(file);
+    for (SubRun& r : runs)
+      if (r.what == what) r.summary_error = e.what();
+    std::fprintf(stderr, "reproduce: %s: summary unreadable: %s\n", what.c_str(), e.what());
+    return std::nullopt;
+  }
+}
+
+Summaries read_summaries(const std::string& out, std::vector<SubRun>& runs) {
+  Summaries s;
+  for (const std::string& n : kScenarios) {
+    s.simulation[n] = read_summary(out, n + "/simulation/summary.json", "simulate " + n, runs, s, read_simulation_summary);
+    s.verifier[n] = read_summary(out, n + "/verification/report.json", "verifier " + n, runs, s, read_verifier_report);
+  }
+  s.tuner = read_summary(out, "tuning/summary.json", "tuner --paper-study", runs, s, read_tuner_summary);
+  return s;
+}
+
+// Why a summary is not in the report: not written, or unreadable.
+std::string absent(const Summaries& s, const std::string& file, const std::string& what) {
+  return (s.unreadable.count(file) ? what + " unreadable" : "no " + what) + " (see the run table)";
+}
+
+// ----- the report: every number read from the files -----
+
+void report_head(const Context& c, const Summaries& s, const std::vector<SubRun>& runs, Report& R) {
   R.h(1, "switchtune: reproduction of Jasim & Plapper, robust adaptive control with switched constraints");
-  const json psum = load_json(out + "/paper/simulation/summary.json"), pver = load_json(out + "/paper/verification/report.json");
-  {
-    std::string seeds;
-    if (!pver.is_null()) seeds += "verifier seed " + fmt_json(pver["options"]["seed"]);
-    if (!tsum.is_null()) seeds += std::string(seeds.empty() ? "" : ", ") + "tuner seed " + fmt_json(tsum["resume_key"]["seed"]);
-    R.p("Generated by `reproduce" + std::string(quick ? " --quick" : "") + "` (switchtune " + SWITCHTUNE_VERSION + "; " +
-        (seeds.empty() ? std::string("no seeds recorded") : seeds) + "). Every number below is read from the result files in this folder.");
-  }
+  std::string seeds;
+  if (const auto& pver = s.verifier.at("paper")) seeds += "verifier seed " + fmt(pver->seed);
+  if (s.tuner) seeds += std::string(seeds.empty() ? "" : ", ") + "tuner seed " + fmt(s.tuner->seed);
+  R.p("Generated by `reproduce" + std::string(c.quick ? " --quick" : "") + "` (switchtune " + SWITCHTUNE_VERSION + "; " +
+      (seeds.empty() ? std::string("no seeds recorded") : seeds) + "). Every number below is read from the result files in this folder.");
   R.h(2, "What was run");
-  {
-    std::string cmds;
-    for (const SubRun& r : runs) cmds += r.command + "\n";
-    R.code(cmds);
-    std::vector<std::vector<std::string>> rows;
-    for (const SubRun& r : runs) rows.push_back({r.what, r.ok ? "ok" : "**FAILED**", std::to_string(r.rc), fmt(r.wall_s, 3) + " s", r.error});
-    R.table({"run", "result", "exit code", "wall time", "error"}, rows);
+  std::string cmds;
+  for (const SubRun& r : runs) cmds += r.command + "\n";
+  R.code(cmds);
+  std::vector<std::vector<std::string>> rows;
+  for (const SubRun& r : runs) {
+    const bool unreadable = r.ok && !r.summary_error.empty();
+    const std::string result = unreadable ? "**summary unreadable**" : (r.ok ? "ok" : "**FAILED**");
+    rows.push_back({r.what, result, std::to_string(r.rc), fmt(r.wall_s, 3) + " s", unreadable ? r.summary_error : r.error});
   }
-  if (psum.is_null()) {
+  R.table({"run", "result", "exit code", "wall time", "error"}, rows);
+}
+
+void report_simulations(const Summaries& s, Report& R) {
+  if (const auto& p = s.simulation.at("paper"))
+    R.h(2, "The paper's simulation (" + p->controller_type + ": gamma = " + fmt(p->gamma) + ", eps = " + fmt(p->epsilon) + ", kd = " +
+               fmt(p->kd) + ", eta = " + fmt(p->eta) + ", MB = " + pair(p->mb) + ")");
+  else
     R.h(2, "The paper's simulation");
-  } else {
-    const json& c = psum["scenario"]["controller"];
-    R.h(2, "The paper's simulation (" + c["type"].get<std::string>() + ": gamma = " + fmt_json(c["gamma"]) + ", eps = " + fmt_json(c["epsilon"]) +
-               ", kd = " + fmt_json(c["kd"]) + ", eta = " + fmt_json(c["eta"]) + ", MB = " + pair(c["mb"]) + ")");
-  }
-  {
-    std::vector<std::vector<std::string>> rows;
-    for (const std::string& n : names) {
-      const json s = load_json(out + "/" + n + "/simulation/summary.json");
-      if (s.is_null()) {
-        rows.push_back({n, "n/a", "n/a", "n/a", "n/a", "n/a", "n/a"});
-        continue;
-      }
-      const json& m = s["metrics"];
-      rows.push_back({n, pair(m["e_rms_settled"]), pair(m["e_max"]), pair(m["tv_tau"]), pair(m["switch_rate"]), pair(m["tau_max"]), pair(m["f_max"])});
-    }
-    R.table({"scenario", "settled e_rms [rad]", "e_max [rad]", "tv_tau [N m/s]", "sgn(s_eps) switch rate [1/s]", "max \\|tau\\| [N m]", "B = max \\|f\\| [N m]"}, rows);
-  }
-  R.h(2, "The verifier (SPEC section 6)");
-  for (const std::string& n : names) {
-    const json v = load_json(out + "/" + n + "/verification/report.json");
-    if (v.is_null()) {
-      R.p("**" + n + "**: no verifier report (see the run table).");
+  std::vector<std::vector<std::string>> rows;
+  for (const std::string& n : kScenarios) {
+    const auto& m = s.simulation.at(n);
+    if (!m) {
+      const std::string why = s.unreadable.count(n + "/simulation/summary.json") ? "unreadable" : "n/a";
+      rows.push_back({n, why, "n/a", "n/a", "n/a", "n/a", "n/a"});
       continue;
     }
-    std::string checks;
-    for (const auto& c : v["violated_checks"]) checks += (checks.empty() ? "" : ", ") + c.get<std::string>();
-    R.p("**" + n + "**: " + v["verdict"].get<std::string>() + (checks.empty() ? "" : " (failed: " + checks + ")") + ". MB = " +
-        pair(v["assumptions"]["mb_ge_bound"]["mb"]) + " N m against the largest bound B = " + pair(v["assumptions"]["mb_ge_bound"]["bound_max"]) +
-        " N m.");
+    rows.push_back({n, pair(m->e_rms_settled), pair(m->e_max), pair(m->tv_tau), pair(m->switch_rate), pair(m->tau_max), pair(m->f_max)});
+  }
+  R.table({"scenario", "settled e_rms [rad]", "e_max [rad]", "tv_tau [N m/s]", "sgn(s_eps) switch rate [1/s]", "max \\|tau\\| [N m]", "B = max \\|f\\| [N m]"}, rows);
+}
+
+void report_verifier(const Summaries& s, const std::optional<Csv>& sw, Report& R) {
+  R.h(2, "The verifier (SPEC section 6)");
+  for (const std::string& n : kScenarios) {
+    const auto& v = s.verifier.at(n);
+    if (!v) {
+      R.p("**" + n + "**: " + absent(s, n + "/verification/report.json", "verifier report") + ".");
+      continue;
+    }
+    const std::string checks = joined(v->violated_checks);
+    R.p("**" + n + "**: " + v->verdict + (checks.empty() ? "" : " (failed: " + checks + ")") + ". MB = " + pair(v->mb) +
+        " N m against the largest bound B = " + pair(v->bound_max) + " N m.");
   }
   if (sw) {
     std::vector<std::vector<std::string>> rows;
@@ -444,140 +502,177 @@ int run_main(int argc, char** argv) {
         "verifier table here):");
     R.table({"t [s]", "sigma", "V- [J]", "V+ [J]", "dV [J]", "dV impact", "dV reference", "check"}, rows);
   }
-  {
-    // The reference events that are not switches (velocity jumps of qd at the
-    // path's vertices): their jumps of V are often larger than the switches'.
-    const json v = load_json(out + "/paper/verification/report.json");
-    if (!v.is_null() && v.contains("trajectories") && !v["trajectories"].empty()) {
-      std::vector<std::vector<std::string>> rows;
-      for (const json& e : v["trajectories"][0]["reference_events"])
-        rows.push_back({fmt(e["t"].get<double>(), 6), std::to_string(e["from_leg"].get<int>()) + " -> " + std::to_string(e["to_leg"].get<int>()),
-                        fmt(e["v_minus"].get<double>(), 7), fmt(e["v_plus"].get<double>(), 7), fmt(e["dv"].get<double>(), 3),
-                        fmt(e["dqd_jump"].get<double>(), 3)});
-      if (!rows.empty()) {
-        R.p("Reference events of the same trajectory that are not switches (velocity jumps of qd at the path's vertices; each with "
-            "its own jump of V, not counted as flow; from `paper/verification/report.json`):");
-        R.table({"t [s]", "leg", "V- [J]", "V+ [J]", "dV [J]", "\\|dqd jump\\| [rad/s]"}, rows);
-      }
+  // The reference events that are not switches (velocity jumps of qd at the
+  // path's vertices): their jumps of V are often larger than the switches'.
+  const auto& v = s.verifier.at("paper");
+  if (v && v->nominal_reference_events) {
+    std::vector<std::vector<std::string>> rows;
+    for (const ReferenceEventRow& e : *v->nominal_reference_events)
+      rows.push_back({fmt(e.t, 6), std::to_string(e.from_leg) + " -> " + std::to_string(e.to_leg), fmt(e.v_minus, 7), fmt(e.v_plus, 7),
+                      fmt(e.dv, 3), fmt(e.dqd_jump, 3)});
+    if (!rows.empty()) {
+      R.p("Reference events of the same trajectory that are not switches (velocity jumps of qd at the path's vertices; each with "
+          "its own jump of V, not counted as flow; from `paper/verification/report.json`):");
+      R.table({"t [s]", "leg", "V- [J]", "V+ [J]", "dV [J]", "\\|dqd jump\\| [rad/s]"}, rows);
     }
   }
+}
+
+std::vector<std::string> point_row(const std::string& label, const TunerPoint& p) {
+  return {label, fmt(p.gamma), fmt(p.epsilon), pair(p.e_rms_settled), pair(p.tv_tau), fmt(p.track), fmt(p.chatter), pair(p.tau_max),
+          pair(p.f_max), p.verdict};
+}
+
+void report_tuning_setting(const TunerSetting& st, Report& R) {
+  const std::string label = st.sensors == "ideal" ? "ideal sensors" : "20-bit encoders, differenced velocity";
+  R.h(3, label + " (" + st.scenario_name + ")");
+  R.table({"gains", "gamma", "eps", "settled e_rms [rad]", "tv_tau [N m/s]", "track", "chatter", "tau_max [N m]", "f_max [N m]", "verifier"},
+          {point_row("paper", st.paper), point_row("recommended (" + st.rule + ")", st.recommended)});
+  // The tuner's own wording (on the front, within x %, or x % inside it) and the knee per term.
+  std::string where = "The " + st.wording + ".";
+  if (!std::isnan(st.knee_d_track))
+    where += " The knee against the paper's point: track " + fmt(100.0 * st.knee_d_track, 3) + " %, chatter " +
+             fmt(100.0 * st.knee_d_chatter, 3) + " % (scaled distance " + fmt(st.scaled_distance_to_knee, 3) + ").";
+  if (!st.at_bound.empty()) where += " The recommendation sits at its bound: " + joined(st.at_bound) + ".";
+  if (const auto& b = st.best_at_its_tracking)
+    where += " At no worse tracking the front reaches chatter " + fmt(b->chatter) + " (gamma " + fmt(b->gamma) + ", eps " + fmt(b->epsilon) + ");";
+  if (const auto& b = st.best_at_its_chatter)
+    where += " at no more chatter it reaches track " + fmt(b->track) + " (gamma " + fmt(b->gamma) + ", eps " + fmt(b->epsilon) + ").";
+  R.p(where);
+  std::vector<std::vector<std::string>> rows;
+  for (const TunerMove& mv : st.moves)
+    rows.push_back({mv.parameter + " x" + fmt(mv.factor), fmt(mv.value), fmt(100.0 * mv.d_track, 3) + " %", fmt(100.0 * mv.d_chatter, 3) + " %"});
+  R.table({"move", "value", "track change", "chatter change"}, rows);
+}
+
+void report_tuning(const Summaries& s, Report& R) {
   R.h(2, "The paper's tuning: where the paper's (gamma, eps) lies");
   R.p("The tuner searches with the fast integrator (ERK 3, h = 1 ms, whole reference cycles); the verdicts in its tables are the "
       "verifier's with the accurate integrator on the nominal trajectory.");
-  if (tsum.is_null()) {
-    R.p("No tuner summary (see the run table).");
-  } else {
-    for (const json& st : tsum["settings"]) {
-      const json &pp = st["paper_point"], &rec = st["recommendation"];
-      const std::string label = st["sensors"].get<std::string>() == "ideal" ? "ideal sensors" : "20-bit encoders, differenced velocity";
-      R.h(3, label + " (" + st["scenario"]["name"].get<std::string>() + ")");
-      R.table({"gains", "gamma", "eps", "settled e_rms [rad]", "tv_tau [N m/s]", "track", "chatter", "tau_max [N m]", "f_max [N m]", "verifier"},
-              {{"paper", fmt_json(pp["gains"]["gamma"]), fmt_json(pp["gains"]["epsilon"]), pair(pp["e_rms_settled"]), pair(pp["tv_tau"]),
-                fmt_json(pp["track"]), fmt_json(pp["chatter"]), pair(pp["tau_max"]), pair(pp["f_max"]), pp["verifier"]["verdict"].get<std::string>()},
-               {"recommended (" + rec["rule"].get<std::string>() + ")", fmt_json(rec["gains"]["gamma"]), fmt_json(rec["gains"]["epsilon"]),
-                pair(rec["e_rms_settled"]), pair(rec["tv_tau"]), fmt_json(rec["track"]), fmt_json(rec["chatter"]), pair(rec["tau_max"]),
-                pair(rec["f_max"]), rec["verifier"]["verdict"].get<std::string>()}});
-      // The tuner's own wording (on the front, within x %, or x % inside it) and the knee per term.
-      std::string where = "The " + pp["wording"].get<std::string>() + ".";
-      if (!pp["knee_vs_paper"]["d_track"].is_null())
-        where += " The knee against the paper's point: track " + fmt(100.0 * pp["knee_vs_paper"]["d_track"].get<double>(), 3) +
-                 " %, chatter " + fmt(100.0 * pp["knee_vs_paper"]["d_chatter"].get<double>(), 3) + " % (scaled distance " +
-                 fmt_json(pp["scaled_distance_to_knee"], 3) + ").";
-      if (!rec["at_bound"].empty()) {
-        std::string b;
-        for (const json& x : rec["at_bound"]) b += (b.empty() ? "" : ", ") + x.get<std::string>();
-        where += " The recommendation sits at its bound: " + b + ".";
-      }
-      if (!pp["best_at_its_tracking"].is_null())
-        where += " At no worse tracking the front reaches chatter " + fmt_json(pp["best_at_its_tracking"]["chatter"]) + " (gamma " +
-                 fmt_json(pp["best_at_its_tracking"]["gains"]["gamma"]) + ", eps " + fmt_json(pp["best_at_its_tracking"]["gains"]["epsilon"]) + ");";
-      if (!pp["best_at_its_chatter"].is_null())
-        where += " at no more chatter it reaches track " + fmt_json(pp["best_at_its_chatter"]["track"]) + " (gamma " +
-                 fmt_json(pp["best_at_its_chatter"]["gains"]["gamma"]) + ", eps " + fmt_json(pp["best_at_its_chatter"]["gains"]["epsilon"]) + ").";
-      R.p(where);
-      std::vector<std::vector<std::string>> rows;
-      for (const json& mv : pp["moves"])
-        rows.push_back({mv["parameter"].get<std::string>() + " x" + fmt_json(mv["factor"]), fmt_json(mv["value"]),
-                        fmt(100.0 * mv["d_track"].get<double>(), 3) + " %", fmt(100.0 * mv["d_chatter"].get<double>(), 3) + " %"});
-      R.table({"move", "value", "track change", "chatter change"}, rows);
-    }
+  if (!s.tuner) {
+    R.p(s.unreadable.count("tuning/summary.json") ? "Tuner summary unreadable (see the run table)." : "No tuner summary (see the run table).");
+    return;
   }
+  for (const TunerSetting& st : s.tuner->settings) report_tuning_setting(st, R);
+}
+
+void report_figures(const Context& c, const Figures& f, Report& R) {
   R.h(2, "Figures");
-  for (const Fig& f : drawn) R.figure("figures/" + f.name + ".png", figs + "/" + f.name + ".png", f.caption);
-  for (const auto& [f, cap] : std::vector<std::pair<std::string, std::string>>{
+  for (const Fig& x : f.drawn) R.figure("figures/" + x.name + ".png", f.dir + "/" + x.name + ".png", x.caption);
+  for (const auto& [name, cap] : std::vector<std::pair<std::string, std::string>>{
            {"pareto", "Tracking vs chattering: every evaluation, the Pareto front, the knee (= the recommendation) and the paper's gains; left ideal sensors, right 20-bit encoders"},
            {"tradeoff_gamma", "Tracking (solid) and chattering (dashed) against gamma at several eps"},
            {"tradeoff_epsilon", "Tracking (solid) and chattering (dashed) against eps at several gamma"},
            {"grid_track", "The gamma-eps grid: tracking term"},
            {"grid_chatter", "The gamma-eps grid: chattering term"}})
-    if (fs::exists(out + "/tuning/" + f + ".png")) R.figure("tuning/" + f + ".png", out + "/tuning/" + f + ".png", cap);
-  R.h(2, "Where this differs from the paper's text");
-  {
-    const json v = load_json(out + "/paper/verification/report.json");
-    std::string rises;
-    if (sw)
-      for (std::size_t i = 0; i < sw->rows.size(); ++i)
-        if (sw->text(i, "trajectory") == "0" && sw->text(i, "violated") == "1")
-          rises += std::string(rises.empty() ? "" : "; ") + sw->text(i, "sigma_from") + " -> " + sw->text(i, "sigma_to") + " at t = " +
-                   fmt(sw->num(i, "t"), 5) + " s: dV = " + fmt(sw->num(i, "dV"), 3) + " J (impact " + fmt(sw->num(i, "dV_impact"), 3) +
-                   ", reference jump " + fmt(sw->num(i, "dV_reference"), 3) + ")";
-    // Which share raises V, per switch direction, as the data says.
-    bool impact_up_21 = false, ref_up_12 = false, impact_down_12 = false;
-    if (sw)
-      for (std::size_t i = 0; i < sw->rows.size(); ++i) {
-        if (sw->text(i, "trajectory") != "0") continue;
-        const bool to1 = sw->text(i, "sigma_from") == "2" && sw->text(i, "sigma_to") == "1";
-        const bool to2 = sw->text(i, "sigma_from") == "1" && sw->text(i, "sigma_to") == "2";
-        impact_up_21 |= to1 && sw->num(i, "dV_impact") > 0;
-        ref_up_12 |= to2 && sw->num(i, "dV_reference") > 0 && sw->num(i, "dV") > 0;
-        impact_down_12 |= to2 && sw->num(i, "dV_impact") < 0;
-      }
-    std::string why;
-    if (impact_up_21) why += " At the 2 -> 1 switches the plastic impact itself raises V (it removes the velocity the reference still asks for).";
-    if (ref_up_12) why += std::string(" At the 1 -> 2 switches the reference's velocity jump at the corner raises V") +
-                          (impact_down_12 ? " more than the impact lowers it." : ".");
-    R.p("The paper claims the common Lyapunov function does not increase across switches. On the nominal trajectory it **rises** at " +
-        (rises.empty() ? std::string("no switch") : rises) + "." + why);
-    if (!v.is_null())
-      R.p(std::string(v["assumptions"]["mb_ge_bound"]["holds"].get<bool>() ? "MB >= B holds" : "**MB >= B does not hold**") + ": MB = " +
-          pair(v["assumptions"]["mb_ge_bound"]["mb"]) + " N m, while the run's constraint-torque bound is B = " +
-          pair(v["assumptions"]["mb_ge_bound"]["bound_max"]) + " N m (just after the impacts). The verdict is " + v["verdict"].get<std::string>() + ".");
-    const json vs = load_json(out + "/paper-smoothed/verification/report.json");
-    if (!vs.is_null()) {
-      std::string checks;
-      for (const auto& c : vs["violated_checks"]) checks += (checks.empty() ? "" : ", ") + c.get<std::string>();
-      R.p("With the smoothed reference (no velocity jumps) the verdict is " + vs["verdict"].get<std::string>() +
-          (checks.empty() ? "" : " (failed: " + checks + ")") + "; see README for the gains with which it verifies.");
+    if (fs::exists(c.out + "/tuning/" + name + ".png")) R.figure("tuning/" + name + ".png", c.out + "/tuning/" + name + ".png", cap);
+}
+
+// The switches at which V rises on the nominal trajectory, and which share
+// raises it per switch direction, as the data says.
+std::string switch_rises(const std::optional<Csv>& sw, std::string* why) {
+  std::string rises;
+  bool impact_up_21 = false, ref_up_12 = false, impact_down_12 = false;
+  if (sw)
+    for (std::size_t i = 0; i < sw->rows.size(); ++i) {
+      if (sw->text(i, "trajectory") != "0") continue;
+      if (sw->text(i, "violated") == "1")
+        rises += std::string(rises.empty() ? "" : "; ") + sw->text(i, "sigma_from") + " -> " + sw->text(i, "sigma_to") + " at t = " +
+                 fmt(sw->num(i, "t"), 5) + " s: dV = " + fmt(sw->num(i, "dV"), 3) + " J (impact " + fmt(sw->num(i, "dV_impact"), 3) +
+                 ", reference jump " + fmt(sw->num(i, "dV_reference"), 3) + ")";
+      const bool to1 = sw->text(i, "sigma_from") == "2" && sw->text(i, "sigma_to") == "1";
+      const bool to2 = sw->text(i, "sigma_from") == "1" && sw->text(i, "sigma_to") == "2";
+      impact_up_21 |= to1 && sw->num(i, "dV_impact") > 0;
+      ref_up_12 |= to2 && sw->num(i, "dV_reference") > 0 && sw->num(i, "dV") > 0;
+      impact_down_12 |= to2 && sw->num(i, "dV_impact") < 0;
     }
+  if (impact_up_21) *why += " At the 2 -> 1 switches the plastic impact itself raises V (it removes the velocity the reference still asks for).";
+  if (ref_up_12) *why += std::string(" At the 1 -> 2 switches the reference's velocity jump at the corner raises V") +
+                         (impact_down_12 ? " more than the impact lowers it." : ".");
+  return rises;
+}
+
+void report_differences(const Summaries& s, const std::optional<Csv>& sw, Report& R) {
+  R.h(2, "Where this differs from the paper's text");
+  std::string why;
+  const std::string rises = switch_rises(sw, &why);
+  R.p("The paper claims the common Lyapunov function does not increase across switches. On the nominal trajectory it **rises** at " +
+      (rises.empty() ? std::string("no switch") : rises) + "." + why);
+  if (const auto& v = s.verifier.at("paper"))
+    R.p(std::string(v->mb_ge_bound_holds ? "MB >= B holds" : "**MB >= B does not hold**") + ": MB = " + pair(v->mb) +
+        " N m, while the run's constraint-torque bound is B = " + pair(v->bound_max) + " N m (just after the impacts). The verdict is " +
+        v->verdict + ".");
+  if (const auto& vs = s.verifier.at("paper-smoothed")) {
+    const std::string checks = joined(vs->violated_checks);
+    R.p("With the smoothed reference (no velocity jumps) the verdict is " + vs->verdict + (checks.empty() ? "" : " (failed: " + checks + ")") +
+        "; see README for the gains with which it verifies.");
   }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+}
+
+Report build_report(const Context& c, const std::vector<SubRun>& runs, const Summaries& s, const Figures& f, double wall) {
+  Report R;
+  report_head(c, s, runs, R);
+  report_simulations(s, R);
+  report_verifier(s, f.switches, R);
+  report_tuning(s, R);
+  report_figures(c, f, R);
+  report_differences(s, f.switches, R);
   R.p("Total wall time " + fmt(wall, 3) + " s.");
-  if (!figure_errors.empty()) {
+  if (!f.errors.empty()) {
     std::string e;
-    for (const auto& x : figure_errors) e += x + "\n";
+    for (const auto& x : f.errors) e += x + "\n";
     R.h(2, "Figure problems");
     R.code(e);
   }
-  if (!have_gnuplot) R.p("**gnuplot was not found** (install the Debian package gnuplot-nox): no figures; the data files are written.");
+  if (!c.have_gnuplot) R.p("**gnuplot was not found** (install the Debian package gnuplot-nox): no figures; the data files are written.");
+  return R;
+}
+
+int run_main(int argc, char** argv) {
+  install_termination_cleanup();
+  defer_termination(&g_stop, &g_signal);  // stop at the next safe point, leave the results folder as it was
+  Options o;
+  if (auto rc = parse_options(argc, argv, o)) return *rc;
+  // Everything goes into a private folder beside the target, which then
+  // replaces the target as a whole. It must be writable before any work.
+  std::unique_ptr<ResultsFolder> folder;
+  try {
+    folder = std::make_unique<ResultsFolder>(o.out);
+  } catch (const std::exception& e) {
+    return cli::fail(ExitCode::cannot_write, std::string("--out: ") + e.what());
+  }
+  Context c{folder->staging(), o.out, o.quick, o.threads, false};
+  auto interrupted = [&] {
+    folder->discard();
+    std::fprintf(stderr, "reproduce: interrupted; %s is left as it was\n", c.target.c_str());
+    return cli::signal_code(g_signal.load() ? g_signal.load() : SIGINT);
+  };
+  const auto wall0 = std::chrono::steady_clock::now();
+  c.have_gnuplot = tuning::gnuplot_available();
+  std::vector<SubRun> runs = run_programs(c);
+  if (g_stop.load()) return interrupted();
+  const Figures f = draw_figures(c);
+  const Summaries s = read_summaries(c.out, runs);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const Report R = build_report(c, runs, s, f, wall);
   if (g_stop.load()) return interrupted();
   try {
     folder->write("report.md", R.markdown());
     folder->write("report.html", R.html("switchtune reproduction"));
     folder->commit();
   } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 4;
+    return cli::fail(ExitCode::cannot_write, e.what());
   }
-  std::printf("wrote %s/report.md and %s/report.html (%.1f s)\n", target.c_str(), target.c_str(), wall);
+  std::printf("wrote %s/report.md and %s/report.html (%.1f s)\n", c.target.c_str(), c.target.c_str(), wall);
   bool failed = false;
-  for (const SubRun& r : runs) failed |= !r.ok;
-  if (!have_gnuplot) {
-    std::cerr << "error: gnuplot not found: install the Debian package gnuplot-nox (data files and the report are written, no figures)\n";
-    return 6;
-  }
-  if (failed || !figure_errors.empty()) return 5;
-  return 0;
+  for (const SubRun& r : runs) failed |= !r.ok || !r.summary_error.empty();
+  if (!c.have_gnuplot)
+    return cli::fail(ExitCode::tool_missing,
+                     "gnuplot not found: install the Debian package gnuplot-nox (data files and the report are written, no figures)");
+  if (failed || !f.errors.empty()) return cli::code(ExitCode::incomplete);
+  return cli::code(ExitCode::ok);
 }
+
 }  // namespace
 
 int main(int argc, char** argv) { return switchtune::guarded_main("reproduce", argc, argv, run_main); }
