@@ -17,6 +17,7 @@
 #include "fuzz_entries.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/verification/gains.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -85,14 +86,7 @@ TEST(FuzzCorpusTest, EntriesSplitOverridesAndCapTheLength) {
 // alias the very node of its anchor: `&a [*a]` holds itself (this overflowed the
 // stack in check_yaml_keys), and aliases of aliases expand exponentially (a
 // 430-byte file took minutes).
-std::string input_error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const switchtune::InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
+using switchtune_test::input_error_of;
 
 TEST(FuzzFindingTest, AliasCyclesDeepNestingAndAliasExpansionAreInputErrors) {
   using switchtune::parse_gains;

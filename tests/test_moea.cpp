@@ -10,21 +10,14 @@
 
 #include "switchtune/tuning/moea.hpp"
 #include "switchtune/tuning/tuner.hpp"
+#include "test_support.hpp"
 
 namespace {
 
 using namespace switchtune;
 using namespace switchtune::tuning;
 
-TunerOptions two_d_options() {
-  TunerOptions o;
-  o.space = ParameterSpace::standard(Gains{}, false);
-  for (const char* p : {"kd", "eta", "mb"}) o.space.fix(p, o.space.spec(p).value);
-  o.reference_gains = Gains{};
-  o.studies = false;
-  o.threads = 1;
-  return o;
-}
+using switchtune_test::two_d_options;
 
 // In the unit cube (x, y) of (log gamma, log epsilon), with (xr, yr) the
 // reference gains' point and c = 4 (yr - 0.3)^2:

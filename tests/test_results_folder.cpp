@@ -22,6 +22,7 @@
 #include "cli_support.hpp"
 #include "switchtune/io/output.hpp"
 #include "switchtune/tuning/objective.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -41,12 +42,6 @@ std::vector<std::string> names_in(const fs::path& dir) {
   return n;
 }
 
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> out;
-  std::size_t a = 0;
-  for (std::size_t b; (b = text.find('\n', a)) != std::string::npos; a = b + 1) out.push_back(text.substr(a, b - a));
-  return out;
-}
 using switchtune::tuning::split_csv_line;
 
 std::string thrown_by(const std::function<void()>& f) {

@@ -1,19 +1,18 @@
-// The tuner (tuning/): Pareto front and knee against hand-made sets, each
-// search stage and the whole pipeline on synthetic objectives with known
-// optima, the paper scenario with a small budget, determinism across thread
-// counts, resume after an interrupt, --require verified, and the tuner CLI's
-// bad input.
+// The tuner (tuning/tuner.cpp): each search stage and the whole pipeline on
+// synthetic objectives with known optima, the paper scenario with a small
+// budget, determinism across thread counts, resume after an interrupt, the
+// records' CSV round trip, the Ceres stage's bounds; and the tuner's answer as
+// properties over random --tune/--fix/--bounds configurations (the front,
+// knee and recommendation come from every in-space record after the last
+// stage; studies and sensitivity stay inside the space; resume keeps failures
+// byte for byte). The command line: test_cli_tuner.cpp.
 #include <gtest/gtest.h>
-
-#include <nlohmann/json.hpp>
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <map>
 #include <random>
 #include <set>
 #include <sstream>
@@ -21,58 +20,21 @@
 
 #include "cli_support.hpp"
 #include "switchtune/io/scenario.hpp"
+#include "switchtune/tuning/pareto.hpp"
 #include "switchtune/tuning/tuner.hpp"
+#include "test_support.hpp"
+#include "tuner_configs.hpp"
 
 namespace {
 
 using namespace switchtune;
 using namespace switchtune::tuning;
-using namespace switchtune_test;
+using switchtune_test::read_text;
+using switchtune_test::TempDir;
+using switchtune_test::two_d_options;
+using switchtune_test::write_text;
 
 const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
-const std::string kTuner = SWITCHTUNE_TUNER_EXE;
-
-// ---------------------------------------------------------------------------
-// Pareto front and knee
-// ---------------------------------------------------------------------------
-
-TEST(ParetoTest, HandMadeSetFrontAndKnee) {
-  // An L-shaped front with a clear knee at (1, 1); dominated points, a duplicate and a NaN.
-  const std::vector<Point2> p{{0.1, 10}, {1, 1}, {10, 0.1}, {2, 2}, {5, 5}, {1, 1}, {NAN, 0}, {0.5, 4}, {4, 0.5}, {10, 10}};
-  const std::vector<std::size_t> f = pareto_front(p);
-  EXPECT_EQ(f, (std::vector<std::size_t>{0, 7, 1, 8, 2}));
-  EXPECT_EQ(knee(p, f), 1u);
-  EXPECT_TRUE(dominated(p, {2, 2}));
-  EXPECT_FALSE(dominated(p, {1, 1}));
-  EXPECT_FALSE(dominated(p, {0.05, 20}));
-  // One or two points: the smaller scaled sum.
-  EXPECT_EQ(knee(p, {0}), 0u);
-  const std::vector<Point2> two{{0, 1}, {0.5, 0.2}};
-  EXPECT_EQ(knee(two, pareto_front(two)), 1u);
-}
-
-TEST(ParetoTest, RandomSetsFrontIsExactlyTheNonDominatedSet) {
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int trial = 0; trial < 200; ++trial) {
-    std::vector<Point2> p(1 + rng() % 60);
-    for (auto& x : p) x = {std::round(u(rng) * 20) / 20, std::round(u(rng) * 20) / 20};  // ties on purpose
-    const std::vector<std::size_t> f = pareto_front(p);
-    std::vector<bool> on(p.size(), false);
-    for (std::size_t i : f) on[i] = true;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      bool dup_earlier = false;
-      for (std::size_t j = 0; j < i; ++j) dup_earlier |= p[j].track == p[i].track && p[j].chatter == p[i].chatter;
-      EXPECT_EQ(on[i], !dominated(p, p[i]) && !dup_earlier) << "trial " << trial << " point " << i;
-    }
-    for (std::size_t k = 1; k < f.size(); ++k) {
-      EXPECT_LT(p[f[k - 1]].track, p[f[k]].track);
-      EXPECT_GT(p[f[k - 1]].chatter, p[f[k]].chatter);
-    }
-    const std::size_t kn = knee(p, f);
-    EXPECT_TRUE(on[kn]);
-  }
-}
 
 // ---------------------------------------------------------------------------
 // Synthetic objectives with known optima
@@ -96,16 +58,6 @@ EvalFn bowl() {
       res->torque_increments = {1.0};
     }
   };
-}
-
-TunerOptions two_d_options() {
-  TunerOptions o;
-  o.space = ParameterSpace::standard(Gains{}, false);
-  for (const char* p : {"kd", "eta", "mb"}) o.space.fix(p, o.space.spec(p).value);
-  o.reference_gains = Gains{};
-  o.studies = false;
-  o.threads = 1;
-  return o;
 }
 
 struct StageCase {
@@ -381,337 +333,6 @@ TEST(PaperTuningTest, RecordsRoundTripThroughTheCsvExactly) {
   EXPECT_EQ(std::count(header_only.begin(), header_only.end(), '\n'), 1);
 }
 
-// ---------------------------------------------------------------------------
-// The tuner CLI
-// ---------------------------------------------------------------------------
-
-TEST(TunerCliTest, QuickRunWritesEveryFileAndAVerifierReadableGainsFile) {
-  TempDir tmp;
-  const std::string out = (tmp / "t").string();
-  const CliResult r = run_command(kTuner, tmp, {"--quick", "--out", out, "--max-evals", "20"});
-  ASSERT_EQ(r.rc, 0) << r.err;
-  for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
-                        "recommended_gains.yaml", "summary.json", "pareto.png", "pareto.svg", "tradeoff_gamma.png"})
-    EXPECT_TRUE(fs::exists(tmp / "t" / f)) << f;
-  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
-  const auto& set = s.at("settings").at(0);
-  // The paper scenario's reference has velocity jumps: no gain set can pass reference_continuity.
-  EXPECT_EQ(set.at("recommendation").at("verifier").at("verdict"), "VIOLATED");
-  const auto& failed = set.at("recommendation").at("verifier").at("failed_checks");
-  EXPECT_NE(std::find(failed.begin(), failed.end(), "reference_continuity"), failed.end());
-  EXPECT_EQ(set.at("paper_point").at("gains").at("gamma"), 10.0);
-  EXPECT_EQ(set.at("paper_point").at("moves").size(), 4u);
-  // 5 free parameters x 2 moves, less the one a bound cancels for each parameter at its bound.
-  EXPECT_EQ(set.at("sensitivity").size() + set.at("recommendation").at("at_bound").size(), 10u);
-  // The gains file is exactly what the verifier reads, and its replay command
-  // gives the recorded verdict (GainsFileReplayGivesTheRecordedVerdict).
-  EXPECT_TRUE(matches(r.out, "recommended +gamma"));
-  EXPECT_TRUE(matches(r.out, "paper gains +gamma 10 "));
-  EXPECT_TRUE(matches(r.out, "tau_max \\[[0-9.e+-]+, [0-9.e+-]+\\] N m  f_max \\["));
-}
-
-/// The words of a shell-quoted-free command line.
-std::vector<std::string> words(const std::string& cmd) {
-  std::istringstream in(cmd);
-  std::vector<std::string> w;
-  for (std::string x; in >> x;) w.push_back(x);
-  return w;
-}
-
-// A9: the gains file states what was checked and the command that reproduces
-// that verdict; running it gives the same verdict and failed checks. Once on
-// a scenario whose recommendation verifies, once on one that does not.
-TEST(TunerCliTest, GainsFileReplayGivesTheRecordedVerdict) {
-  struct Case {
-    std::vector<std::string> args;
-  };
-  const std::vector<Case> cases{
-      {{"--quick", "--max-evals", "20"}},
-      {{kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--tune", "epsilon", "--bounds", "epsilon=0.03:0.1", "--fix", "mb=20",
-        "--require", "verified", "--quick"}}};
-  std::set<std::string> verdicts;
-  for (const Case& c : cases) {
-    TempDir tmp;
-    std::vector<std::string> args = c.args;
-    args.insert(args.end(), {"--no-plots", "--out", (tmp / "t").string()});
-    const CliResult r = run_command(kTuner, tmp, args);
-    ASSERT_EQ(r.rc, 0) << r.err;
-    const nlohmann::json set = nlohmann::json::parse(read_text(tmp / "t/summary.json"))["settings"][0];
-    const auto& ver = set["recommendation"]["verifier"];
-    const std::string gains = read_text(tmp / "t/recommended_gains.yaml");
-    EXPECT_NE(gains.find("# Checked: the verifier with the accurate integrator on the nominal trajectory only"), std::string::npos);
-    const std::string replay = ver["replay"].get<std::string>();
-    EXPECT_NE(gains.find("#   " + replay + "\n"), std::string::npos) << "the file gives the command";
-    EXPECT_TRUE(fs::exists(tmp / "t/tuned_scenario.yaml"));
-    std::vector<std::string> w = words(replay);
-    ASSERT_EQ(w.at(0), "verifier");
-    w.erase(w.begin());
-    // The command's paths are inside the results folder.
-    for (std::size_t k = 0; k + 1 < w.size(); ++k)
-      if (w[k] == "--scenario" || w[k] == "--gains") w[k + 1] = (tmp / "t" / w[k + 1]).string();
-    w.insert(w.end(), {"--quiet", "--out", (tmp / "v").string()});
-    const CliResult v = run_command(SWITCHTUNE_VERIFIER_EXE, tmp, w);
-    const nlohmann::json rep = nlohmann::json::parse(read_text(tmp / "v/report.json"));
-    EXPECT_EQ(rep["verdict"], ver["verdict"]) << replay;
-    EXPECT_EQ(rep["violated_checks"], ver["failed_checks"]) << replay;
-    EXPECT_EQ(v.rc, ver["verdict"] == "VERIFIED" ? 0 : ver["verdict"] == "VIOLATED" ? 1 : 5) << v.err;
-    verdicts.insert(ver["verdict"].get<std::string>());
-  }
-  EXPECT_EQ(verdicts, (std::set<std::string>{"VERIFIED", "VIOLATED"})) << "one case each way";
-}
-
-TEST(TunerCliTest, RequireVerifiedFindsAVerifiedSetWhereOneExists) {
-  TempDir tmp;
-  const CliResult r = run_command(kTuner, tmp, {kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--tune", "epsilon", "--bounds",
-                                                "epsilon=0.03:0.1", "--fix", "mb=20", "--require", "verified", "--quick", "--no-plots",
-                                                "--out", (tmp / "t").string()});
-  ASSERT_EQ(r.rc, 0) << r.err;
-  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
-  EXPECT_EQ(s["settings"][0]["recommendation"]["verifier"]["verdict"], "VERIFIED");
-  EXPECT_EQ(s["settings"][0]["no_verified_candidate"], false);
-  EXPECT_NE(read_text(tmp / "t/recommended_gains.yaml").find("verifier VERIFIED"), std::string::npos);
-  // On the nominal trajectory of this scenario s stays in the boundary layer:
-  // the verdict is vacuous, and the tuner says so (issue 18, item 12).
-  EXPECT_EQ(s["settings"][0]["recommendation"]["verifier"]["robust_term_active"], false);
-  EXPECT_TRUE(matches(r.out, "recommended [^\n]*\n(?:[^\n]*\n){1,3}[^\n]*verifier \\(accurate, nominal\\): VERIFIED \\(vacuous: the robust term never acted\\)")) << r.out;
-}
-
-TEST(TunerCliTest, RequireVerifiedSaysSoWhenNothingCanVerify) {
-  TempDir tmp;
-  const CliResult r = run_command(kTuner, tmp, {"--require", "verified", "--quick", "--max-evals", "12", "--no-plots", "--out",
-                                                (tmp / "t").string()});
-  EXPECT_EQ(r.rc, 1) << r.err;
-  EXPECT_TRUE(matches(r.out, "NO candidate within the bounds verified"));
-  EXPECT_TRUE(matches(r.out, "reference_continuity +failed on (\\d+) of \\1 candidates"));
-  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
-  EXPECT_EQ(s["settings"][0]["no_verified_candidate"], true);
-  EXPECT_NE(s["settings"][0]["recommendation"]["verifier"]["verdict"], "VERIFIED");
-  EXPECT_EQ(read_text(tmp / "t/recommended_gains.yaml").find("verifier VERIFIED"), std::string::npos);
-}
-
-/// summary.json without the one block that may differ between runs.
-std::string summary_without_timing(const fs::path& p) {
-  nlohmann::json j = nlohmann::json::parse(read_text(p));
-  j.erase("timing");
-  j.erase("interrupted");
-  return j.dump(1);
-}
-
-// The budget of the interrupted tune: long enough to outlast its first
-// progress line (printed after 1 s), short enough for the sanitizer suite,
-// where the tuner runs about 15x slower (700 evaluations took 92-120 s of
-// the 120 s test limit for the three runs below; 150 take > 3 s there).
-#ifdef __SANITIZE_ADDRESS__
-constexpr const char* kInterruptedBudget = "150";
-#else
-constexpr const char* kInterruptedBudget = "700";
-#endif
-
-TEST(TunerCliTest, InterruptWritesWhatWasFoundAndResumeCompletesToTheSameFiles) {
-  TempDir tmp;
-  const std::vector<std::string> args{"--quick", "--max-evals", kInterruptedBudget, "--no-plots", "--threads", "2"};
-  auto with_out = [&](std::vector<std::string> a, const std::string& o) {
-    a.push_back("--out");
-    a.push_back((tmp / o).string());
-    return a;
-  };
-  const CliResult full = run_command(kTuner, tmp, with_out(args, "full"));
-  ASSERT_EQ(full.rc, 0) << full.err;
-  // Interrupt a second run with SIGINT once it is under way: at its first
-  // progress line (printed after 1 s without a terminal), well before the end
-  // of 700 evaluations (2.1 s for 600 on 2 threads of the CI machine).
-  const int status = signal_when_stderr_shows(kTuner, with_out(args, "cut"), tmp / "cut.err", "evaluations (total", SIGINT);
-  ASSERT_TRUE(WIFEXITED(status)) << "status " << status;
-  ASSERT_EQ(WEXITSTATUS(status), 130) << "the run finished before the interrupt (make it longer) or failed: " << read_text(tmp / "cut.err");
-  const nlohmann::json cut = nlohmann::json::parse(read_text(tmp / "cut/summary.json"));
-  EXPECT_EQ(cut["interrupted"], true);
-  const CliResult res = run_command(kTuner, tmp, {"--quick", "--max-evals", kInterruptedBudget, "--no-plots", "--threads", "1", "--resume",
-                                                  (tmp / "cut").string()});
-  ASSERT_EQ(res.rc, 0) << res.err;
-  for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
-                        "recommended_gains.yaml"})
-    EXPECT_EQ(read_text(tmp / "cut" / f), read_text(tmp / "full" / f)) << f;
-  EXPECT_EQ(summary_without_timing(tmp / "cut/summary.json"), summary_without_timing(tmp / "full/summary.json"));
-  const nlohmann::json after = nlohmann::json::parse(read_text(tmp / "cut/summary.json"));
-  EXPECT_GT(after["timing"]["reused_from_resume"].get<long>(), 0);
-}
-
-/// The value of `column` in the row of evaluations.csv whose stage is "reference".
-double reference_value(const std::string& csv, const std::string& column) {
-  std::stringstream ss(csv);
-  std::string head, line;
-  std::getline(ss, head);
-  std::vector<std::string> cols;
-  std::stringstream hs(head);
-  for (std::string c; std::getline(hs, c, ',');) cols.push_back(c);
-  while (std::getline(ss, line)) {
-    if (line.rfind("reference,", 0) != 0) continue;
-    std::vector<std::string> f;
-    std::stringstream ls(line);
-    for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
-    for (std::size_t k = 0; k < cols.size(); ++k)
-      if (cols[k] == column) return std::stod(f.at(k));
-  }
-  return NAN;
-}
-
-TEST(TunerCliTest, RobustWorstCaseIsTheWorstOfTheMembersRunAlone) {
-  TempDir tmp;
-  write_text(tmp / "set.yaml", "aggregate: worst\nmembers:\n  - name: nominal\n  - name: heavy\n    mass_scale: 1.25\n");
-  const std::vector<std::string> small{"--max-evals", "0", "--grid", "2", "--sweep", "2", "--no-plots"};
-  auto run = [&](const std::string& out, std::vector<std::string> extra) {
-    std::vector<std::string> a = small;
-    a.insert(a.end(), extra.begin(), extra.end());
-    a.push_back("--out");
-    a.push_back((tmp / out).string());
-    const CliResult r = run_command(kTuner, tmp, a);
-    EXPECT_EQ(r.rc, 0) << r.err;
-    return read_text(tmp / out / "evaluations.csv");
-  };
-  const std::string robust = run("r", {"--robust", (tmp / "set.yaml").string()});
-  const std::string nominal = run("n", {});
-  // The heavy member alone: plant masses x1.25, the controller's model of the nominal plant.
-  const std::string heavy = run("h", {"--set", "robot.masses_kg=[1.25,1.25]", "--set", "controller.model_mass_scale=0.8"});
-  for (const char* c : {"e_rms_settled1", "e_rms_settled2", "tv_tau1", "tv_tau2", "tau_max1", "f_max2"}) {
-    const double r = reference_value(robust, c), a = reference_value(nominal, c), b = reference_value(heavy, c);
-    EXPECT_NEAR(r, std::max(a, b), 1e-9 * std::max(a, b)) << c;
-    EXPECT_NE(a, b) << c << ": the members must differ for the test to mean anything";
-  }
-  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "r/summary.json"));
-  EXPECT_EQ(s["settings"][0]["robust"]["aggregate"], "worst");
-  EXPECT_EQ(s["settings"][0]["robust"]["members"].size(), 2u);
-}
-
-TEST(TunerCliTest, RobustSetBadInput) {
-  TempDir tmp;
-  const std::vector<std::pair<std::string, std::string>> cases{
-      {"aggregate: median\nmembers: [{name: a}]\n", "aggregate: median: choose one of mean \\| worst"},
-      {"members: [{name: a, mass_scale: 0}]\n", "members\\[0\\]\\.mass_scale: 0.*must be in \\(0, 100\\]"},
-      {"members: [{name: a, massscale: 2}]\n", "members\\[0\\]\\.massscale: unknown field"},
-      {"members: []\n", "members: expected a list of 1 to 64 members"},
-      {"members: [{set: [\"controller.gama=3\"]}]\n", "controller\\.gama: unknown field \\(did you mean 'controller\\.gamma'\\?\\)"},
-      {"members: [{initial_offset_m: 5}]\n", "initial_offset_m: 5.*out of reach"},
-  };
-  for (const auto& [text, re] : cases) {
-    write_text(tmp / "bad.yaml", text);
-    const CliResult r = run_command(kTuner, tmp, {"--robust", (tmp / "bad.yaml").string(), "--out", (tmp / "o").string()});
-    EXPECT_EQ(r.rc, 2) << text << r.err;
-    EXPECT_TRUE(matches(r.err, re)) << text;
-    EXPECT_FALSE(fs::exists(tmp / "o"));
-  }
-}
-
-TEST(TunerCliTest, SwitchRateIsRefusedAsAnObjective) {
-  // Issue 18, item 14: the switching rate is a count of sign changes, piecewise
-  // constant in the gains; SPEC section 5 asks for optimised metrics to be
-  // continuous. Before the fix `--chatter-metric switch_rate` tuned on it.
-  TempDir tmp;
-  const CliResult r = run_command(kTuner, tmp, {"--quick", "--chatter-metric", "switch_rate", "--out", (tmp / "o").string()});
-  EXPECT_EQ(r.rc, 2) << r.err;
-  EXPECT_TRUE(matches(r.err, "--chatter-metric: switch_rate: not a tuning objective.*piecewise constant in the gains.*"
-                             "choose one of tv_tau \\| hf_power_share"))
-      << r.err;
-  EXPECT_FALSE(fs::exists(tmp / "o"));
-  const CliResult u = run_command(kTuner, tmp, {"--quick", "--chatter-metric", "tv_taux", "--out", (tmp / "o").string()});
-  EXPECT_EQ(u.rc, 2) << u.err;
-  EXPECT_TRUE(matches(u.err, "--chatter-metric: tv_taux: choose one of tv_tau \\| hf_power_share")) << u.err;
-  // The library says the same: no ChatterMetric parses from "switch_rate".
-  switchtune::tuning::ChatterMetric c = switchtune::tuning::ChatterMetric::tv_tau;
-  std::string why;
-  EXPECT_FALSE(switchtune::tuning::from_string("switch_rate", c, &why));
-  EXPECT_NE(why.find("piecewise constant"), std::string::npos) << why;
-  EXPECT_TRUE(switchtune::tuning::from_string("hf_power_share", c, &why));
-  EXPECT_EQ(c, switchtune::tuning::ChatterMetric::hf_power_share);
-}
-
-TEST(TunerCliTest, TimeLimitStopsTheSearchAndSaysSo) {
-  TempDir tmp;
-  const auto t0 = std::chrono::steady_clock::now();
-  const CliResult r = run_command(kTuner, tmp, {"--max-evals", "100000", "--grid", "2", "--sweep", "2", "--time-limit", "2",
-                                                "--no-plots", "--out", (tmp / "t").string()});
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_EQ(r.rc, 0) << r.err;
-  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
-  EXPECT_EQ(s["settings"][0]["time_limited"], true);
-  EXPECT_LT(s["timing"]["evaluations"].get<long>(), 1000);
-  EXPECT_LT(wall, 60.0) << "a 2 s limit plus the final verification";
-  bool forced = false;
-  for (const auto& st : s["settings"][0]["stages"]) forced |= st["termination"].get<std::string>().find("time limit") != std::string::npos;
-  EXPECT_TRUE(forced) << s["settings"][0]["stages"].dump();
-}
-
-TEST(TunerCliTest, SameSeedByteIdenticalFilesOnOneAndTwoThreads) {
-  TempDir tmp;
-  for (const char* t : {"1", "2"}) {
-    const CliResult r = run_command(kTuner, tmp, {"--quick", "--no-plots", "--threads", t, "--out", (tmp / t).string()});
-    ASSERT_EQ(r.rc, 0) << r.err;
-  }
-  for (const char* f : {"evaluations.csv", "pareto.csv", "sweep_gamma.csv", "sweep_epsilon.csv", "grid_gamma_epsilon.csv",
-                        "recommended_gains.yaml"})
-    EXPECT_EQ(read_text(tmp / "1" / f), read_text(tmp / "2" / f)) << f;
-  EXPECT_EQ(summary_without_timing(tmp / "1/summary.json"), summary_without_timing(tmp / "2/summary.json"));
-}
-
-struct TunerBadCase {
-  const char* name;
-  std::vector<std::string> args;
-  const char* message_re;
-};
-
-const std::vector<TunerBadCase> kTunerBad{
-    {"unknown_parameter", {"--tune", "gama,epsilon"}, "^error: --tune: gama: unknown parameter \\(did you mean 'gamma'\\?\\)"},
-    {"unknown_fixed_parameter", {"--fix", "kdd=3"}, "^error: --fix: kdd: unknown parameter \\(did you mean 'kd'\\?\\)"},
-    {"inverted_bounds", {"--bounds", "gamma=100:1"}, "^error: --bounds: gamma=100:1: inverted range: lower > upper$"},
-    {"empty_bounds", {"--bounds", "gamma=5:5"}, "^error: --bounds: gamma=5:5: empty range \\(to fix a parameter use --fix gamma=VALUE\\)$"},
-    {"log_bound_not_positive", {"--bounds", "gamma=0:10"}, "^error: --bounds/--fix: gamma: bounds \\[0, 10\\]: log scaling needs lower > 0$"},
-    {"fixed_outside_bound", {"--tune", "gamma", "--bounds", "epsilon=0.001:0.01", "--fix", "epsilon=0.5"},
-     "^error: --fix: epsilon=0\\.5: outside the bounds \\[0\\.001, 0\\.01\\] of epsilon"},
-    {"unknown_algorithm", {"--algorithm", "GN_FOO"}, "^error: --algorithm: GN_FOO: unknown global algorithm; choose one of GN_DIRECT_L, GN_CRS2_LM, GN_ISRES$"},
-    {"negative_budget", {"--max-evals", "-5"}, "^error: --max-evals: -5: must be in"},
-    {"negative_time_limit", {"--time-limit", "-1"}, "^error: --time-limit: -1: must be >= 0"},
-    {"bad_weights", {"--weights", "track=1,chat=2"}, "^error: --weights: chat=2: expected track=W or chatter=W$"},
-    {"constrained_without_bound", {"--objective", "constrained"}, "^error: --objective: constrained: needs --max-track"},
-    {"bad_require", {"--require", "stable"}, "^error: --require: stable: the only requirement is 'verified'$"},
-    {"missing_scenario", {"/nonexistent/s.yaml"}, "^error: /nonexistent/s\\.yaml: cannot open the scenario file"},
-    {"resume_missing", {"--resume", "/nonexistent/dir"}, "^error: --resume: /nonexistent/dir: no summary.json"},
-};
-
-void PrintTo(const TunerBadCase& c, std::ostream* os) { *os << c.name; }
-
-class TunerBadInputTest : public testing::TestWithParam<TunerBadCase> {};
-
-TEST_P(TunerBadInputTest, ExitCode2OneLineMessageNoOutput) {
-  TempDir tmp;
-  std::vector<std::string> args = GetParam().args;
-  args.push_back("--out");
-  args.push_back((tmp / "out").string());
-  const CliResult r = run_command(kTuner, tmp, args);
-  EXPECT_EQ(r.rc, 2) << r.err;
-  const std::string line = r.err.substr(0, r.err.find('\n'));
-  EXPECT_TRUE(matches(line, GetParam().message_re)) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_FALSE(fs::exists(tmp / "out")) << "no output on bad input";
-}
-
-INSTANTIATE_TEST_SUITE_P(TunerCliTest, TunerBadInputTest, testing::ValuesIn(kTunerBad),
-                         [](const auto& i) { return std::string(i.param.name); });
-
-TEST(TunerCliTest, ResumeFromADifferentSetupSaysWhatDiffers) {
-  TempDir tmp;
-  const CliResult a = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--out", (tmp / "a").string()});
-  ASSERT_EQ(a.rc, 0) << a.err;
-  const std::string before = read_text(tmp / "a/evaluations.csv");
-  const CliResult b = run_command(kTuner, tmp, {"--quick", "--seed", "2", "--resume", (tmp / "a").string()});
-  EXPECT_EQ(b.rc, 2);
-  EXPECT_TRUE(matches(b.err, "^error: --resume: .*: differs in seed: was 1, now 2\n$")) << b.err;
-  const CliResult c = run_command(kTuner, tmp, {"--quick", "--tune", "gamma,epsilon", "--resume", (tmp / "a").string()});
-  EXPECT_EQ(c.rc, 2);
-  EXPECT_TRUE(matches(c.err, "differs in parameters")) << c.err;
-  EXPECT_EQ(read_text(tmp / "a/evaluations.csv"), before) << "a refused resume changes nothing";
-}
-
-}  // namespace
-
 // A4: the Ceres stage respects the hard bounds (hinge residuals). A synthetic
 // least-squares problem whose unconstrained optimum (gamma = 1: chatter
 // residual log10 gamma = 0) breaks the tracking bound 10-fold: with the
@@ -787,4 +408,146 @@ TEST(PaperTuningTest, CeresStageIsSkippedUnderRequireVerified) {
   const StageReport rep = ceres_stage(E, o.space, Gains{}, o.space.to_unit(o.space.start()), 50);
   EXPECT_EQ(rep.termination, "skipped (the verifier's verdict is a hard constraint that least squares cannot respect)");
   EXPECT_EQ(rep.evaluations, 0);
+}
+
+}  // namespace
+
+using namespace switchtune;
+using namespace switchtune::tuning;
+namespace fs = std::filesystem;
+using switchtune_test::CliResult;
+using switchtune_test::read_text;
+using switchtune_test::run_command;
+using switchtune_test::TempDir;
+
+
+// A1 + A2: for random configurations, the front is the non-dominated set of
+// the in-space feasible records (every record, sensitivity included), the
+// knee and the recommendation are on it, and no study or sensitivity record
+// lies outside the space.
+TEST(TunerFrontProperty, FrontIsTheNonDominatedSetOfTheInSpaceRecords) {
+  std::mt19937_64 rng(20261217);
+  int with_fixed_gamma = 0, reference_outside = 0, clamped = 0, at_rec = 0, moved = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const Config c = random_config(rng);
+    TunerOptions o = options_of(c, 1 + trial);
+    const TuningRun run = run_tuning(tradeoff(), o);
+    const std::vector<EvalRecord> recs = run.records.all();
+    ASSERT_EQ(run.in_space.size(), recs.size()) << c.text;
+    std::vector<Point2> pts;
+    std::vector<bool> ok;
+    for (std::size_t i = 0; i < recs.size(); ++i) {
+      const bool in = in_config(c, recs[i].gains);
+      EXPECT_EQ(static_cast<bool>(run.in_space[i]), in) << c.text << ": record " << i << " (" << recs[i].stage << ")";
+      pts.push_back({recs[i].track, recs[i].chatter});
+      ok.push_back(in && recs[i].ok());
+      if (recs[i].stage == "grid" || recs[i].stage == "sweep_gamma" || recs[i].stage == "sweep_epsilon" ||
+          recs[i].stage == "sensitivity" || recs[i].stage == "global" || recs[i].stage == "local") {
+        EXPECT_TRUE(in) << c.text << ": a " << recs[i].stage << " record outside the space: gamma " << recs[i].gains.gamma << " eps "
+                        << recs[i].gains.epsilon << " kd " << recs[i].gains.kd;
+      }
+    }
+    const std::set<std::size_t> want = brute_front(pts, ok);
+    const std::set<std::size_t> got(run.front.begin(), run.front.end());
+    EXPECT_EQ(got, want) << c.text;
+    ASSERT_FALSE(run.front.empty()) << c.text;
+    EXPECT_TRUE(got.count(run.knee)) << c.text;
+    EXPECT_TRUE(got.count(run.recommended)) << c.text << ": the recommendation is on the front";
+    // The rows are at the recommendation, or at the previous one when the
+    // recommendation moved by < 0.1 % in both terms (or the rounds ran out).
+    if (!run.sensitivity_at_recommendation) {
+      ASSERT_LT(run.sensitivity_record, recs.size()) << c.text;
+      const EvalRecord &now = recs[run.recommended], &was = recs[run.sensitivity_record];
+      const bool close = std::abs(now.track / was.track - 1.0) < 1e-3 && std::abs(now.chatter / was.chatter - 1.0) < 1e-3;
+      EXPECT_TRUE(close || run.sensitivity_rounds == 8) << c.text;
+      EXPECT_FALSE(run.notes.empty()) << c.text;
+      ++moved;
+    } else {
+      ++at_rec;
+    }
+    for (const SensitivityRow& s : run.sensitivity) {
+      const auto b = c.bounds.count(s.parameter) ? c.bounds.at(s.parameter) : default_bounds(s.parameter);
+      EXPECT_GE(s.value, b.first) << c.text;
+      EXPECT_LE(s.value, b.second) << c.text;
+      EXPECT_EQ(s.clamped, s.value != s.requested) << c.text;
+      clamped += s.clamped;
+    }
+    with_fixed_gamma += c.fixed.count("gamma") ? 1 : 0;
+    reference_outside += run.in_space[run.reference] ? 0 : 1;
+  }
+  // The battery covered what it is for.
+  EXPECT_GT(with_fixed_gamma, 5);
+  EXPECT_GT(reference_outside, 5);
+  EXPECT_GT(clamped, 0);
+  EXPECT_GE(at_rec, 10) << "often the rows are at the recommendation itself (" << moved << " not)";
+}
+
+// A2: a fixed gamma is held by every study point; the sweep along gamma is
+// not run; the sweeps' epsilons are clipped into the bounds.
+TEST(TunerFrontProperty, StudiesStayInsideTheSpace) {
+  Config c;
+  c.tune = {"epsilon"};
+  c.fixed = {{"gamma", 10.0}, {"kd", 5.0}, {"eta", 1.0}, {"mb", 0.2}};
+  c.bounds = {{"epsilon", {0.03, 0.1}}};
+  TunerOptions o = options_of(c, 1);
+  const TuningRun run = run_tuning(tradeoff(), o);
+  EXPECT_TRUE(run.sweep_gamma.empty()) << "no sweep along a fixed gamma";
+  EXPECT_TRUE(run.sweep_epsilons.empty());
+  ASSERT_EQ(run.sweep_gammas, std::vector<double>{10.0});
+  for (std::size_t i : run.grid) {
+    const EvalRecord r = run.records[i];
+    EXPECT_EQ(r.gains.gamma, 10.0);
+    EXPECT_EQ(r.gains.kd, 5.0);
+    EXPECT_GE(r.gains.epsilon, 0.03);
+    EXPECT_LE(r.gains.epsilon, 0.1);
+  }
+  const EvalRecord rec = run.records[run.recommended];
+  EXPECT_EQ(rec.gains.gamma, 10.0);
+  EXPECT_EQ(rec.gains.kd, 5.0);
+  // The sweep of epsilon at gamma 3, 10, 30 becomes one curve at the fixed 10;
+  // at the default bounds the requested epsilons 0.003 and 0.01 are clipped.
+  c.tune = {"gamma", "epsilon"};
+  c.fixed.erase("gamma");
+  c.bounds = {{"epsilon", {0.005, 0.1}}, {"gamma", {5.0, 20.0}}};
+  const TuningRun b = run_tuning(tradeoff(), options_of(c, 1));
+  EXPECT_EQ(b.sweep_epsilons, (std::vector<double>{0.005, 0.01, 0.03}));
+  EXPECT_EQ(b.sweep_gammas, (std::vector<double>{5.0, 10.0, 20.0}));
+}
+
+// A7: a resumed run is byte-identical, failed records and their messages included.
+TEST(TunerFrontProperty, ResumeKeepsFailuresByteForByte) {
+  Config c;
+  c.tune = {"gamma", "epsilon"};
+  c.fixed = {{"kd", 30.0}, {"eta", 1.0}, {"mb", 0.2}};
+  TunerOptions o = options_of(c, 3);
+  const TuningRun full = run_tuning(tradeoff(), o);
+  const std::string text = records_csv(full.records.all(), 2);
+  int failed = 0;
+  for (const EvalRecord& r : full.records)
+    if (!r.ok()) {
+      ++failed;
+      EXPECT_NE(r.reason.find("state is NaN at t = 0.1234 s (joint 2)"), std::string::npos) << r.reason;
+    }
+  ASSERT_GT(failed, 0) << "the configuration must hold failures";
+  TunerOptions orr = o;
+  orr.resume = std::make_shared<const std::vector<EvalRecord>>(parse_records_csv(text, "evaluations.csv", 2));
+  const TuningRun resumed = run_tuning(tradeoff(), orr);
+  EXPECT_EQ(records_csv(resumed.records.all(), 2), text);
+  // Only the Ceres stage simulates again (it needs residuals, which no file holds).
+  EXPECT_EQ(resumed.reused + resumed.simulations, full.simulations);
+  EXPECT_GT(resumed.reused, failed);
+}
+
+// A5: the distance to the knee has a floor on each axis' scale: a front
+// spanning 1.4 % of chatter (log10 range 0.0137, as the ideal paper front) does
+// not turn a 25 % chatter difference into 7 scaled units.
+TEST(TunerFrontProperty, KneeDistanceScaleHasAFloor) {
+  const std::vector<Point2> p{{-1.0, 0.0137}, {-0.5, 0.005}, {-0.187, 0.0}};  // log10 (track, chatter)
+  const std::vector<std::size_t> f = pareto_front(p);
+  ASSERT_EQ(f.size(), 3u);
+  const Point2 ref{-0.5, 0.005 + std::log10(1.25)};  // 25 % more chatter than the middle point
+  EXPECT_NEAR(scaled_distance(p, f, ref, p[1]), std::log10(1.25), 1e-12) << "was log10(1.25) / 0.0137 = 7.07";
+  // A range above the floor still scales: 3 decades of tracking count as 1.
+  const std::vector<Point2> q{{-3.0, 0.5}, {-1.0, 0.2}, {0.0, 0.0}};
+  EXPECT_NEAR(scaled_distance(q, pareto_front(q), {-1.5, 0.2}, q[1]), 0.5 / 3.0, 1e-12);
 }

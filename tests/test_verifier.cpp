@@ -1,6 +1,8 @@
-// The verifier (issue 3): V recomputed independently, the must-pass and the
-// must-fail cases, falsification of a planted violation, thread independence,
-// and the command line's bad-input handling.
+// The verifier (verification/verifier.cpp, gains.cpp): V recomputed
+// independently, the must-pass and the must-fail cases, thread independence,
+// the gains file, and the fast-trace verdict of the tuner against the
+// accurate verifier. Falsification: test_falsify.cpp; the command line:
+// test_cli_verifier.cpp.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -18,6 +20,9 @@
 #include <vector>
 
 #include "cli_support.hpp"
+#include "switchtune/core/evaluation.hpp"
+#include "switchtune/verification/lyapunov.hpp"
+#include "test_support.hpp"
 #include "switchtune/core/metrics.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/simulator.hpp"
@@ -73,8 +78,6 @@ VerifierOptions nominal_only() {
   o.trajectories = 0;
   return o;
 }
-
-// ---------------------------------------------------------------------------
 
 TEST(VerifierTest, LyapunovAtSwitchesEqualsIndependentRecomputation) {
   const Scenario sc = paper({"simulation.duration_s=3.5"});
@@ -428,59 +431,6 @@ TEST(VerifierTest, ResultsDoNotDependOnThreads) {
   EXPECT_EQ(switches_csv(a), switches_csv(b));
 }
 
-// A planted violation: MB = 0 (so the assumption MB >= B fails by design),
-// epsilon wide, the smoothed reference starting 0.14 m before the corner, and
-// a wide velocity box. Only a narrow band of starts (fast away from the
-// corner) makes the end effector arrive at the corner late, while the
-// reference already turns; V then rises in the last samples before the switch
-// (measured: 1 of 33 random starts). The nominal trajectory is clean.
-Scenario planted() {
-  return load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
-                            {"controller.epsilon=0.05", "controller.mb=[0,0]",
-                             "reference.waypoints_m=[[0.36,1.2],[0.5,1.2],[0.5,1.5],[0.5,1.2],[0.36,1.2]]",
-                             "simulation.duration_s=0.8"});
-}
-VerifierOptions planted_box() {
-  VerifierOptions o;
-  o.box_position_m = 0.04;
-  o.box_velocity_m_per_s = 1.0;
-  return o;
-}
-
-TEST(VerifierTest, FalsificationFindsPlantedViolationAndReplaysIt) {
-  const Scenario sc = planted();
-  VerifierOptions o = planted_box();
-  // Random sampling mostly misses the band.
-  o.trajectories = 32;
-  const VerificationReport rep = verify(sc, o);
-  EXPECT_LE(rep.trajectories[0].violation_score(), 0.0) << "the nominal trajectory must be clean";
-  int hits = 0;
-  for (const TrajectoryReport& t : rep.trajectories) hits += t.violation_score() > 0.0;
-  std::cout << "[ measured ] planted band: " << hits << " of " << rep.trajectories.size() << " random starts violate\n";
-  // Narrow: a random start mostly misses it (5 of 33 since the relative
-  // tolerance applies to 1/2 z'Mz only, issue 6 item 8; 3 before).
-  EXPECT_LE(hits, 8) << "the planted band is meant to be narrow (under a quarter of random starts)";
-  FalsifyOptions fo;
-  fo.evaluations = 50;
-  fo.seed = 3;
-  const FalsifyResult fr = falsify(sc, o, fo);
-  EXPECT_LE(fr.simulations, 50);
-  EXPECT_GT(fr.worst_score, 0.0) << "falsification missed the planted violation";
-  EXPECT_FALSE(fr.worst_report.switches.empty()) << "the violation found is at the corner passage";
-  EXPECT_LT(fr.score_nominal, 0.0);
-  // Replay from the written scenario text, exactly.
-  YAML::Emitter e;
-  e << to_yaml(fr.worst_scenario);
-  const Scenario back = parse_scenario(e.c_str(), "falsified.yaml");
-  const InitialCondition ic{*back.initial_q_rad, back.initial_dq_rad_per_s, back.controller.bhat0};
-  const TrajectoryReport again = check_trajectory(back, ic, 0, o);
-  EXPECT_EQ(again.violation_score(), fr.worst_score);
-  // Same seed, same search.
-  const FalsifyResult fr2 = falsify(sc, o, fo);
-  EXPECT_EQ(fr2.worst_score, fr.worst_score);
-  EXPECT_EQ(fr2.worst.q_rad, fr.worst.q_rad);
-}
-
 TEST(VerifierTest, GainsFileRoundTripAndOverridesScenario) {
   TempDir tmp;
   write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", 12.5, 0.02, 25, 2, {0.3, 0.4}, "unit test"));
@@ -494,161 +444,64 @@ TEST(VerifierTest, GainsFileRoundTripAndOverridesScenario) {
   EXPECT_EQ(sc.controller.mb, (std::vector<double>{0.3, 0.4}));
 }
 
-// ---------------------------------------------------------------------------
-// The command line
-// ---------------------------------------------------------------------------
-
-TEST(VerifierCliTest, PaperGainsViolatedWithReportFilesAndReplayableCounterexamples) {
-  TempDir tmp;
-  const std::string out = (tmp / "v").string();
-  const CliResult r = run_command(kVerifier, tmp, {"--trajectories", "2", "--set", "simulation.duration_s=4.1667", "--out", out});
-  EXPECT_EQ(r.rc, 1) << r.err;
-  EXPECT_TRUE(matches(r.out, "^VIOLATED: .*switch_delta_v")) << r.out;
-  const nlohmann::json j = nlohmann::json::parse(read_text(tmp / "v/report.json"));
-  EXPECT_EQ(j["verdict"], "VIOLATED");
-  EXPECT_EQ(j["trajectories"].size(), 3u);
-  EXPECT_TRUE(j["tolerances"].contains("absolute_J"));
-  EXPECT_EQ(j["scenario"]["controller"]["gamma"], 10);
-  const std::string csv = read_text(tmp / "v/switches.csv");
-  EXPECT_TRUE(matches(csv, "^trajectory,t,sigma_from,sigma_to,V_minus,V_impact,V_plus,dV,dV_impact,dV_reference"));
-  // Each counterexample replays with simulate (exit 0) and verifier (same verdict).
-  for (const auto& [check, info] : j["counterexamples"].items()) {
-    const std::string file = (tmp / "v" / info["file"].get<std::string>()).string();
-    ASSERT_TRUE(fs::exists(file)) << file;
-    const CliResult s = run_command(SWITCHTUNE_SIMULATE_EXE, tmp, {file, "--quiet", "--out", (tmp / ("s-" + check)).string()});
-    EXPECT_EQ(s.rc, 0) << check << ": " << s.err;
-    const CliResult v = run_command(kVerifier, tmp, {"--scenario", file, "--trajectories", "0", "--quiet", "--out", (tmp / ("r-" + check)).string()});
-    EXPECT_EQ(v.rc, 1) << check << ": " << v.out << v.err;
-    const nlohmann::json jr = nlohmann::json::parse(read_text(tmp / ("r-" + check) / "report.json"));
-    EXPECT_TRUE(std::find(jr["violated_checks"].begin(), jr["violated_checks"].end(), check) != jr["violated_checks"].end())
-        << check << " does not replay";
-  }
-}
-
-TEST(VerifierCliTest, VerifiedCaseExitsZero) {
-  TempDir tmp;
-  write_text(tmp / "g.yaml", gains_yaml("robust_adaptive", 10, 0.05, 30, 1, {20, 20}, "must-pass case"));
-  const CliResult r = run_command(kVerifier, tmp,
-                                  {"--scenario", kSourceDir + "/data/scenarios/paper-smoothed.yaml", "--gains", (tmp / "g.yaml").string(),
-                                   "--trajectories", "0", "--quiet", "--out", (tmp / "v").string()});
-  EXPECT_EQ(r.rc, 0) << r.out << r.err;
-  EXPECT_TRUE(matches(r.out, "^VERIFIED")) << r.out;
-  // The robust term never acts in this case: the verdict says it is vacuous (exit code unchanged).
-  EXPECT_TRUE(matches(r.out, "^VERIFIED \\(vacuous: the robust term never acted\\)")) << r.out;
-  const nlohmann::json j = nlohmann::json::parse(read_text(tmp / "v" / "report.json"));
-  EXPECT_EQ(j.at("robust_term_active"), false);
-}
-
-TEST(VerifierCliTest, SimulationFailureExitsThreeAndSaysWhere) {
-  TempDir tmp;
-  const CliResult r = run_command(kVerifier, tmp, {"--set", "controller.kd=1e9", "--set", "simulation.duration_s=0.01",
-                                                   "--trajectories", "1", "--quiet", "--out", (tmp / "v").string()});
-  EXPECT_EQ(r.rc, 3) << r.out << r.err;
-  EXPECT_TRUE(matches(r.err, "error: trajectory 0 failed: integrator failure at t = [0-9.e-]+ s: SUNDIALS flag")) << r.err;
-  const nlohmann::json j = nlohmann::json::parse(read_text(tmp / "v/report.json"));
-  EXPECT_EQ(j["trajectories"][0]["status"], "integrator_failure");
-  EXPECT_TRUE(matches(j["trajectories"][0]["message"].get<std::string>(), "at t = .* SUNDIALS flag"));
-}
-
-struct VerifierBadCase {
-  const char* name;
-  std::vector<std::string> args;  // "{tmp}" is replaced by the temp folder
-  const char* file_content;       // written to {tmp}/g.yaml if not null
-  const char* error_regex;
-};
-
-void PrintTo(const VerifierBadCase& c, std::ostream* os) { *os << c.name; }
-
-class VerifierBadInputTest : public testing::TestWithParam<VerifierBadCase> {};
-
-TEST_P(VerifierBadInputTest, ExitCode2ClearMessageNoOutput) {
-  const VerifierBadCase& c = GetParam();
-  TempDir tmp;
-  if (c.file_content) write_text(tmp / "g.yaml", c.file_content);
-  std::vector<std::string> args;
-  for (std::string a : c.args) {
-    const auto p = a.find("{tmp}");
-    if (p != std::string::npos) a.replace(p, 5, tmp.path().string());
-    args.push_back(a);
-  }
-  args.push_back("--out");
-  args.push_back((tmp / "out").string());
-  const CliResult r = run_command(kVerifier, tmp, args);
-  EXPECT_EQ(r.rc, 2) << r.out << r.err;
-  EXPECT_TRUE(matches(r.err, c.error_regex)) << r.err;
-  EXPECT_FALSE(fs::exists(tmp / "out")) << "bad input must not write results";
-}
-
-const VerifierBadCase kVerifierBad[] = {
-    {"falsify_unbounded", {"--falsify", "2000000000"}, nullptr, "^error: --falsify: 2000000000: at most 1000000 simulations"},
-    {"missing_gains_file", {"--gains", "{tmp}/nope.yaml"}, nullptr, "^error: .*nope\\.yaml: cannot open the gains file"},
-    {"garbled_gains_file", {"--gains", "{tmp}/g.yaml"}, "controller: [gamma: 1\n", "^error: .*g\\.yaml: line [0-9]+, column [0-9]+: malformed YAML"},
-    {"gains_unknown_field", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gama: 3\n", "^error: .*g\\.yaml: controller\\.gama: unknown field"},
-    {"gains_bad_value", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gamma: -1\n", "^error: .*g\\.yaml: controller\\.gamma: -1: must be > 0"},
-    {"unknown_controller_type", {"--gains", "{tmp}/g.yaml"}, "controller:\n  type: pid\n",
-     "^error: .*g\\.yaml: controller\\.type: pid: unknown value; choose one of"},
-    {"negative_tolerance", {"--tol", "-1"}, nullptr, "^error: --tol: -1: must be >= 0"},
-    {"negative_trajectories", {"--trajectories", "-3"}, nullptr, "^error: --trajectories: -3: must be in \\[0, 100000\\]"},
-    {"absurd_trajectories", {"--trajectories", "2000000000"}, nullptr, "^error: --trajectories: 2000000000: must be in \\[0, 100000\\]"},
-    {"bound_wrong_size", {"--bound", "1,2,3"}, nullptr, "^error: --bound: needs 2 entries"},
-    // Issue 10: every class, through the gains file and the options.
-    {"gains_non_string_key", {"--gains", "{tmp}/g.yaml"}, "controller:\n  ? [a, b]\n  : 1\n",
-     "^error: .*g\\.yaml: controller: a key must be a plain string, not \\[a, b\\]"},
-    {"gains_duplicate_key", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gamma: 1\n  gamma: 2\n", "^error: .*g\\.yaml: controller\\.gamma: duplicate key"},
-    {"gains_alias_cycle", {"--gains", "{tmp}/g.yaml"}, "controller:\n  mb: &m [0.2, *m]\n", "^error: .*g\\.yaml: controller\\.mb.*nested deeper than 64 levels"},
-    {"gains_is_a_directory", {"--gains", "{tmp}"}, nullptr, "^error: .*: not a regular file"},
-    {"gains_absurd_value", {"--gains", "{tmp}/g.yaml"}, "controller:\n  kd: 1e300\n", "^error: .*g\\.yaml: controller\\.kd: 1e\\+300: must be in \\[-1e9, 1e9\\]"},
-    {"gains_infinite_value", {"--gains", "{tmp}/g.yaml"}, "controller:\n  eta: .inf\n", "^error: .*g\\.yaml: controller\\.eta: inf: must be <= 1e9"},
-    {"memory_estimate", {"--set", "simulation.duration_s=3900", "--trajectories", "4", "--threads", "2"}, nullptr,
-     "(^|\\n)error: --trajectories: 4: 5 runs of 3\\.9e\\+06 samples and [0-9]+ reference events on 2 threads would need about [0-9.]+ GB \\(limit 12 GB\\)"},
-    {"set_list_element", {"--set", "controller.mb=[0.2,abc]"}, nullptr, "^error: --set: controller\\.mb\\[1\\]: abc: expected a number\\n"},
-};
-
-INSTANTIATE_TEST_SUITE_P(VerifierCliTest, VerifierBadInputTest, testing::ValuesIn(kVerifierBad),
-                         [](const testing::TestParamInfo<VerifierBadCase>& i) { return std::string(i.param.name); });
-
-// Issue 10, class 5: an interrupted falsification keeps what it found.
-TEST(FalsifyInterruptTest, StopFlagEndsTheSearchWithWhatWasFound) {
-  const Scenario sc = planted();
-  const VerifierOptions o = planted_box();
-  std::atomic<bool> stop{false};
-  FalsifyOptions fo;
-  fo.evaluations = 200;
-  fo.seed = 3;
-  fo.stop = &stop;
-  fo.progress = [&](long done, long, double) {
-    if (done == 12) stop = true;
+// The tuner's --require verified judges every candidate by check_lyapunov +
+// assess on the evaluator's fast-integrator trace (src/apps/tuner.cpp,
+// the verdict hook); its recommendation is then re-verified with verify()
+// and the accurate integrator. The two must agree on the verdict for the
+// fast verdict to be a usable filter (issue 18, item 15).
+TEST(EvaluatorTest, FastTraceVerdictAgreesWithAccurateVerifier) {
+  const std::string smoothed = kSourceDir + "/data/scenarios/paper-smoothed.yaml";
+  struct Case {
+    std::string name;
+    Scenario sc;
   };
-  const FalsifyResult fr = falsify(sc, o, fo);
-  EXPECT_TRUE(fr.interrupted);
-  EXPECT_EQ(fr.simulations, 12) << "stops at the next simulation";
-  EXPECT_NE(fr.termination.find("interrupted"), std::string::npos) << fr.termination;
-  // What was found is there and replays.
-  ASSERT_TRUE(fr.worst_scenario.initial_q_rad.has_value());
-  const InitialCondition ic{*fr.worst_scenario.initial_q_rad, fr.worst_scenario.initial_dq_rad_per_s, fr.worst_scenario.controller.bhat0};
-  EXPECT_EQ(check_trajectory(fr.worst_scenario, ic, 0, o).violation_score(), fr.worst_score);
-  // Without the flag the same search runs its whole budget.
-  fo.stop = nullptr;
-  fo.evaluations = 20;
-  EXPECT_FALSE(falsify(sc, o, fo).interrupted);
-}
-
-TEST(FalsifyInterruptTest, SigintDuringFalsificationWritesWhatWasFoundAndExits130) {
-  TempDir tmp;
-  const fs::path out = tmp / "v", err = tmp / "err.txt";
-  const int st = signal_when_stderr_shows(kVerifier,
-                                          {"--trajectories", "0", "--falsify", "5000", "--set", "simulation.duration_s=1", "--threads", "1",
-                                           "--out", out.string()},
-                                          err, "falsify: ", SIGINT);
-  ASSERT_NE(st, -1) << "never saw the falsification's progress: " << read_text(err);
-  ASSERT_TRUE(WIFEXITED(st));
-  EXPECT_EQ(WEXITSTATUS(st), 130) << read_text(err);
-  const nlohmann::json j = nlohmann::json::parse(read_text(out / "report.json"));
-  EXPECT_TRUE(j["falsification"]["interrupted"].get<bool>());
-  EXPECT_LT(j["falsification"]["simulations"].get<long>(), 5000);
-  EXPECT_GT(j["falsification"]["simulations"].get<long>(), 0);
-  EXPECT_NO_THROW((void)load_scenario_file((out / "falsified.yaml").string())) << "what was found replays";
-  EXPECT_TRUE(matches(read_text(err), "verifier: interrupted; the falsification's findings so far are written")) << read_text(err);
+  std::vector<Case> cases;
+  for (const char* eps : {"0.1", "0.05", "0.01"})
+    cases.push_back({std::string("smoothed eps ") + eps + " MB 20",
+                     load_scenario_file(smoothed, {std::string("controller.epsilon=") + eps, "controller.mb=[20,20]"})});
+  cases.push_back({"smoothed, paper gains", load_scenario_file(smoothed)});
+  cases.push_back({"paper scenario, paper gains", load_default_scenario({"simulation.duration_s=4.5667"})});
+  {
+    // A start where the robust term acts and Bhat moves (trajectory 27 of the verifier's default draw).
+    const Scenario base = load_scenario_file(smoothed, {"controller.epsilon=0.1", "controller.mb=[20,20]"});
+    cases.push_back({"smoothed eps 0.1 MB 20, perturbed start 27", with_initial(base, draw_initial_conditions(base, VerifierOptions{}).at(27))});
+  }
+  int verified = 0, active = 0;
+  for (Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    // The tuner's path: fast integrator, the evaluator's trace, the verdict hook's calls.
+    Scenario fast_sc = c.sc;
+    fast_sc.simulation.integrator.kind = IntegratorKind::fast;
+    const Evaluator ev = evaluator_of(fast_sc);
+    Evaluation e = ev.evaluate(Gains::of(fast_sc.controller), EvaluationOptions{1, true, false, std::nullopt});
+    ASSERT_TRUE(e.ok() && e.trace) << e.message;
+    VerificationReport fast;
+    fast.trajectories.push_back(check_lyapunov(ev.system(), ev.simulation(), ev.metrics_options(), *e.trace, VerifierOptions{}));
+    assess(ev.system(), fast_sc.controller, fast);
+    // The verifier's path: verify() with the accurate integrator, the scenario's own start.
+    Scenario acc_sc = c.sc;
+    acc_sc.simulation.integrator.kind = IntegratorKind::accurate;
+    VerifierOptions vo;
+    vo.trajectories = 0;
+    const VerificationReport acc = verify(acc_sc, vo);
+    auto checks = [](const VerificationReport& r) {
+      std::string s;
+      for (const auto& x : r.violated_checks) s += x + " ";
+      return s;
+    };
+    const TrajectoryReport &tf = fast.trajectories[0], &ta = acc.trajectories[0];
+    EXPECT_EQ(fast.verdict, acc.verdict) << "fast: " << to_string(fast.verdict) << " " << checks(fast) << " (flow " << tf.flow_max_net_rise
+                                         << ", vdot " << tf.vdot_max_excess << ", switch " << tf.switch_max_dv << ")  accurate: "
+                                         << to_string(acc.verdict) << " " << checks(acc) << " (flow " << ta.flow_max_net_rise << ", vdot "
+                                         << ta.vdot_max_excess << ", switch " << ta.switch_max_dv << ")";
+    EXPECT_EQ(fast.robust.active, acc.robust.active);
+    verified += acc.verdict == Verdict::verified;
+    active += acc.robust.active;
+  }
+  // Both verdicts occur, and the robust term acts in at least one case: the comparison can fail.
+  EXPECT_GE(verified, 1);
+  EXPECT_LT(verified, static_cast<int>(cases.size()));
+  EXPECT_GE(active, 1);
 }
 
 }  // namespace

@@ -22,6 +22,7 @@
 #include "switchtune/core/arm.hpp"
 #include "switchtune/core/model_check.hpp"
 #include "switchtune/core/types.hpp"
+#include "test_support.hpp"
 
 namespace switchtune {
 namespace {
@@ -30,16 +31,9 @@ constexpr double kExact = 1e-12;  // same closed form, different evaluation orde
 constexpr double kFd = 1e-7;      // central difference, h = 1e-6 (see header comment)
 constexpr double kH = 1e-6;
 
-Vec V2(double a, double b) {
-  Vec v(2);
-  v << a, b;
-  return v;
-}
-Vec V3(double a, double b, double c) {
-  Vec v(3);
-  v << a, b, c;
-  return v;
-}
+using switchtune_test::ExpectVecNear;
+using switchtune_test::V2;
+using switchtune_test::V3;
 
 void ExpectMatNear(const Mat& actual, const Mat& expected, double tol, const std::string& what) {
   ASSERT_EQ(actual.rows(), expected.rows()) << what;
@@ -47,11 +41,6 @@ void ExpectMatNear(const Mat& actual, const Mat& expected, double tol, const std
   for (int i = 0; i < expected.rows(); ++i)
     for (int j = 0; j < expected.cols(); ++j)
       EXPECT_NEAR(actual(i, j), expected(i, j), tol) << what << " entry (" << i << "," << j << ")";
-}
-
-void ExpectVecNear(const Vec& actual, const Vec& expected, double tol, const std::string& what) {
-  ASSERT_EQ(actual.size(), expected.size()) << what;
-  for (int i = 0; i < expected.size(); ++i) EXPECT_NEAR(actual[i], expected[i], tol) << what << " entry " << i;
 }
 
 struct State {

@@ -22,9 +22,10 @@
 
 #include "switchtune/core/dynamics.hpp"
 #include "switchtune/core/reference.hpp"
-#include "battery_gains.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/simulator.hpp"
+#include "nvector_kernels.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -32,12 +33,7 @@ using namespace switchtune;
 
 const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
 
-std::vector<const Event*> switches_of(const Trace& tr) {
-  std::vector<const Event*> sw;
-  for (const Event& e : tr.events)
-    if (e.kind == EventKind::constraint_switch) sw.push_back(&e);
-  return sw;
-}
+using switchtune_test::switches_of;
 
 SimulationResult run_with(const std::string& scenario, const std::vector<std::string>& ov, IntegratorKind kind,
                           FastBackend backend) {
@@ -48,7 +44,7 @@ SimulationResult run_with(const std::string& scenario, const std::vector<std::st
 }
 
 // ---------------------------------------------------------------------------
-// Native vs SUNDIALS ERK over a battery
+// Native vs SUNDIALS ERK over the battery (test_support.hpp)
 // ---------------------------------------------------------------------------
 
 using switchtune_test::GainSet;
@@ -91,15 +87,13 @@ TEST_P(NativeVsSundialsErk, SameSwitchesAndStates) {
 
 std::vector<Param> battery() {
   std::vector<Param> out;
-  for (const char* c : {"sliding_mode", "adaptive", "robust_adaptive"})
+  for (const std::string& c : switchtune_test::battery_controllers())
     for (const char* s : {"paper", "paper-smoothed"})
       for (int g = 0; g < static_cast<int>(gain_sets().size()); ++g) out.emplace_back(c, s, g);
   return out;
 }
 std::string param_name(const ::testing::TestParamInfo<Param>& info) {
-  std::string s = std::get<0>(info.param) + "_" + std::get<1>(info.param) + "_" + gain_sets()[std::get<2>(info.param)].name;
-  std::replace(s.begin(), s.end(), '-', '_');
-  return s;
+  return switchtune_test::battery_name(std::get<0>(info.param), std::get<1>(info.param), std::get<2>(info.param));
 }
 INSTANTIATE_TEST_SUITE_P(Battery, NativeVsSundialsErk, ::testing::ValuesIn(battery()), param_name);
 
@@ -348,6 +342,127 @@ TEST(AccurateModeTest, StateWithin1e10RelativeOfATighterIndependentRun) {
     EXPECT_LE(rel(a), 1e-10);
     EXPECT_LE(dt, 1e-9);
   }
+}
+
+}  // namespace
+
+namespace {
+
+using namespace switchtune;
+using namespace switchtune_test;
+
+// ---------------------------------------------------------------------------
+// Set-up failures are a status repeated by every call, never an exception
+// ---------------------------------------------------------------------------
+
+// Defect 7: a set-up failure must be recorded as such, not left for SUNDIALS
+// to trip over at the first step (or, for a harmless-looking option, never).
+TEST(IntegratorFailureTest, SetupFailureIsRecordedAtSetupAndRepeatedByEveryCall) {
+  IntegratorOptions bad;
+  bad.kind = IntegratorKind::accurate;
+  bad.accurate_backend = AccurateBackend::cvode;  // issue 9: the accurate default is now ARKODE's ERK 8 (NativeRkTest covers it)
+  bad.atol = -1.0;  // CVodeSStolerances: CV_ILL_INPUT
+  const std::unique_ptr<FlowIntegrator> integ = make_integrator(bad, 2, nullptr);
+  const AdvanceResult s = integ->setup_status();
+  EXPECT_EQ(s.status, AdvanceStatus::failure);
+  EXPECT_LT(s.flag, 0);
+  EXPECT_NE(s.flag_name.find("set-up failed in CVodeSStolerances"), std::string::npos) << s.flag_name;
+  Vec y = Vec::Zero(4);
+  const AdvanceResult r = integ->reset(0.0, y);
+  EXPECT_EQ(r.status, AdvanceStatus::failure);
+  EXPECT_EQ(r.flag, s.flag);
+  const AdvanceResult a = integ->advance(0.001, y);
+  EXPECT_EQ(a.status, AdvanceStatus::failure);
+  EXPECT_EQ(a.flag, s.flag);
+  // And simulate() says it was the set-up.
+  const Scenario sc = load_default_scenario({"simulation.duration_s=0.01"});
+  SimulationWorkspace ws;
+  ws.set_integrator_factory([](const IntegratorOptions& o, int n, FlowContext* ctx) {
+    IntegratorOptions b = o;
+    b.accurate_backend = AccurateBackend::cvode;
+    b.atol = -1.0;
+    return make_integrator(b, n, ctx);
+  });
+  SimulationOptions opt = sc.simulation;
+  opt.integrator.kind = IntegratorKind::accurate;
+  SimulationResult res;
+  ASSERT_NO_THROW(res = simulate(build_system(sc), opt, initial_state(sc), ws, nullptr, false));
+  EXPECT_EQ(res.status, SimulationStatus::integrator_failure);
+  EXPECT_NE(res.message.find("set-up failed in CVodeSStolerances"), std::string::npos) << res.message;
+}
+
+TEST(IntegratorFailureTest, SundialsSetupFailureIsAStatus) {
+  // A real SUNDIALS failure: CVodeSStolerances rejects atol < 0 (CV_ILL_INPUT).
+  // Before the fix check() threw std::runtime_error out of simulate().
+  const Scenario sc = load_default_scenario({"simulation.duration_s=0.01"});
+  const SystemModel sys = build_system(sc);
+  for (IntegratorKind kind : {IntegratorKind::accurate, IntegratorKind::fast}) {
+    SimulationOptions opt = sc.simulation;
+    opt.integrator.kind = kind;
+    SimulationWorkspace ws;
+    ws.set_integrator_factory([](const IntegratorOptions& o, int n, FlowContext* ctx) {
+      IntegratorOptions bad = o;
+      bad.atol = -1.0;     // CVODE: CVodeSStolerances fails
+      bad.fast_step_s = -1.0;  // ARKODE: ERKStepSetFixedStep ignores it, so also break the order table below
+      bad.fast_order = 1000;
+      return make_integrator(bad, n, ctx);
+    });
+    SimulationResult res;
+    ASSERT_NO_THROW(res = simulate(sys, opt, initial_state(sc), ws, nullptr, true));
+    std::cout << "[ measured ] " << to_string(kind) << " with a broken set-up: " << to_string(res.status) << ": "
+              << res.message << "\n";
+    EXPECT_EQ(res.status, SimulationStatus::integrator_failure);
+    EXPECT_NE(res.sundials_flag, 0);
+    EXPECT_NE(res.message.find("SUNDIALS"), std::string::npos);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// linear_combination_4 against N_VLinearCombination_Serial (the yardstick)
+// ---------------------------------------------------------------------------
+
+TEST(FastPathTest, SmallLinearCombinationIsBitForBitSundials) {
+  SUNContext ctx = nullptr;
+  ASSERT_EQ(SUNContext_Create(nullptr, &ctx), 0);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 5);
+  constexpr int kMax = 16;
+  std::vector<N_Vector> mine(kMax), ref(kMax);
+  for (int i = 0; i < kMax; ++i) mine[i] = N_VNew_Serial(4, ctx), ref[i] = N_VNew_Serial(4, ctx);
+  N_Vector zm = N_VNew_Serial(4, ctx), zr = N_VNew_Serial(4, ctx);
+  int cases = 0, in_place = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const int nvec = 1 + trial % kMax;
+    std::vector<double> c(nvec);
+    for (int i = 0; i < nvec; ++i) {
+      // Coefficients as ARKODE passes them: h a_ij of any size, exact 1 and equal pairs too.
+      const int k = pick(rng);
+      c[i] = k == 0 ? 1.0 : (k == 1 && i > 0 ? c[i - 1] : u(rng) * std::pow(10.0, 6.0 * u(rng)));
+    }
+    for (int i = 0; i < nvec; ++i)
+      for (int j = 0; j < 4; ++j) NV_Ith_S(mine[i], j) = NV_Ith_S(ref[i], j) = u(rng) * std::pow(10.0, 4.0 * u(rng));
+    const bool alias = trial % 3 == 0;  // z is X[0], as in ARKODE's in-place stage sums
+    std::vector<N_Vector> xm(mine.begin(), mine.begin() + nvec), xr(ref.begin(), ref.begin() + nvec);
+    N_Vector outm = alias ? xm[0] : zm, outr = alias ? xr[0] : zr;
+    in_place += alias;
+    ASSERT_EQ(linear_combination_4(nvec, c.data(), xm.data(), outm), N_VLinearCombination_Serial(nvec, c.data(), xr.data(), outr));
+    for (int j = 0; j < 4; ++j)
+      ASSERT_EQ(NV_Ith_S(outm, j), NV_Ith_S(outr, j)) << "nvec " << nvec << ", element " << j << (alias ? ", in place" : "");
+    ++cases;
+  }
+  EXPECT_EQ(cases, 20000);
+  EXPECT_GT(in_place, 6000);
+  // Only length-4 vectors get the kernel; others keep SUNDIALS' own.
+  N_Vector six = N_VNew_Serial(6, ctx);
+  EXPECT_TRUE(use_small_vector_kernels(zm));
+  EXPECT_EQ(zm->ops->nvlinearcombination, &linear_combination_4);
+  EXPECT_FALSE(use_small_vector_kernels(six));
+  EXPECT_NE(six->ops->nvlinearcombination, &linear_combination_4);
+  N_VDestroy(six);
+  for (int i = 0; i < kMax; ++i) N_VDestroy(mine[i]), N_VDestroy(ref[i]);
+  N_VDestroy(zm), N_VDestroy(zr);
+  SUNContext_Free(&ctx);
 }
 
 }  // namespace

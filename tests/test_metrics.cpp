@@ -10,6 +10,8 @@
 
 #include "switchtune/core/metrics.hpp"
 #include "switchtune/core/trace.hpp"
+#include "switchtune/core/evaluation.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -17,29 +19,8 @@ using namespace switchtune;
 
 const double kPi = std::acos(-1.0);
 
-/// One joint sampled at 1 kHz over [0, duration]: tau(t) from `tau`, every
-/// other field zero (s = 0 keeps q~ = 0, inside any layer).
-Trace torque_trace(double duration, const std::function<double(long, double)>& tau) {
-  Trace tr;
-  tr.n = 1;
-  const long K = std::lround(duration * 1000.0);
-  for (long k = 0; k <= K; ++k) {
-    Sample s;
-    s.t = static_cast<double>(k) / 1000.0;
-    s.q = s.dq = s.qd = s.dqd = s.ddqd = s.e = s.de = s.s = s.se = s.bhat = s.f = s.qm = s.dqm = s.se_meas = Vec::Zero(1);
-    s.tau = Vec::Constant(1, tau(k, s.t));
-    s.p = s.pd = Vec2::Zero();
-    tr.samples.push_back(s);
-  }
-  return tr;
-}
-
-Event reference_event(double t) {
-  Event e;
-  e.t = t;
-  e.kind = EventKind::reference;
-  return e;
-}
+using switchtune_test::reference_event;
+using switchtune_test::torque_trace;
 
 double hf_share(const Trace& tr, double cutoff_hz = 50.0) {
   MetricsOptions mo;
@@ -211,6 +192,104 @@ TEST(MetricUltimateBoundTest, NeverInsideTheLayer) {
   EXPECT_EQ(m.ub_held_share[0], 0.0);
   EXPECT_TRUE(std::isnan(m.ub_excess[0]));
   EXPECT_EQ(m.ub_excess_t[0], -1.0);
+}
+
+}  // namespace
+
+namespace {
+
+using namespace switchtune;
+using namespace switchtune_test;
+
+// ---------------------------------------------------------------------------
+// The settled window: reference vertices open the event windows, switches do not
+// ---------------------------------------------------------------------------
+
+TEST(MetricsWindowTest, TransientAfterAReferenceVertexIsNotChatter) {
+  // Before the fix tv_tau counted the whole run: the 50 ms oscillation after
+  // the vertex at 1 s gave tv_tau = 24 N m/s with tau constant elsewhere.
+  Trace tr = synthetic_trace(4.0, 1.0, 0.05, 1.0);
+  tr.events.push_back(synthetic_event(1.0, EventKind::reference));
+  MetricsOptions mo;
+  const Metrics m = compute_metrics(tr, 10.0, 0.01, mo, 1000.0);
+  EXPECT_EQ(m.tv_tau[0], 0.0) << "the settled window holds no torque change";
+  EXPECT_EQ(m.switch_rate[0], 0.0);
+  EXPECT_EQ(m.hf_power_share[0], 0.0);
+  EXPECT_GT(m.tv_tau_events[0], 100.0);
+  EXPECT_EQ(m.tv_tau_event_share[0], 1.0);
+  EXPECT_GT(m.switch_rate_events[0], 100.0);
+  EXPECT_NEAR(m.tv_tau_total[0], 2.0 * 50.0 / 4.0, 1.0);  // ~50 changes of 2 N m over 4 s
+  // Without the vertex, the same oscillation is settled chatter.
+  Trace tr2 = synthetic_trace(4.0, 1.0, 0.05, 1.0);
+  const Metrics m2 = compute_metrics(tr2, 10.0, 0.01, mo, 1000.0);
+  EXPECT_GT(m2.tv_tau[0], 20.0);
+  EXPECT_GT(m2.hf_power_share[0], 0.5);
+}
+
+TEST(MetricsWindowTest, SettledSetDoesNotDependOnTheRunsOwnSwitches) {
+  // Before the fix every event (switches included) opened a window: an extra
+  // bounce of one gain set removed samples from its settled set.
+  Trace a = synthetic_trace(3.0, 10.0, 0.0, 0.0);
+  a.events.push_back(synthetic_event(1.0, EventKind::reference));
+  Trace b = a;
+  b.events.insert(b.events.begin(), synthetic_event(0.5, EventKind::constraint_switch));
+  b.events.push_back(synthetic_event(2.2, EventKind::constraint_switch));
+  MetricsOptions mo;
+  const Metrics ma = compute_metrics(a, 10.0, 0.01, mo, 1000.0), mb = compute_metrics(b, 10.0, 0.01, mo, 1000.0);
+  EXPECT_EQ(ma.settled_share, mb.settled_share);
+  EXPECT_EQ(ma.e_rms_settled, mb.e_rms_settled);
+  // Windows: [0, 0.1) after the start and [1.0, 1.1) after the vertex.
+  EXPECT_NEAR(ma.settled_share, 1.0 - 200.0 / 3001.0, 1e-12);
+  EXPECT_EQ(mb.switch_count, 2);
+}
+
+TEST(MetricsWindowTest, PaperSettledSetIsTheSameForEveryGainSet) {
+  const Evaluator& ev = paper_evaluator();
+  const Gains g0 = Gains::of(ev.system().law.parameters());
+  std::vector<Gains> sets(3, g0);
+  sets[1].gamma = 30.0;
+  sets[2].kd = 5.0;
+  sets[2].epsilon = 0.001;
+  double share = -1.0;
+  for (const Gains& g : sets) {
+    const Evaluation e = ev.evaluate(g, EvaluationOptions{1, false, false, IntegratorKind::fast});
+    ASSERT_TRUE(e.ok()) << e.message;
+    if (share < 0.0) share = e.metrics.settled_share;
+    EXPECT_EQ(e.metrics.settled_share, share) << "gamma " << g.gamma << ", kd " << g.kd;
+  }
+}
+
+TEST(MetricsWindowTest, PaperRunChatterIsMostlyInTheEventWindows) {
+  // The review's finding, kept as a measured property of the paper run:
+  // ~8-10 % of the samples hold most of tau's total variation.
+  const Evaluation e = paper_evaluator().evaluate(Gains::of(paper_evaluator().system().law.parameters()));
+  ASSERT_TRUE(e.ok()) << e.message;
+  const Metrics& m = e.metrics;
+  std::cout << "[ measured ] paper run: settled share " << m.settled_share << ", event windows hold ("
+            << m.tv_tau_event_share[0] << ", " << m.tv_tau_event_share[1] << ") of tau's total variation\n";
+  EXPECT_GT(1.0 - m.settled_share, 0.05);
+  EXPECT_LT(1.0 - m.settled_share, 0.15);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_GT(m.tv_tau_event_share[i], 0.5);
+    EXPECT_LT(m.tv_tau[i], m.tv_tau_total[i]);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Combining the phases
+// ---------------------------------------------------------------------------
+
+// Defect 4: the phase-combined distance is the smallest over ALL phases, not phase 0's.
+TEST(PhaseTest, CombinedSwitchSampleDistanceIsTheSmallestOverAllPhases) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Metrics> runs(4);
+  const double d[4] = {3e-5, nan, 1e-5, 2e-5};
+  for (int j = 0; j < 4; ++j) runs[j].min_switch_sample_distance_s = d[j];
+  EXPECT_EQ(combine_phases(runs).min_switch_sample_distance_s, 1e-5);
+  runs[0].min_switch_sample_distance_s = nan;  // phase 0 without a switch
+  EXPECT_EQ(combine_phases(runs).min_switch_sample_distance_s, 1e-5);
+  for (Metrics& m : runs) m.min_switch_sample_distance_s = nan;
+  EXPECT_TRUE(std::isnan(combine_phases(runs).min_switch_sample_distance_s));
 }
 
 }  // namespace

@@ -16,12 +16,16 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <random>
+#include <tuple>
 #include <vector>
 
 #include "switchtune/core/dynamics.hpp"
 #include "switchtune/core/reference.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/core/simulator.hpp"
+#include "switchtune/io/output.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -31,11 +35,8 @@ using namespace switchtune;
 // Helpers
 // ---------------------------------------------------------------------------
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+using switchtune_test::num;
+using switchtune_test::switches_of;
 
 std::string vec_override(const std::string& key, const Eigen::Vector2d& v) {
   return key + "=[" + num(v[0]) + ", " + num(v[1]) + "]";
@@ -61,13 +62,6 @@ const SimRun& paper_run(IntegratorKind kind) {
   if (!slot)
     slot = run_scenario({std::string("simulation.integrator=") + std::string(to_string(kind))});
   return *slot;
-}
-
-std::vector<const Event*> switches(const Trace& tr) {
-  std::vector<const Event*> out;
-  for (const Event& e : tr.events)
-    if (e.kind == EventKind::constraint_switch) out.push_back(&e);
-  return out;
 }
 
 // Independent model of SPEC section 1 (2-link arm, absolute angles from +y).
@@ -155,7 +149,7 @@ TEST(SimulationTest, PaperRunKeepsConstraintResidualBelow1e8AndSwitches) {
   // Events: time-ordered, with the expected counts.
   for (std::size_t i = 1; i < tr.events.size(); ++i)
     EXPECT_LE(tr.events[i - 1].t, tr.events[i].t) << "events " << i - 1 << " and " << i << " out of order";
-  const auto sw = switches(tr);
+  const auto sw = switches_of(tr);
   int n12 = 0, n21 = 0, nref = 0;
   for (const Event& e : tr.events) {
     if (e.kind == EventKind::reference) ++nref;
@@ -262,7 +256,7 @@ TEST(SimulationTest, PassiveMotionAlongOneConstraintConservesEnergy) {
                            vec_override("initial.dq_rad_per_s", dq0), "initial.sigma=1"});
   ASSERT_TRUE(run->res.ok()) << run->res.message;
   const Trace& tr = run->res.trace;
-  ASSERT_TRUE(switches(tr).empty()) << "the run must stay on segment 1 (shorten it)";
+  ASSERT_TRUE(switches_of(tr).empty()) << "the run must stay on segment 1 (shorten it)";
   ASSERT_GE(tr.samples.size(), 2u);
 
   const Vec dq0v = dq0;
@@ -336,7 +330,7 @@ TEST(SimulationTest, SwitchTimeMatchesAnalyticCrossingOfFreePointMass) {
     auto run = point_mass_run(pc, kind, t_star + 0.2);
     ASSERT_TRUE(run);
     ASSERT_TRUE(run->res.ok()) << run->res.message;
-    const auto sw = switches(run->res.trace);
+    const auto sw = switches_of(run->res.trace);
     ASSERT_GE(sw.size(), 1u);
     const Event& e = *sw.front();
     const Eigen::Vector2d v_minus = model.jac(e.q) * e.dq_minus.head<2>();
@@ -379,7 +373,7 @@ TEST(SimulationTest, SwitchTimeIsExactWithHighOrderIntegration) {
   auto run = point_mass_run(pc, IntegratorKind::fast, pc.t_star() + 0.05, {"simulation.fast_order=8"});
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->res.ok()) << run->res.message;
-  const auto sw = switches(run->res.trace);
+  const auto sw = switches_of(run->res.trace);
   ASSERT_GE(sw.size(), 1u);
   std::cout << "[ measured ] fast, order 8: |t_switch - t*| = " << std::abs(sw.front()->t - pc.t_star()) << " s\n";
   EXPECT_EQ(sw.front()->from, 1.0);
@@ -399,7 +393,7 @@ TEST(SimulationTest, SwitchOntoSlantedSegmentKeepsTangentialVelocity) {
                             {"environment.vertices_m=[[0, 1.2], [0.5, 1.2], [0.8, 1.5]]", "simulation.fast_order=8"});
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->res.ok()) << run->res.message;
-  const auto sw = switches(run->res.trace);
+  const auto sw = switches_of(run->res.trace);
   ASSERT_EQ(sw.size(), 1u);
   const Event& e = *sw.front();
   EXPECT_EQ(e.from, 1.0);
@@ -436,7 +430,7 @@ TEST(SimulationTest, PointMassAtRestInCornerDoesNotChatter) {
   auto run = point_mass_run(pc, IntegratorKind::accurate, pc.t_star() + 0.1, {"simulation.control_rate_hz=100"});
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->res.ok()) << run->res.message;
-  const auto sw = switches(run->res.trace);
+  const auto sw = switches_of(run->res.trace);
   std::cout << "[ measured ] point mass at rest in the corner (100 Hz): " << sw.size() << " switches:";
   for (std::size_t i = 0; i < std::min<std::size_t>(sw.size(), 6); ++i)
     std::cout << " " << sw[i]->from << "->" << sw[i]->to << "@" << num(sw[i]->t);
@@ -463,7 +457,7 @@ TEST(SimulationTest, FastModeAgreesWithAccurateModeOnPaperRun) {
     const double d = (sa[k].q - sf[k].q).cwiseAbs().maxCoeff();
     if (d > dq_max) dq_max = d, t_at = sa[k].t;
   }
-  const auto swa = switches(acc.res.trace), swf = switches(fast.res.trace);
+  const auto swa = switches_of(acc.res.trace), swf = switches_of(fast.res.trace);
   ASSERT_EQ(swa.size(), swf.size()) << "the two modes see different switching sequences";
   double dt_max = 0.0;
   for (std::size_t i = 0; i < swa.size(); ++i) {
@@ -559,5 +553,393 @@ TEST(SimulationTest, EventsRecordTheBhatHeldOverTheirInterval) {
   EXPECT_GE(checked, 4);
   EXPECT_GE(adapting, 1) << "no event where Bhat changes over its interval: the check would be vacuous";
 }
+
+}  // namespace
+
+namespace {
+
+using namespace switchtune;
+using namespace switchtune_test;
+
+// ---------------------------------------------------------------------------
+// A corner entered during the flow is left at the entry instant
+// ---------------------------------------------------------------------------
+
+TEST(CornerTest, PointMassReleasedByGravityLeavesTheCornerAtEntry) {
+  // A free point mass (masses [0, 1]) slides +x along y = 1.2 at 0.3 m/s into
+  // a corner whose second segment runs down and back under the first (to
+  // (0.4, 0.6)): the plastic impact leaves no velocity along it, so it is held
+  // in the corner, and gravity pulls it out along segment 2 at once. Before
+  // the fix it dwelt in the corner until the next control sample.
+  const PlanarArm arm;
+  Vec q0;
+  ASSERT_TRUE(Reference::inverse_kinematics(arm, Vec2(0.1, 1.2), ElbowBranch::positive, q0));
+  const Eigen::Matrix2d j = arm.jacobian(q0);
+  const Vec dq0 = j.inverse() * Eigen::Vector2d(0.3, 0.0);
+  for (IntegratorKind kind : {IntegratorKind::accurate, IntegratorKind::fast}) {
+    SCOPED_TRACE(std::string(to_string(kind)));
+    const Scenario sc = load_default_scenario({"robot.masses_kg=[0, 1]", "controller.type=none",
+                                               "environment.vertices_m=[[0, 1.2], [0.5, 1.2], [0.4, 0.6]]",
+                                               "simulation.duration_s=1.5",
+                                               std::string("simulation.integrator=") + std::string(to_string(kind)),
+                                               "initial.q_rad=[" + num(q0[0]) + ", " + num(q0[1]) + "]",
+                                               "initial.dq_rad_per_s=[" + num(dq0[0]) + ", " + num(dq0[1]) + "]"});
+    const SimulationResult res = simulate(build_system(sc), sc.simulation, initial_state(sc));
+    ASSERT_TRUE(res.ok()) << res.message;
+    std::vector<const Event*> sw;
+    for (const Event& e : res.trace.events)
+      if (e.kind == EventKind::constraint_switch) sw.push_back(&e);
+    ASSERT_GE(sw.size(), 2u);
+    const double t_star = 0.4 / 0.3;
+    EXPECT_NEAR(sw[0]->t, t_star, kind == IntegratorKind::accurate ? 1e-9 : 1e-6);
+    EXPECT_EQ(sw[0]->from, 1.0);
+    EXPECT_EQ(sw[0]->to, 1.5) << "pinned: the impact leaves the tip moving back under segment 1, so it is held";
+    EXPECT_EQ(sw[1]->from, 1.5);
+    EXPECT_EQ(sw[1]->to, 2.0) << "gravity pulls it out along segment 2";
+    EXPECT_EQ(sw[1]->t, sw[0]->t) << "left the corner " << sw[1]->t - sw[0]->t << " s after entering it";
+    // Then it slides down segment 2 under gravity and never returns.
+    EXPECT_EQ(sw.size(), 2u);
+    EXPECT_EQ(res.trace.samples.back().sigma, 2.0);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// The sampled-reference cache of SimulationWorkspace
+// ---------------------------------------------------------------------------
+
+void ExpectSameRun(const SimulationResult& fresh, const SimulationResult& reused, const std::string& what) {
+  ASSERT_TRUE(fresh.ok()) << what << ": " << fresh.message;
+  ASSERT_TRUE(reused.ok()) << what << ": " << reused.message;
+  ASSERT_EQ(fresh.trace.samples.size(), reused.trace.samples.size()) << what;
+  for (std::size_t k = 0; k < fresh.trace.samples.size(); ++k) {
+    const Sample& a = fresh.trace.samples[k];
+    const Sample& b = reused.trace.samples[k];
+    ASSERT_EQ(a.qd, b.qd) << what << ", k = " << k;
+    ASSERT_EQ(a.dqd, b.dqd) << what << ", k = " << k;
+    ASSERT_EQ(a.ddqd, b.ddqd) << what << ", k = " << k;
+    ASSERT_EQ(a.pd, b.pd) << what << ", k = " << k;
+    ASSERT_EQ(a.tau, b.tau) << what << ", k = " << k;
+    ASSERT_EQ(a.q, b.q) << what << ", k = " << k;
+  }
+  ASSERT_EQ(fresh.trace.events.size(), reused.trace.events.size()) << what;
+}
+
+struct Variant {
+  std::string name;
+  std::vector<std::string> overrides;
+};
+
+TEST(FastPathTest, AReusedWorkspaceFollowsEveryPathRateAndLength) {
+  // Each variant changes one thing joint() or the sample grid depends on; one
+  // workspace runs them in turn (and again), each must equal a fresh run.
+  const std::vector<Variant> variants = {
+      {"paper", {}},
+      {"offset 0.4 ms", {"reference.time_offset_s=0.0004"}},
+      {"offset 0.7 ms", {"reference.time_offset_s=0.0007"}},
+      {"slower", {"reference.speed_m_per_s=0.2"}},
+      {"500 Hz", {"simulation.control_rate_hz=500"}},
+      {"shorter", {"simulation.duration_s=2.5"}},
+      {"smoothed", {"reference.kind=smoothed"}},
+  };
+  std::vector<SimulationResult> fresh;
+  std::vector<SystemModel> systems;
+  std::vector<Scenario> scenarios;
+  for (const Variant& v : variants) {
+    std::vector<std::string> o = {"simulation.integrator=fast", "simulation.duration_s=4.1667"};
+    o.insert(o.end(), v.overrides.begin(), v.overrides.end());
+    scenarios.push_back(load_default_scenario(o));
+  }
+  for (const Scenario& sc : scenarios) systems.push_back(build_system(sc));
+  for (std::size_t i = 0; i < variants.size(); ++i) {
+    SimulationWorkspace uncached;  // the baseline computes the reference at every sample
+    uncached.set_reference_cache_capacity(0);
+    fresh.push_back(simulate(systems[i], scenarios[i].simulation, initial_state(scenarios[i]), uncached, nullptr, true));
+  }
+  SimulationWorkspace ws;
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t i = 0; i < variants.size(); ++i) {
+      const SimulationResult r = simulate(systems[i], scenarios[i].simulation, initial_state(scenarios[i]), ws, nullptr, true);
+      ExpectSameRun(fresh[i], r, variants[i].name + ", pass " + std::to_string(pass));
+    }
+  // The variants really differ (else the test could not catch a cache that ignores them).
+  for (std::size_t i = 1; i < variants.size(); ++i)
+    EXPECT_TRUE(fresh[0].trace.samples.size() != fresh[i].trace.samples.size() ||
+                fresh[0].trace.samples[100].qd != fresh[i].trace.samples[100].qd)
+        << variants[i].name;
+}
+
+TEST(FastPathTest, TheReferenceCacheKeyHoldsEveryInputOfTheJointReference) {
+  // References that differ in one input each of Reference::joint() (path kind,
+  // waypoints, speed, acceleration bound, elbow, time offset, link lengths):
+  // one workspace serves them in turn, and every entry of every sample equals
+  // the reference's own joint() (a key that left one out would serve another's).
+  ArmParameters longer;
+  longer.link_length_m = {1.05, 0.95};
+  const PlanarArm arm0, arm1(longer);
+  std::vector<ReferenceParameters> ps(8);
+  ps[1].kind = ReferenceKind::smoothed;
+  ps[2].waypoints_m[2] = Vec2(0.5, 1.45);
+  ps[3].speed_m_per_s = 0.2;
+  ps[4] = ps[1], ps[4].max_accel_m_per_s2 = 1.2;
+  ps[5].elbow = ElbowBranch::negative;
+  ps[6].time_offset_s = 0.0004;
+  std::vector<Reference> refs;
+  for (std::size_t i = 0; i < ps.size(); ++i) refs.emplace_back(ps[i], i == 7 ? arm1 : arm0);
+  SimulationWorkspace ws;
+  const double rate = 1000.0;
+  const long last = 4167;
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t i = 0; i < refs.size(); ++i) {
+      const SampledReference* c = ws.sampled_reference(refs[i], rate, last);
+      ASSERT_NE(c, nullptr);
+      ASSERT_EQ(c->size(), static_cast<std::size_t>(last + 1));
+      for (long k = 0; k <= last; ++k) {
+        const JointReference d = refs[i].joint(static_cast<double>(k) / rate);
+        const JointReference e = c->at(static_cast<std::size_t>(k));
+        ASSERT_TRUE(e.q == d.q && e.dq == d.dq && e.ddq == d.ddq && e.p == d.p && e.leg == d.leg)
+            << "reference " << i << ", pass " << pass << ", k = " << k;
+      }
+    }
+  for (std::size_t i = 1; i < refs.size(); ++i) EXPECT_FALSE(refs[i].same_joint_path(refs[0])) << i;
+  EXPECT_TRUE(Reference(ps[0], arm0).same_joint_path(refs[0]));
+}
+
+TEST(FastPathTest, TheReferenceCacheStaysBoundedAndALongerRunIsNotCached) {
+  // A cache of 10000 samples: three one-cycle runs (4168 samples each) of
+  // different phases fill more than it holds, so the oldest is dropped and
+  // computed again when it comes back; a two-cycle run (8334 samples) joins
+  // only after dropping the others, a 2.5-cycle run (10418) is not cached at
+  // all. Every run equals a fresh one.
+  EXPECT_EQ(SimulationWorkspace().reference_cache_capacity(), SimulationWorkspace::kReferenceCacheSamples);
+  SimulationWorkspace ws;
+  ws.set_reference_cache_capacity(10000);
+  auto run = [&](const std::vector<std::string>& o, const std::string& what) {
+    std::vector<std::string> all = {"simulation.integrator=fast"};
+    all.insert(all.end(), o.begin(), o.end());
+    const Scenario sc = load_default_scenario(all);
+    const SystemModel sys = build_system(sc);
+    ExpectSameRun(simulate(sys, sc.simulation, initial_state(sc)),
+                  simulate(sys, sc.simulation, initial_state(sc), ws, nullptr, true), what);
+    EXPECT_LE(ws.reference_cache_size(), 10000) << what;
+    return ws.sampled_reference(sys.reference, sc.simulation.control_rate_hz, sc.simulation.last_sample());
+  };
+  for (const char* off : {"0", "0.0003", "0.0006", "0"}) {
+    const SampledReference* c =
+        run({"simulation.duration_s=4.1667", std::string("reference.time_offset_s=") + off}, std::string("offset ") + off);
+    ASSERT_NE(c, nullptr) << off;
+    EXPECT_EQ(c->size(), 4168u);
+  }
+  const SampledReference* two = run({"simulation.duration_s=8.3333"}, "two cycles");
+  ASSERT_NE(two, nullptr);
+  EXPECT_EQ(two->size(), 8334u);
+  EXPECT_EQ(ws.reference_cache_size(), 8334) << "the one-cycle entries were dropped for it";
+  EXPECT_EQ(run({"simulation.duration_s=10.417"}, "2.5 cycles"), nullptr) << "10418 samples are more than the cache holds";
+  // What the cache holds is the reference itself.
+  const Scenario sc = load_default_scenario({"simulation.duration_s=8.3333"});
+  const SystemModel sys = build_system(sc);
+  const SampledReference* cached = ws.sampled_reference(sys.reference, 1000.0, 8333);
+  ASSERT_EQ(cached, two) << "the two-cycle entry is still there";
+  for (long k : {0L, 1L, 4167L, 5000L, 8333L}) {
+    const JointReference direct = sys.reference.joint(static_cast<double>(k) / 1000.0);
+    EXPECT_EQ(cached->at(k).q, direct.q) << "k = " << k;
+    EXPECT_EQ(cached->at(k).dq, direct.dq) << "k = " << k;
+    EXPECT_EQ(cached->at(k).ddq, direct.ddq) << "k = " << k;
+  }
+  ws.set_reference_cache_capacity(0);
+  EXPECT_EQ(ws.sampled_reference(sys.reference, 1000.0, 8333), nullptr) << "capacity 0: no cache";
+}
+
+// ---------------------------------------------------------------------------
+// Samples built in place: what a sink sees without a trace is what the trace records
+// ---------------------------------------------------------------------------
+
+class CopySink final : public SampleSink {
+ public:
+  void on_sample(const Sample& s) override { samples.push_back(s); }
+  void on_event(const Event&) override {}
+  std::vector<Sample> samples;
+};
+
+TEST(FastPathTest, ASinkWithoutATraceSeesTheSamplesATraceRecords) {
+  for (const char* file : {"paper", "paper-smoothed"}) {
+    const Scenario sc = load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/" + file + ".yaml",
+                                           {"simulation.integrator=fast"});
+    const SystemModel sys = build_system(sc);
+    SimulationWorkspace ws;
+    CopySink sink;
+    const SimulationResult traced = simulate(sys, sc.simulation, initial_state(sc), ws, nullptr, true);
+    const SimulationResult bare = simulate(sys, sc.simulation, initial_state(sc), ws, &sink, false);
+    ASSERT_TRUE(traced.ok() && bare.ok());
+    EXPECT_TRUE(bare.trace.samples.empty());
+    ASSERT_EQ(sink.samples.size(), traced.trace.samples.size()) << file;
+    for (std::size_t k = 0; k < sink.samples.size(); ++k) {
+      const Sample& a = sink.samples[k];
+      const Sample& b = traced.trace.samples[k];
+      ASSERT_EQ(a.sigma, b.sigma) << file << " k = " << k;
+      ASSERT_EQ(a.lambda[0], b.lambda[0]) << file << " k = " << k;
+      ASSERT_EQ(a.lambda[1], b.lambda[1]) << file << " k = " << k << ", sigma " << a.sigma;
+      ASSERT_EQ(a.f, b.f) << file << " k = " << k;
+      ASSERT_EQ(a.tau, b.tau) << file << " k = " << k;
+      ASSERT_EQ(a.se, b.se) << file << " k = " << k;
+      ASSERT_EQ(a.p, b.p) << file << " k = " << k;
+      ASSERT_EQ(a.phi, b.phi) << file << " k = " << k;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+// The sample step's f(y_k) as the flow's first stage (known_derivative)
+// ---------------------------------------------------------------------------
+
+/// Forwards everything but known_derivative: the integrator evaluates every stage itself.
+class IgnoresKnownDerivative final : public FlowIntegrator {
+ public:
+  explicit IgnoresKnownDerivative(std::unique_ptr<FlowIntegrator> in) : in_(std::move(in)) {}
+  AdvanceResult setup_status() const override { return in_->setup_status(); }
+  AdvanceResult reset(double t, const Vec& y) override { return in_->reset(t, y); }
+  AdvanceResult advance(double t_stop, Vec& y) override { return in_->advance(t_stop, y); }
+  long steps() override { return in_->steps(); }
+
+ private:
+  std::unique_ptr<FlowIntegrator> in_;
+};
+
+TEST(FastPathTest, TheSampleStepsDerivativeAsFirstStageChangesNoBit) {
+  for (const char* file : {"paper", "paper-smoothed", "paper-encoder"}) {
+    const Scenario sc = load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/" + file + ".yaml",
+                                           {"simulation.integrator=fast"});
+    const SystemModel sys = build_system(sc);
+    SimulationWorkspace plain;
+    plain.set_integrator_factory([](const IntegratorOptions& o, int n, FlowContext* ctx) {
+      return std::unique_ptr<FlowIntegrator>(new IgnoresKnownDerivative(make_integrator(o, n, ctx)));
+    });
+    SimulationWorkspace hinted;
+    const SimulationResult a = simulate(sys, sc.simulation, initial_state(sc), plain, nullptr, true);
+    const SimulationResult b = simulate(sys, sc.simulation, initial_state(sc), hinted, nullptr, true);
+    ASSERT_TRUE(a.ok() && b.ok()) << file;
+    ASSERT_EQ(a.trace.samples.size(), b.trace.samples.size());
+    for (std::size_t k = 0; k < a.trace.samples.size(); ++k) {
+      ASSERT_EQ(a.trace.samples[k].q, b.trace.samples[k].q) << file << " k = " << k;
+      ASSERT_EQ(a.trace.samples[k].dq, b.trace.samples[k].dq) << file << " k = " << k;
+      ASSERT_EQ(a.trace.samples[k].tau, b.trace.samples[k].tau) << file << " k = " << k;
+    }
+    ASSERT_EQ(a.trace.events.size(), b.trace.events.size()) << file;
+    for (std::size_t i = 0; i < a.trace.events.size(); ++i) ASSERT_EQ(a.trace.events[i].t, b.trace.events[i].t) << file;
+    // One stage fewer per sample.
+    EXPECT_LT(b.stats.rhs_evals, a.stats.rhs_evals - static_cast<long>(a.trace.samples.size()) / 2) << file;
+    std::cout << "[ measured ] " << file << ": RHS evaluations " << a.stats.rhs_evals << " -> " << b.stats.rhs_evals << "\n";
+  }
+}
+
+// ---------------------------------------------------------------------------
+// The fast vs accurate battery (the controllers and gain sets of test_support.hpp)
+// ---------------------------------------------------------------------------
+
+// Issue 6, item 9: the fast integrator as shipped (since issue 9 the native
+// Bogacki-Shampine stepper, fixed step 1 ms) against the accurate one (since
+// issue 9 ARKODE ERKStep, adaptive, order 8, rtol 1e-10) over a
+// battery of controllers (T1, T2, T3) x scenarios (paper, 20-bit encoders,
+// smoothed) x gain sets, each agreeing to a stated tolerance:
+//   - the same switching sequence (sigma before -> after, in order: the mode
+//     decision is pinned, not "either"),
+//   - joint positions and switch times within the tolerance of the class:
+//     * ideal sensors, paper reference: 1e-6 rad, 1e-6 s (the issue's aim);
+//     * smoothed reference: 1e-6 rad, 5e-6 s: the end effector reaches the
+//       corner while the reference speed goes to zero there, a grazing
+//       approach at ~1 cm/s that turns 1e-8 m of position into 1e-6 s;
+//     * 20-bit encoders: 5e-5 rad (8 quanta of 2 pi / 2^20 = 6.0e-6 rad),
+//       1e-4 s: a position a hair from a count boundary flips the measured
+//       count, and with it tau for a sample, in one run and not the other.
+// The order-2 variant is not in the battery: measured on the same cases it
+// reaches 1.8e-4 rad and 9 ms (T1, smoothed reference), see the README.
+
+const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
+
+struct Tolerance {
+  double dq_rad, dt_s;
+};
+Tolerance tolerance_of(const std::string& scenario) {
+  if (scenario == "paper-encoder") return {5e-5, 1e-4};
+  if (scenario == "paper-smoothed") return {1e-6, 5e-6};
+  return {1e-6, 1e-6};
+}
+
+const char* kScenarios[] = {"paper", "paper-encoder", "paper-smoothed"};
+
+using BatteryParam = std::tuple<std::string, std::string, int, int>;  // controller, scenario, gain set, fast order
+
+struct Run {
+  SimulationResult res;
+};
+
+const SimulationResult& battery_run(const std::string& controller, const std::string& scenario, int gains, const std::string& integ,
+                            int order) {
+  static std::map<std::string, std::unique_ptr<Run>> cache;
+  const std::string key = controller + "/" + scenario + "/" + std::to_string(gains) + "/" + integ + std::to_string(order);
+  auto& slot = cache[key];
+  if (!slot) {
+    std::vector<std::string> ov = gain_sets()[gains].overrides;
+    ov.push_back("controller.type=" + controller);
+    ov.push_back("simulation.integrator=" + integ);
+    ov.push_back("simulation.fast_order=" + std::to_string(order));
+    const Scenario sc = load_scenario_file(kSourceDir + "/data/scenarios/" + scenario + ".yaml", ov);
+    slot = std::make_unique<Run>(Run{simulate(build_system(sc), sc.simulation, initial_state(sc))});
+  }
+  return slot->res;
+}
+
+class FastVsAccurateBattery : public ::testing::TestWithParam<BatteryParam> {};
+
+TEST_P(FastVsAccurateBattery, AgreeWithinTheStatedTolerance) {
+  const auto& [controller, scenario, gains, order] = GetParam();
+  const SimulationResult& acc = battery_run(controller, scenario, gains, "accurate", 3);
+  const SimulationResult& fast = battery_run(controller, scenario, gains, "fast", order);
+  ASSERT_TRUE(acc.ok()) << acc.message;
+  ASSERT_TRUE(fast.ok()) << fast.message;
+  const auto& sa = acc.trace.samples;
+  const auto& sf = fast.trace.samples;
+  ASSERT_EQ(sa.size(), sf.size());
+  double dq_max = 0.0, t_at = 0.0;
+  for (std::size_t k = 0; k < sa.size(); ++k) {
+    const double d = (sa[k].q - sf[k].q).cwiseAbs().maxCoeff();
+    if (d > dq_max) dq_max = d, t_at = sa[k].t;
+  }
+  std::vector<const Event*> swa, swf;
+  for (const Event& e : acc.trace.events)
+    if (e.kind == EventKind::constraint_switch) swa.push_back(&e);
+  for (const Event& e : fast.trace.events)
+    if (e.kind == EventKind::constraint_switch) swf.push_back(&e);
+  double dt_max = 0.0;
+  const std::size_t common = std::min(swa.size(), swf.size());
+  for (std::size_t i = 0; i < common; ++i) dt_max = std::max(dt_max, std::abs(swa[i]->t - swf[i]->t));
+  const Tolerance tol = tolerance_of(scenario);
+  std::cout << "[ measured ] " << controller << " / " << scenario << " / " << gain_sets()[gains].name << " / order "
+            << order << ": max |dq| = " << dq_max << " rad (t = " << t_at << " s, tol " << tol.dq_rad << "), switches "
+            << swa.size() << " vs " << swf.size() << ", max |dt| = " << dt_max << " s (tol " << tol.dt_s << ")\n";
+  ASSERT_EQ(swa.size(), swf.size()) << "the two integrators see different switching sequences";
+  ASSERT_GE(swa.size(), 2u) << "the battery is meant to pass the corners";
+  for (std::size_t i = 0; i < common; ++i) {
+    EXPECT_EQ(swa[i]->from, swf[i]->from) << "switch " << i;
+    EXPECT_EQ(swa[i]->to, swf[i]->to) << "switch " << i;
+  }
+  EXPECT_LE(dt_max, tol.dt_s);
+  EXPECT_LE(dq_max, tol.dq_rad);
+}
+
+std::vector<BatteryParam> fast_vs_accurate_battery() {
+  std::vector<BatteryParam> out;
+  for (const std::string& c : battery_controllers())
+    for (const char* s : kScenarios)
+      for (int g = 0; g < static_cast<int>(gain_sets().size()); ++g)
+        out.emplace_back(c, s, g, 3);
+  return out;
+}
+
+std::string battery_param_name(const ::testing::TestParamInfo<BatteryParam>& info) {
+  return battery_name(std::get<0>(info.param), std::get<1>(info.param), std::get<2>(info.param)) + "_order" +
+         std::to_string(std::get<3>(info.param));
+}
+
+INSTANTIATE_TEST_SUITE_P(Battery, FastVsAccurateBattery, ::testing::ValuesIn(fast_vs_accurate_battery()), battery_param_name);
 
 }  // namespace
