@@ -114,55 +114,62 @@ TEST(ControllerTest, SgnAndSat) {
   EXPECT_EQ(sat(0.0), 0.0);
 }
 
-TEST(ControllerTest, SlidingModeT1MatchesSpecFormula) {
+// The torque of each controller against its formula written out by hand
+// (HandLaw), on states outside, inside and across the boundary layer.
+struct FormulaCase {
+  const char* name;
+  ControllerType type;
+  Vec bound;      ///< B (T1: the known bound mb) or Bhat
+  bool check_se;  ///< s_eps is part of the law (T1: s_eps = s; T3: the boundary layer)
+};
+
+void PrintTo(const FormulaCase& c, std::ostream* os) { *os << c.name; }
+
+class ControllerFormulaTest : public testing::TestWithParam<FormulaCase> {};
+
+TEST_P(ControllerFormulaTest, TorqueMatchesTheSpecFormula) {
+  const FormulaCase& c = GetParam();
   const PlanarArm arm;
-  const ControllerParameters cp = Params(ControllerType::sliding_mode);
+  const ControllerParameters cp = Params(c.type);
   const ControlLaw law(cp, arm);
-  const Vec b = law.initial_bound();
-  ExpectVecNear(b, V2(0.2, 0.2), 0.0, "T1 initial bound = mb");  // B = mb, the known bound
   for (const CtrlState& st : CtrlStates()) {
     SCOPED_TRACE(st.name);
-    const ControlOutput out = law.compute(st.q, st.dq, TestRef(), b);
-    const HandOut h = HandLaw(ControllerType::sliding_mode, cp, arm, st.q, st.dq, TestRef(), V2(0.2, 0.2));
+    const ControlOutput out = law.compute(st.q, st.dq, TestRef(), c.bound);
+    const HandOut h = HandLaw(c.type, cp, arm, st.q, st.dq, TestRef(), c.bound);
     ExpectVecNear(out.tau, h.tau, kTauTol, "tau");
     ExpectVecNear(out.s, h.s, 1e-15, "s");
-    ExpectVecNear(out.se, h.s, 1e-15, "se = s for T1");
+    if (c.check_se) ExpectVecNear(out.se, h.se, 1e-15, "s_eps");
     ExpectVecNear(out.e, Vec(st.q - TestRef().q), 1e-15, "e");
     ExpectVecNear(out.de, Vec(st.dq - TestRef().dq), 1e-15, "de");
   }
 }
 
-TEST(ControllerTest, AdaptiveT2MatchesSpecFormula) {
+INSTANTIATE_TEST_SUITE_P(Controllers, ControllerFormulaTest,
+                         testing::Values(FormulaCase{"sliding_mode_T1", ControllerType::sliding_mode, V2(0.2, 0.2), true},
+                                         FormulaCase{"adaptive_T2", ControllerType::adaptive, V2(0.05, 0.15), false},
+                                         FormulaCase{"robust_adaptive_T3", ControllerType::robust_adaptive, V2(0.05, 0.15), true}),
+                         [](const testing::TestParamInfo<FormulaCase>& i) { return std::string(i.param.name); });
+
+TEST(ControllerTest, SlidingModeT1BoundIsTheKnownBound) {
   const PlanarArm arm;
-  const ControllerParameters cp = Params(ControllerType::adaptive);
-  const ControlLaw law(cp, arm);
+  const ControlLaw law(Params(ControllerType::sliding_mode), arm);
+  ExpectVecNear(law.initial_bound(), V2(0.2, 0.2), 0.0, "T1 initial bound = mb");  // B = mb, the known bound
+}
+
+TEST(ControllerTest, AdaptiveT2HasNoBoundaryLayer) {
+  const PlanarArm arm;
+  const ControlLaw law(Params(ControllerType::adaptive), arm);
   const Vec bhat = V2(0.05, 0.15);
-  for (const CtrlState& st : CtrlStates()) {
-    SCOPED_TRACE(st.name);
-    const ControlOutput out = law.compute(st.q, st.dq, TestRef(), bhat);
-    const HandOut h = HandLaw(ControllerType::adaptive, cp, arm, st.q, st.dq, TestRef(), bhat);
-    ExpectVecNear(out.tau, h.tau, kTauTol, "tau");
-    ExpectVecNear(out.s, h.s, 1e-15, "s");
-  }
   // T2 has no boundary layer: even for |s| < eps, Bhat o sgn(s) acts.
   const CtrlState in = CtrlStates()[1];
   const Vec d = law.compute(in.q, in.dq, TestRef(), V2(0.0, 0.0)).tau - law.compute(in.q, in.dq, TestRef(), bhat).tau;
   ExpectVecNear(d, bhat, 1e-12, "tau(B=0) - tau(Bhat) = Bhat o sgn(s), s > 0");
 }
 
-TEST(ControllerTest, RobustAdaptiveT3MatchesSpecFormula) {
+TEST(ControllerTest, RobustAdaptiveT3BoundaryLayerValues) {
   const PlanarArm arm;
-  const ControllerParameters cp = Params(ControllerType::robust_adaptive);
-  const ControlLaw law(cp, arm);
+  const ControlLaw law(Params(ControllerType::robust_adaptive), arm);
   const Vec bhat = V2(0.05, 0.15);
-  for (const CtrlState& st : CtrlStates()) {
-    SCOPED_TRACE(st.name);
-    const ControlOutput out = law.compute(st.q, st.dq, TestRef(), bhat);
-    const HandOut h = HandLaw(ControllerType::robust_adaptive, cp, arm, st.q, st.dq, TestRef(), bhat);
-    ExpectVecNear(out.tau, h.tau, kTauTol, "tau");
-    ExpectVecNear(out.s, h.s, 1e-15, "s");
-    ExpectVecNear(out.se, h.se, 1e-15, "s_eps");
-  }
   // Explicit boundary-layer values: outside s = (0.6, -0.1) -> s_eps = (0.59, -0.09).
   const CtrlState out_st = CtrlStates()[0];
   const ControlOutput o = law.compute(out_st.q, out_st.dq, TestRef(), bhat);
