@@ -3,11 +3,15 @@
 # four programs from BIN_DIR into OUT_DIR and write OUT_DIR/manifest.txt, one
 # line per output file (sha256, path) plus each run's exit code, stdout and
 # stderr. Fields that measure the machine (wall times, evaluations per second)
-# are masked before hashing; everything else must match byte for byte.
+# are masked before hashing, and so is BIN_DIR where an output names it;
+# everything else must match byte for byte. The scenario files are named by
+# their path in this checkout: compare runs made from the same checkout
+# (--ref runs both builds with this checkout's data/).
 #
 #   scripts/golden.sh build/bin /tmp/golden-new
 #   scripts/golden.sh --compare /tmp/golden-old /tmp/golden-new
 #   scripts/golden.sh --ref <git-ref>   # build <git-ref> in a worktree, run both, compare
+#   scripts/golden.sh --rehash OUT_DIR BIN_DIR   # re-hash an earlier run (after a change of the masking)
 set -uo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
@@ -24,15 +28,30 @@ subs = [
     (r"[0-9]+(\.[0-9]+)? s wall", "<t> s wall"),
     (r"\([0-9]+(\.[0-9]+)? s\)", "(<t> s)"),
 ]
+import os
+bin_dir = os.environ.get("GOLDEN_BIN", "")
 out = sys.stdout.buffer
 for raw in sys.stdin.buffer:
     line = raw.decode("utf-8", "surrogateescape")
     if re.search(r"ETA [0-9]|evaluations \(total [0-9]", line):
         continue
+    if bin_dir:
+        line = line.replace(bin_dir, "<bin>")  # the paths of the programs (the reproduce report names them)
     for a, b in subs:
         line = re.sub(a, b, line)
     out.write(line.encode("utf-8", "surrogateescape"))
 '
+}
+
+hash_runs() {  # BIN_DIR OUT_DIR: OUT_DIR/manifest.txt from OUT_DIR/runs
+  local bin="$1" out="$2"
+  export GOLDEN_BIN="$bin"
+  ( cd "$out/runs" && find . -type f | LC_ALL=C sort | while read -r f; do
+      case "$f" in
+        *.png|*.svg) printf '%s  %s\n' "$(sha256sum <"$f" | cut -d' ' -f1)" "$f" ;;
+        *) printf '%s  %s\n' "$(mask <"$f" | sha256sum | cut -d' ' -f1)" "$f" ;;
+      esac
+    done ) >"$out/manifest.txt"
 }
 
 run_all() {
@@ -73,12 +92,7 @@ run_all() {
   # Gains files written by the tuner feed the verifier (a file that travels).
   local gf; gf="$(cd "$out/runs" && ls tun_quick/*gains*.yaml 2>/dev/null | head -1)"
   if [ -n "$gf" ]; then run ver_gainsfile verifier --gains "$gf" --trajectories 2 --out ver_gainsfile; fi
-  ( cd "$out/runs" && find . -type f | LC_ALL=C sort | while read -r f; do
-      case "$f" in
-        *.png|*.svg) printf '%s  %s\n' "$(sha256sum <"$f" | cut -d' ' -f1)" "$f" ;;
-        *) printf '%s  %s\n' "$(mask <"$f" | sha256sum | cut -d' ' -f1)" "$f" ;;
-      esac
-    done ) >"$out/manifest.txt"
+  hash_runs "$bin" "$out"
   echo "golden: $n runs, $(wc -l <"$out/manifest.txt") files -> $out/manifest.txt"
 }
 
@@ -93,6 +107,7 @@ compare() {
 
 case "${1:-}" in
   --compare) compare "$2" "$3" ;;
+  --rehash) hash_runs "$3" "$2" ;;  # --rehash OUT_DIR BIN_DIR: the manifest again (after a change of the masking)
   --ref)
     ref="$2"; wt="$(mktemp -d /tmp/golden-ref.XXXXXX)"
     git -C "$here" worktree add --detach "$wt/src" "$ref" >/dev/null || exit 1
