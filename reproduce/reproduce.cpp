@@ -461,10 +461,12 @@ void report_head(const Context& c, const Summaries& s, const std::vector<SubRun>
 }
 
 void report_simulations(const Summaries& s, Report& R) {
-  if (const auto& p = s.simulation.at("paper"))
-    R.h(2, "The paper's simulation (" + p->controller_type + ": gamma = " + fmt(p->gamma) + ", eps = " + fmt(p->epsilon) + ", kd = " +
-               fmt(p->kd) + ", eta = " + fmt(p->eta) + ", MB = " + pair(p->mb) + ")");
-  else
+  if (const auto& p = s.simulation.at("paper")) {
+    std::string gains;
+    for (const GainField& f : kGainFields)
+      gains += (gains.empty() ? "" : ", ") + std::string(f.label) + " = " + (f.per_joint() ? pair(p->gains.mb) : fmt(p->gains.*f.member));
+    R.h(2, "The paper's simulation (" + p->controller_type + ": " + gains + ")");
+  } else
     R.h(2, "The paper's simulation");
   std::vector<std::vector<std::string>> rows;
   for (const std::string& n : kScenarios) {
@@ -487,8 +489,8 @@ void report_verifier(const Summaries& s, const std::optional<Csv>& sw, Report& R
       R.p("**" + n + "**: " + absent(s, n + "/verification/report.json", "verifier report") + ".");
       continue;
     }
-    const std::string checks = joined(v->violated_checks);
-    R.p("**" + n + "**: " + v->verdict + (checks.empty() ? "" : " (failed: " + checks + ")") + ". MB = " + pair(v->mb) +
+    const std::string checks = joined(v->violated_checks, ", ");
+    R.p("**" + n + "**: " + std::string(to_string(v->verdict)) + (checks.empty() ? "" : " (failed: " + checks + ")") + ". MB = " + pair(v->mb) +
         " N m against the largest bound B = " + pair(v->bound_max) + " N m.");
   }
   if (sw) {
@@ -520,7 +522,7 @@ void report_verifier(const Summaries& s, const std::optional<Csv>& sw, Report& R
 
 std::vector<std::string> point_row(const std::string& label, const TunerPoint& p) {
   return {label, fmt(p.gamma), fmt(p.epsilon), pair(p.e_rms_settled), pair(p.tv_tau), fmt(p.track), fmt(p.chatter), pair(p.tau_max),
-          pair(p.f_max), p.verdict};
+          pair(p.f_max), std::string(to_string(p.verdict))};
 }
 
 void report_tuning_setting(const TunerSetting& st, Report& R) {
@@ -601,10 +603,10 @@ void report_differences(const Summaries& s, const std::optional<Csv>& sw, Report
   if (const auto& v = s.verifier.at("paper"))
     R.p(std::string(v->mb_ge_bound_holds ? "MB >= B holds" : "**MB >= B does not hold**") + ": MB = " + pair(v->mb) +
         " N m, while the run's constraint-torque bound is B = " + pair(v->bound_max) + " N m (just after the impacts). The verdict is " +
-        v->verdict + ".");
+        std::string(to_string(v->verdict)) + ".");
   if (const auto& vs = s.verifier.at("paper-smoothed")) {
-    const std::string checks = joined(vs->violated_checks);
-    R.p("With the smoothed reference (no velocity jumps) the verdict is " + vs->verdict + (checks.empty() ? "" : " (failed: " + checks + ")") +
+    const std::string checks = joined(vs->violated_checks, ", ");
+    R.p("With the smoothed reference (no velocity jumps) the verdict is " + std::string(to_string(vs->verdict)) + (checks.empty() ? "" : " (failed: " + checks + ")") +
         "; see README for the gains with which it verifies.");
   }
 }

@@ -51,6 +51,22 @@ class Reader {
     }
     return out;
   }
+  /// A verdict as the programs write it ("VERIFIED", ...).
+  Verdict verdict(const std::string& key) const {
+    const std::optional<Verdict> v = parse_verdict(text(key));
+    if (!v) throw mistyped(name(key), "VERIFIED, VIOLATED or INCONCLUSIVE");
+    return *v;
+  }
+  /// An array of the verifier's check names.
+  std::vector<Check> checks(const std::string& key) const {
+    std::vector<Check> out;
+    for (const std::string& s : texts(key)) {
+      const std::optional<Check> c = parse_check(s);
+      if (!c) throw mistyped(name(key) + "[]", "a check name of the verifier ('" + s + "')");
+      out.push_back(*c);
+    }
+    return out;
+  }
   /// The objects of the array `key`.
   std::vector<Reader> objects(const std::string& key) const {
     std::vector<Reader> out;
@@ -108,7 +124,7 @@ TunerPoint tuner_point(const Reader& r) {
   p.tv_tau = r.numbers("tv_tau");
   p.tau_max = r.numbers("tau_max");
   p.f_max = r.numbers("f_max");
-  p.verdict = r.object("verifier").text("verdict");
+  p.verdict = r.object("verifier").verdict("verdict");
   return p;
 }
 
@@ -167,11 +183,10 @@ SimulationSummary parse_simulation_summary(const std::string& text, const std::s
   SimulationSummary s;
   const Reader c = r.object("scenario").object("controller");
   s.controller_type = c.text("type");
-  s.gamma = c.number("gamma");
-  s.epsilon = c.number("epsilon");
-  s.kd = c.number("kd");
-  s.eta = c.number("eta");
-  s.mb = c.numbers("mb");
+  for (const GainField& f : kGainFields) {
+    if (f.per_joint()) s.gains.mb = c.numbers(std::string(f.name));
+    else s.gains.*f.member = c.number(std::string(f.name));
+  }
   const Reader m = r.object("metrics");
   s.e_rms_settled = m.numbers("e_rms_settled");
   s.e_max = m.numbers("e_max");
@@ -187,8 +202,8 @@ VerifierSummary parse_verifier_report(const std::string& text, const std::string
   const Reader r(j, file);
   VerifierSummary v;
   v.seed = r.object("options").number("seed");
-  v.verdict = r.text("verdict");
-  v.violated_checks = r.texts("violated_checks");
+  v.verdict = r.verdict("verdict");
+  v.violated_checks = r.checks("violated_checks");
   const Reader mb = r.object("assumptions").object("mb_ge_bound");
   v.mb_ge_bound_holds = mb.flag("holds");
   v.mb = mb.numbers("mb");

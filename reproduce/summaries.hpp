@@ -10,6 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "switchtune/core/gains.hpp"
+#include "switchtune/core/verdict.hpp"
+
 namespace switchtune::reproduce {
 
 /// A summary file that is there but unreadable: not JSON, a key missing, or a
@@ -25,8 +28,7 @@ class SummaryError : public std::runtime_error {
 /// simulate's summary.json.
 struct SimulationSummary {
   std::string controller_type;
-  double gamma = 0.0, epsilon = 0.0, kd = 0.0, eta = 0.0;
-  std::vector<double> mb;
+  Gains gains;  ///< the scenario's controller gains, by the gain table's keys
   std::vector<double> e_rms_settled, e_max, tv_tau, switch_rate, tau_max, f_max;  ///< per joint
 };
 
@@ -40,8 +42,8 @@ struct ReferenceEventRow {
 /// The verifier's report.json.
 struct VerifierSummary {
   double seed = 0.0;
-  std::string verdict;
-  std::vector<std::string> violated_checks;
+  Verdict verdict = Verdict::inconclusive;
+  std::vector<Check> violated_checks;
   bool mb_ge_bound_holds = false;
   std::vector<double> mb, bound_max;  ///< MB_i and the largest B_i
   /// trajectories[0].reference_events; nullopt if the report holds no trajectory.
@@ -52,7 +54,7 @@ struct VerifierSummary {
 struct TunerPoint {
   double gamma = 0.0, epsilon = 0.0, track = 0.0, chatter = 0.0;
   std::vector<double> e_rms_settled, tv_tau, tau_max, f_max;
-  std::string verdict;  ///< the verifier's (accurate integrator, nominal trajectory)
+  Verdict verdict = Verdict::inconclusive;  ///< the verifier's (accurate integrator, nominal trajectory)
 };
 
 /// The best front point at no worse tracking (or chatter) than the paper's.

@@ -221,7 +221,7 @@ TEST_F(ReproduceTest, ReportNumbersAreThoseOfTheSummaryFiles) {
   std::istringstream sw(read_text(*dir_ / "paper/verification/switches.csv"));
   std::string line;
   std::getline(sw, line);
-  const std::vector<std::string> head = switchtune::tuning::split_csv_line(line);
+  const std::vector<std::string> head = switchtune::split_csv_line(line);
   auto col = [&](const std::string& n) { return static_cast<std::size_t>(std::find(head.begin(), head.end(), n) - head.begin()); };
   auto g = [](const std::string& v, int digits) {
     char b[64];
@@ -230,7 +230,7 @@ TEST_F(ReproduceTest, ReportNumbersAreThoseOfTheSummaryFiles) {
   };
   int nominal = 0;
   while (std::getline(sw, line)) {
-    const std::vector<std::string> f = switchtune::tuning::split_csv_line(line);
+    const std::vector<std::string> f = switchtune::split_csv_line(line);
     if (f.empty() || f[col("trajectory")] != "0") continue;
     ++nominal;
     const std::string row = "| " + g(f[col("t")], 6) + " | " + f[col("sigma_from")] + " -> " + f[col("sigma_to")] + " | " +

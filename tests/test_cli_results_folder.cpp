@@ -30,7 +30,7 @@ namespace {
 using namespace switchtune_test;
 namespace fs = std::filesystem;
 using switchtune::kResultsMarker;
-using switchtune::tuning::split_csv_line;
+using switchtune::split_csv_line;
 
 const std::string kSimulate = SWITCHTUNE_SIMULATE_EXE;
 const std::string kVerifier = SWITCHTUNE_VERIFIER_EXE;

@@ -83,8 +83,10 @@ EvalRecord random_record(std::mt19937_64& rng, int joints) {
   m.min_switch_sample_distance_s = nasty(rng);
   r.track = nasty(rng), r.chatter = nasty(rng), r.objective = nasty(rng);
   r.feasible = rng() % 2;
-  r.verdict = std::vector<std::string>{"", "VERIFIED", "VIOLATED", "INCONCLUSIVE", "verified"}[rng() % 5];
-  r.failed_checks = awkward_text(rng);
+  r.verdict = std::vector<std::optional<Verdict>>{std::nullopt, Verdict::verified, Verdict::violated, Verdict::inconclusive}[rng() % 4];
+  r.failed_checks.clear();
+  for (const Check c : kChecks)  // any subset, in any order
+    if (rng() % 3 == 0) r.failed_checks.insert(r.failed_checks.begin() + static_cast<long>(rng() % (r.failed_checks.size() + 1)), c);
   return r;
 }
 
@@ -174,7 +176,7 @@ TEST(RecordStoreTest, HeadsAreWhatTheSearchReadOfTheWholeRecord) {
     EXPECT_EQ(h.tau_max > bound, above) << "record " << k << ", bound " << bound;
     EXPECT_TRUE(same(h.track_sum, track_sum(r.metrics))) << k;
     EXPECT_EQ(h.ok, r.ok()) << k;
-    EXPECT_EQ(h.verified, r.verdict == "VERIFIED") << k;
+    EXPECT_EQ(h.verified, r.verdict == Verdict::verified) << k;
     EXPECT_EQ(h.seeded, r.stage == "(seeded)") << k;
   }
 }

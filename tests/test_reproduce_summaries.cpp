@@ -16,6 +16,8 @@ namespace {
 
 using namespace switchtune_test;
 using namespace switchtune::reproduce;
+using switchtune::Check;
+using switchtune::Verdict;
 using json = nlohmann::json;
 
 /// One run of each program for the whole suite (a few seconds): the files the
@@ -65,11 +67,12 @@ std::string error_of(const std::function<void()>& parse) {
 TEST_F(ReproduceSummariesTest, ReadsWhatTheProgramsWrite) {
   const SimulationSummary s = parse_simulation_summary(text("simulation/summary.json"), "simulation/summary.json");
   EXPECT_EQ(s.controller_type, "robust_adaptive");
-  EXPECT_EQ(s.gamma, 10.0);
+  EXPECT_EQ(s.gains.gamma, 10.0);
+  EXPECT_EQ(s.gains.mb.size(), 2u);
   EXPECT_EQ(s.e_rms_settled.size(), 2u);
   EXPECT_EQ(s.f_max.size(), 2u);
   const VerifierSummary v = parse_verifier_report(text("verification/report.json"), "verification/report.json");
-  EXPECT_EQ(v.verdict, "VIOLATED");
+  EXPECT_EQ(v.verdict, Verdict::violated);
   EXPECT_FALSE(v.violated_checks.empty());
   EXPECT_EQ(v.mb.size(), 2u);
   ASSERT_TRUE(v.nominal_reference_events.has_value());
@@ -78,7 +81,6 @@ TEST_F(ReproduceSummariesTest, ReadsWhatTheProgramsWrite) {
   EXPECT_EQ(t.seed, 1.0);
   ASSERT_EQ(t.settings.size(), 1u);
   EXPECT_EQ(t.settings[0].paper.gamma, 10.0);
-  EXPECT_FALSE(t.settings[0].recommended.verdict.empty());
   EXPECT_FALSE(t.settings[0].moves.empty());
 }
 
@@ -100,6 +102,14 @@ TEST_F(ReproduceSummariesTest, AMistypedValueOrNoJsonIsALoudError) {
   json j = json::parse(text("verification/report.json"));
   j["verdict"] = 3;
   EXPECT_EQ(error_of([&] { parse_verifier_report(j.dump(), "r.json"); }), "r.json: 'verdict' is not a string");
+  j["verdict"] = "verified";  // a verdict is written in capitals: any other text is not one
+  EXPECT_EQ(error_of([&] { parse_verifier_report(j.dump(), "r.json"); }), "r.json: 'verdict' is not VERIFIED, VIOLATED or INCONCLUSIVE");
+  j["verdict"] = "VIOLATED";
+  j["violated_checks"] = {"flow_rise", "flow_rises"};
+  EXPECT_EQ(error_of([&] { parse_verifier_report(j.dump(), "r.json"); }),
+            "r.json: 'violated_checks[]' is not a check name of the verifier ('flow_rises')");
+  j["violated_checks"] = {"flow_rise", "mb_ge_bound"};
+  EXPECT_EQ(parse_verifier_report(j.dump(), "r.json").violated_checks, (std::vector<Check>{Check::flow_rise, Check::mb_ge_bound}));
   EXPECT_TRUE(matches(error_of([&] { parse_tuner_summary("{ truncated", "tuning/summary.json"); }), "^tuning/summary.json: not JSON"));
 }
 

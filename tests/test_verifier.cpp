@@ -39,7 +39,7 @@ using namespace switchtune_test;
 const std::string kVerifier = SWITCHTUNE_VERIFIER_EXE;
 const std::string kSourceDir = SWITCHTUNE_SOURCE_DIR;
 
-bool has(const std::vector<std::string>& v, const std::string& x) {
+bool has(const std::vector<Check>& v, Check x) {
   return std::find(v.begin(), v.end(), x) != v.end();
 }
 
@@ -177,7 +177,7 @@ TEST(VerifierTest, TraceVColumnEqualsIndependentRecomputation) {
 TEST(VerifierTest, SmoothedReferenceWithMbAboveBoundVerifies) {
   const Scenario sc = smoothed_pass_case();
   const VerificationReport rep = verify(sc, nominal_only());
-  EXPECT_EQ(rep.verdict, Verdict::verified) << (rep.violated_checks.empty() ? "" : rep.violated_checks.front());
+  EXPECT_EQ(rep.verdict, Verdict::verified) << joined(rep.violated_checks, ", ");
   ASSERT_EQ(rep.trajectories.size(), 1u);
   const TrajectoryReport& t = rep.trajectories[0];
   ASSERT_GE(t.switches.size(), 2u);
@@ -199,7 +199,7 @@ TEST(VerifierTest, UltimateBoundIsTheEnvelopeOnPerturbedTrajectories) {
   o.trajectories = 16;
   const VerificationReport rep =
       verify(smoothed_pass_case({"controller.gamma=95", "controller.epsilon=0.07", "controller.kd=30"}), o);
-  EXPECT_FALSE(has(rep.violated_checks, "ultimate_bound"));
+  EXPECT_FALSE(has(rep.violated_checks, Check::ultimate_bound));
   EXPECT_TRUE(rep.assumptions.ub_ok);
   const double limit = 0.07 / 95.0;
   double e_max_settled = 0.0, worst = -1.0;
@@ -273,7 +273,7 @@ TEST(VerifierTest, FlowRiseIsStillCaughtWhereEveryAdaptationStepIsSetApart) {
   EXPECT_GT(t.adapt_steps, 0);
   EXPECT_GT(t.adapt_apart_sum_dv, 0.0);
   EXPECT_FALSE(t.flow_ok);
-  EXPECT_TRUE(has(rep.violated_checks, "flow_rise"));
+  EXPECT_TRUE(has(rep.violated_checks, Check::flow_rise));
   EXPECT_GT(t.flow_max_net_rise, 1e3 * rep.tol_abs);
 }
 
@@ -284,8 +284,8 @@ TEST(VerifierTest, FlowRiseOfAMismatchedModelIsStillCaught) {
                                                            {"controller.epsilon=0.1", "controller.mb=[20,20]",
                                                             "controller.model_mass_scale=0.9", "simulation.duration_s=7.0"}),
                                         nominal_only());
-  EXPECT_TRUE(has(rep.violated_checks, "flow_rise"));
-  EXPECT_TRUE(has(rep.violated_checks, "vdot_bound"));
+  EXPECT_TRUE(has(rep.violated_checks, Check::flow_rise));
+  EXPECT_TRUE(has(rep.violated_checks, Check::vdot_bound));
   EXPECT_GT(rep.trajectories.at(0).flow_max_net_rise, 1e3 * rep.tol_abs);
 }
 
@@ -348,7 +348,7 @@ TEST(VerifierTest, NonVacuousVerifiedCase) {
     const Scenario sc = load_scenario_file(kSourceDir + "/data/scenarios/paper-smoothed.yaml",
                                            {"controller.epsilon=0.1", "controller.mb=[20,20]", "controller.eta=" + eta});
     const VerificationReport rep = verify(sc, VerifierOptions{});
-    EXPECT_EQ(rep.verdict, Verdict::verified) << (rep.violated_checks.empty() ? "" : rep.violated_checks.front());
+    EXPECT_EQ(rep.verdict, Verdict::verified) << joined(rep.violated_checks, ", ");
     const RobustActivity& a = rep.robust;
     EXPECT_TRUE(a.active);
     EXPECT_TRUE(a.adapted);
@@ -371,8 +371,8 @@ TEST(VerifierTest, NonVacuousVerifiedCase) {
 TEST(VerifierTest, PaperReferenceRaisesVAtTwoToOneSwitch) {
   const VerificationReport rep = verify(paper(), nominal_only());
   EXPECT_EQ(rep.verdict, Verdict::violated);
-  EXPECT_TRUE(has(rep.violated_checks, "switch_delta_v"));
-  EXPECT_TRUE(has(rep.violated_checks, "reference_continuity"));
+  EXPECT_TRUE(has(rep.violated_checks, Check::switch_delta_v));
+  EXPECT_TRUE(has(rep.violated_checks, Check::reference_continuity));
   bool found = false;
   for (const SwitchCheck& s : rep.trajectories[0].switches)
     if (s.sigma_from == 2.0 && s.sigma_to == 1.0 && s.violated) {
@@ -390,18 +390,18 @@ TEST(VerifierTest, FlippedKdRaisesVBetweenSwitches) {
   // kd -> -kd: V rises along the flow (short run: the loop is unstable).
   const VerificationReport rep = verify(paper({"controller.kd=-30", "simulation.duration_s=0.3"}), nominal_only());
   EXPECT_EQ(rep.verdict, Verdict::violated);
-  EXPECT_TRUE(has(rep.violated_checks, "kd_nonnegative"));
-  EXPECT_TRUE(has(rep.violated_checks, "flow_rise") || has(rep.violated_checks, "vdot_bound"));
+  EXPECT_TRUE(has(rep.violated_checks, Check::kd_nonnegative));
+  EXPECT_TRUE(has(rep.violated_checks, Check::flow_rise) || has(rep.violated_checks, Check::vdot_bound));
   EXPECT_GT(rep.trajectories[0].flow_max_rise, rep.tol_abs);
   // The same run with the paper's kd has no rise at all between events.
   const VerificationReport ok = verify(paper({"simulation.duration_s=0.3"}), nominal_only());
-  EXPECT_FALSE(has(ok.violated_checks, "flow_rise"));
-  EXPECT_FALSE(has(ok.violated_checks, "vdot_bound"));
+  EXPECT_FALSE(has(ok.violated_checks, Check::flow_rise));
+  EXPECT_FALSE(has(ok.violated_checks, Check::vdot_bound));
 }
 
 TEST(VerifierTest, MbBelowRunBoundFailsAssumption) {
   const VerificationReport rep = verify(paper({"simulation.duration_s=1.0"}), nominal_only());
-  EXPECT_TRUE(has(rep.violated_checks, "mb_ge_bound"));
+  EXPECT_TRUE(has(rep.violated_checks, Check::mb_ge_bound));
   EXPECT_FALSE(rep.assumptions.mb_ok);
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_LT(rep.assumptions.mb_margin[i], 0.0);
@@ -411,10 +411,10 @@ TEST(VerifierTest, MbBelowRunBoundFailsAssumption) {
 
 TEST(VerifierTest, PaperPrintedCoriolisInControllerFailsP2) {
   const VerificationReport rep = verify(paper({"controller.model_coriolis=paper_eq61", "simulation.duration_s=0.5"}), nominal_only());
-  EXPECT_TRUE(has(rep.violated_checks, "controller_model_p1_p2"));
+  EXPECT_TRUE(has(rep.violated_checks, Check::controller_model_p1_p2));
   EXPECT_FALSE(rep.assumptions.controller_model.p2_holds);
   EXPECT_TRUE(rep.assumptions.plant.p2_holds);
-  EXPECT_FALSE(has(rep.violated_checks, "plant_model_p1_p2"));
+  EXPECT_FALSE(has(rep.violated_checks, Check::plant_model_p1_p2));
 }
 
 TEST(VerifierTest, ResultsDoNotDependOnThreads) {
@@ -486,9 +486,7 @@ TEST(EvaluatorTest, FastTraceVerdictAgreesWithAccurateVerifier) {
     vo.trajectories = 0;
     const VerificationReport acc = verify(acc_sc, vo);
     auto checks = [](const VerificationReport& r) {
-      std::string s;
-      for (const auto& x : r.violated_checks) s += x + " ";
-      return s;
+      return joined(r.violated_checks, " ");
     };
     const TrajectoryReport &tf = fast.trajectories[0], &ta = acc.trajectories[0];
     EXPECT_EQ(fast.verdict, acc.verdict) << "fast: " << to_string(fast.verdict) << " " << checks(fast) << " (flow " << tf.flow_max_net_rise

@@ -103,11 +103,11 @@ void score(const ObjectiveSpec& spec, EvalRecord& r) {
       why.push_back("max |tau| " + num(tm) + " N m > max_torque " + num(*spec.max_torque));
     }
   }
-  if (spec.require_verified && r.verdict != "VERIFIED") {
-    const double checks = r.failed_checks.empty() ? 1.0 : 1.0 + std::count(r.failed_checks.begin(), r.failed_checks.end(), ';');
+  if (spec.require_verified && r.verdict != Verdict::verified) {
+    const double checks = r.failed_checks.empty() ? 1.0 : static_cast<double>(r.failed_checks.size());
     pen += spec.penalty * checks;
-    why.push_back("not verified (" + (r.verdict.empty() ? std::string("no verdict") : r.verdict) +
-                  (r.failed_checks.empty() ? "" : ": " + r.failed_checks) + ")");
+    why.push_back("not verified (" + (r.verdict ? std::string(to_string(*r.verdict)) : std::string("no verdict")) +
+                  (r.failed_checks.empty() ? "" : ": " + joined(r.failed_checks, ";")) + ")");
   }
   r.objective = base + pen;
   r.feasible = why.empty() && std::isfinite(base);
@@ -134,6 +134,7 @@ struct Column {
   std::string name;
   std::function<std::string(const EvalRecord&)> get;
   std::function<void(EvalRecord&, const std::string&, bool&)> set;
+  std::string expected = "a number";  ///< what `set` accepts, for the message when it refuses
 };
 
 // The metric vectors, in the table's (and the columns') order; bit k of the empty mask is the k-th.
@@ -209,10 +210,28 @@ std::vector<Column> make_columns(int joints) {
                [](EvalRecord& r, const std::string& s, bool& ok) {
                  ok = ok && (s == "0" || s == "1");
                  r.feasible = s == "1";
-               }});
+               },
+               "0 or 1"});
   text("reason", &EvalRecord::reason);
-  text("verdict", &EvalRecord::verdict);
-  text("failed_checks", &EvalRecord::failed_checks);
+  c.push_back({"verdict", [](const EvalRecord& r) { return r.verdict ? std::string(to_string(*r.verdict)) : std::string(); },
+               [](EvalRecord& r, const std::string& s, bool& ok) {
+                 r.verdict = parse_verdict(s);
+                 ok = ok && (s.empty() || r.verdict);
+               },
+               "VERIFIED, VIOLATED, INCONCLUSIVE or empty"});
+  c.push_back({"failed_checks", [](const EvalRecord& r) { return joined(r.failed_checks, ";"); },
+               [](EvalRecord& r, const std::string& s, bool& ok) {
+                 r.failed_checks.clear();
+                 for (std::size_t b = 0; b < s.size();) {  // "" is none; every piece between ';' must be a name
+                   const std::size_t e = std::min(s.find(';', b), s.size());
+                   const std::optional<Check> c = parse_check(std::string_view(s).substr(b, e - b));
+                   ok = ok && c;
+                   if (c) r.failed_checks.push_back(*c);
+                   b = e + 1;
+                   if (e + 1 == s.size()) ok = false;  // a trailing ';'
+                 }
+               },
+               "the verifier's check names separated by ';'"});
   return c;
 }
 
@@ -243,7 +262,7 @@ EvalRecord parse_fields(const std::vector<std::string>& f, const std::vector<Col
   for (std::size_t k = 0; k < cols.size(); ++k) {
     bool ok = true;
     cols[k].set(r, f[k], ok);
-    if (!ok) throw InputError(where + ", column " + cols[k].name + ": " + f[k] + ": not a number");
+    if (!ok) throw InputError(where + ", column " + cols[k].name + ": " + f[k] + ": not " + cols[k].expected);
   }
   return r;
 }

@@ -22,7 +22,7 @@ RecordHead RecordHead::of(const EvalRecord& r) {
   for (double t : r.metrics.tau_max) h.tau_max = std::max(h.tau_max, t);  // as score(): NaN never wins
   h.ok = r.ok();
   h.feasible = r.feasible;
-  h.verified = r.verdict == "VERIFIED";
+  h.verified = r.verdict == Verdict::verified;
   h.seeded = r.stage == "(seeded)";
   return h;
 }

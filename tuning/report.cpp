@@ -29,7 +29,7 @@ nlohmann::json record_json(const EvalRecord& r) {
                       {"hf_power_share", r.metrics.hf_power_share}, {"switch_rate", r.metrics.switch_rate},
                       {"tau_max", r.metrics.tau_max}, {"f_max", r.metrics.f_max},
                       {"min_switch_sample_distance_s", nanable(r.metrics.min_switch_sample_distance_s)}};
-  if (!r.verdict.empty()) j["verdict_fast"] = r.verdict, j["failed_checks_fast"] = r.failed_checks;
+  if (r.verdict) j["verdict_fast"] = std::string(to_string(*r.verdict)), j["failed_checks_fast"] = joined(r.failed_checks, ";");
   return j;
 }
 
@@ -47,9 +47,9 @@ std::map<std::string, long> failed_check_counts(const RecordStore& records, long
   std::map<std::string, long> counts;
   judged = 0;
   for (const EvalRecord& r : records) {  // read back one at a time
-    if (r.verdict.empty()) continue;
+    if (!r.verdict) continue;
     ++judged;
-    for (const auto& c : split_list(r.failed_checks, ';')) ++counts[c];
+    for (const Check c : r.failed_checks) ++counts[std::string(to_string(c))];
   }
   return counts;
 }
@@ -79,9 +79,18 @@ void print_table(std::FILE* out, const TuningSetting& s, bool require_verified) 
   const EvalRecord& rec = s.run.records[s.recommended];
   const EvalRecord& ref = s.run.records[s.run.reference];
   auto row = [out](const char* name, const EvalRecord& r, const VerifierCheck& c) {
-    std::fprintf(out, "  %-12s gamma %-9.4g eps %-9.4g kd %-8.4g eta %-8.4g mb [", name, r.gains.gamma, r.gains.epsilon, r.gains.kd, r.gains.eta);
-    for (std::size_t i = 0; i < r.gains.mb.size(); ++i) std::fprintf(out, "%s%.4g", i ? ", " : "", r.gains.mb[i]);
-    std::fprintf(out, "]\n  %-12s e_rms_settled [", "");
+    std::fprintf(out, "  %-12s", name);
+    for (const GainField& f : kGainFields) {
+      std::fprintf(out, " %.*s ", static_cast<int>(f.label.size()), f.label.data());
+      if (!f.per_joint()) {
+        std::fprintf(out, "%-9.4g", r.gains.*f.member);
+        continue;
+      }
+      std::fprintf(out, "[");
+      for (std::size_t i = 0; i < r.gains.mb.size(); ++i) std::fprintf(out, "%s%.4g", i ? ", " : "", r.gains.mb[i]);
+      std::fprintf(out, "]");
+    }
+    std::fprintf(out, "\n  %-12s e_rms_settled [", "");
     for (std::size_t i = 0; i < r.metrics.e_rms_settled.size(); ++i) std::fprintf(out, "%s%.3e", i ? ", " : "", r.metrics.e_rms_settled[i]);
     std::fprintf(out, "] rad  tv_tau [");
     for (std::size_t i = 0; i < r.metrics.tv_tau.size(); ++i) std::fprintf(out, "%s%.4g", i ? ", " : "", r.metrics.tv_tau[i]);
@@ -90,7 +99,7 @@ void print_table(std::FILE* out, const TuningSetting& s, bool require_verified) 
     std::fprintf(out, "] N m  f_max [");
     for (std::size_t i = 0; i < r.metrics.f_max.size(); ++i) std::fprintf(out, "%s%.4g", i ? ", " : "", r.metrics.f_max[i]);
     std::fprintf(out, "] N m\n  %-12s verifier (accurate, nominal): %s%s%s\n", "", c.label().c_str(), c.failed.empty() ? "" : " — failed: ",
-                join(c.failed, ", ").c_str());
+                joined(c.failed, ", ").c_str());
   };
   std::fprintf(out, "[%s] %s (%s)\n", s.label.c_str(), s.scenario.name.c_str(), s.run.recommendation_rule.c_str());
   row("recommended", rec, s.rec_check);
@@ -247,7 +256,7 @@ nlohmann::json stages_json(const std::vector<StageReport>& stages) {
 
 /// The verifier's check of a gain set as summary.json writes it.
 nlohmann::json check_json(const VerifierCheck& c) {
-  return {{"verdict", std::string(to_string(c.verdict))}, {"failed_checks", c.failed}, {"note", c.error},
+  return {{"verdict", std::string(to_string(c.verdict))}, {"failed_checks", check_names(c.failed)}, {"note", c.error},
           {"robust_term_active", c.robust_active}};
 }
 

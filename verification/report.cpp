@@ -54,7 +54,7 @@ std::string activity_text(const RobustActivity& a) {
 nlohmann::json report_json(const Scenario& sc, const VerificationReport& r) {
   nlohmann::json j;
   j["verdict"] = std::string(to_string(r.verdict));
-  j["violated_checks"] = r.violated_checks;
+  j["violated_checks"] = check_names(r.violated_checks);
   j["notes"] = r.notes;
   // Whether the robust term Bhat o sgn(s_eps) ever acted: false = the verdict is vacuous.
   j["robust_term_active"] = r.robust.active;
@@ -149,8 +149,7 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
   os << to_string(r.verdict);
   if (r.verdict == Verdict::verified && !r.robust.active) os << " (vacuous: the robust term never acted)";
   if (!r.violated_checks.empty()) {
-    os << ": ";
-    for (std::size_t i = 0; i < r.violated_checks.size(); ++i) os << (i ? ", " : "") << r.violated_checks[i];
+    os << ": " << joined(r.violated_checks, ", ");
   }
   os << "\n";
   for (const auto& n : r.notes) os << "  note: " << n << "\n";

@@ -514,24 +514,24 @@ void assess_assumptions(const SystemModel& sys, const ControllerParameters& cont
 }
 
 /// The checks that failed, on some simulated trajectory or among the assumptions.
-std::vector<std::string> violated_checks_of(const VerificationReport& rep) {
+std::vector<Check> violated_checks_of(const VerificationReport& rep) {
   auto any = [&](auto pred) {
     for (const TrajectoryReport& t : rep.trajectories)
       if (t.status == SimulationStatus::ok && pred(t)) return true;
     return false;
   };
   const AssumptionReport& as = rep.assumptions;
-  std::vector<std::string> v;
-  if (any([](const TrajectoryReport& t) { return !t.switch_ok; })) v.push_back("switch_delta_v");
-  if (any([](const TrajectoryReport& t) { return !t.flow_ok; })) v.push_back("flow_rise");
-  if (any([](const TrajectoryReport& t) { return !t.vdot_ok; })) v.push_back("vdot_bound");
-  if (any([](const TrajectoryReport& t) { return !t.sequence_ok; })) v.push_back("switch_sequence");
-  if (!as.mb_ok) v.push_back("mb_ge_bound");
-  if (!as.kd_ok) v.push_back("kd_nonnegative");
-  if (!as.ub_ok) v.push_back("ultimate_bound");
-  if (!as.reference_continuous) v.push_back("reference_continuity");
-  if (!as.plant.p1_holds || !as.plant.p2_holds) v.push_back("plant_model_p1_p2");
-  if (!as.controller_model.p1_holds || !as.controller_model.p2_holds) v.push_back("controller_model_p1_p2");
+  std::vector<Check> v;
+  if (any([](const TrajectoryReport& t) { return !t.switch_ok; })) v.push_back(Check::switch_delta_v);
+  if (any([](const TrajectoryReport& t) { return !t.flow_ok; })) v.push_back(Check::flow_rise);
+  if (any([](const TrajectoryReport& t) { return !t.vdot_ok; })) v.push_back(Check::vdot_bound);
+  if (any([](const TrajectoryReport& t) { return !t.sequence_ok; })) v.push_back(Check::switch_sequence);
+  if (!as.mb_ok) v.push_back(Check::mb_ge_bound);
+  if (!as.kd_ok) v.push_back(Check::kd_nonnegative);
+  if (!as.ub_ok) v.push_back(Check::ultimate_bound);
+  if (!as.reference_continuous) v.push_back(Check::reference_continuity);
+  if (!as.plant.p1_holds || !as.plant.p2_holds) v.push_back(Check::plant_model_p1_p2);
+  if (!as.controller_model.p1_holds || !as.controller_model.p2_holds) v.push_back(Check::controller_model_p1_p2);
   return v;
 }
 

@@ -100,8 +100,8 @@ void verdict_on_fast_trace(const Scenario& scenario, TunerOptions& o) {
     VerificationReport rep;
     rep.trajectories.push_back(check_lyapunov(sys, sc.simulation, sc.metrics, tr, VerifierOptions{}));
     assess(sys, sc.controller, rep);
-    r.verdict = to_string(rep.verdict);
-    r.failed_checks = join(rep.violated_checks, ";");
+    r.verdict = rep.verdict;
+    r.failed_checks = rep.violated_checks;
   };
 }
 

@@ -39,22 +39,27 @@ std::string replay_yaml(const Scenario& sc, const std::string& why, const Verifi
 }
 
 // The trajectory that shows a violated check worst.
-int worst_for(const VerificationReport& r, const std::string& check) {
+int worst_for(const VerificationReport& r, Check check) {
   int best = 0;
   double bv = -1e300;
   for (const TrajectoryReport& t : r.trajectories) {
     if (t.status != SimulationStatus::ok) continue;
     double v = -1e300;
-    if (check == "switch_delta_v") v = t.switch_max_dv;
-    else if (check == "flow_rise") v = t.flow_max_rise;
-    else if (check == "vdot_bound") v = t.vdot_max_excess;
-    else if (check == "switch_sequence") v = t.sequence_max_rise;
-    else if (check == "mb_ge_bound") {
-      for (std::size_t i = 0; i < t.bound.size(); ++i) v = std::max(v, t.bound[i] - r.assumptions.mb[i]);
-    } else if (check == "ultimate_bound") {
-      for (double x : t.ub_excess) v = std::max(v, std::isnan(x) ? 1e300 : x);  // never in the layer: worst
-    } else {
-      v = (t.index == 0) ? 0.0 : -1e300;
+    switch (check) {
+      case Check::switch_delta_v: v = t.switch_max_dv; break;
+      case Check::flow_rise: v = t.flow_max_rise; break;
+      case Check::vdot_bound: v = t.vdot_max_excess; break;
+      case Check::switch_sequence: v = t.sequence_max_rise; break;
+      case Check::mb_ge_bound:
+        for (std::size_t i = 0; i < t.bound.size(); ++i) v = std::max(v, t.bound[i] - r.assumptions.mb[i]);
+        break;
+      case Check::ultimate_bound:
+        for (double x : t.ub_excess) v = std::max(v, std::isnan(x) ? 1e300 : x);  // never in the layer: worst
+        break;
+      case Check::kd_nonnegative:
+      case Check::reference_continuity:
+      case Check::plant_model_p1_p2:
+      case Check::controller_model_p1_p2: v = (t.index == 0) ? 0.0 : -1e300; break;  // not per trajectory: the nominal one
     }
     if (v > bv) bv = v, best = t.index;
   }
@@ -151,8 +156,9 @@ using Files = std::vector<std::pair<std::string, std::string>>;  // name, conten
 // trajectory), each named in report.json's "counterexamples".
 void add_counterexamples(const Scenario& sc, const VerificationReport& rep, const VerifierOptions& vo, nlohmann::json& j,
                          Files& files) {
-  for (const std::string& check : rep.violated_checks) {
-    const int w = worst_for(rep, check);
+  for (const Check id : rep.violated_checks) {
+    const std::string check(to_string(id));
+    const int w = worst_for(rep, id);
     Scenario cx = with_initial(sc, rep.trajectories[w].initial);
     cx.name = sc.name + "-" + check;
     const std::string file = "counterexample-" + check + ".yaml";

@@ -17,6 +17,6 @@ int main() {
   if (report_json(sc, r).at("verdict") != std::string(to_string(r.verdict))) return std::fprintf(stderr, "report_json: verdict differs\n"), 1;
   std::printf("verdict %s switches %zu simulations %ld violated", std::string(to_string(r.verdict)).c_str(),
               r.trajectories[0].switches.size(), r.simulations);
-  for (const std::string& c : r.violated_checks) std::printf(" %s", c.c_str());
+  for (const Check c : r.violated_checks) std::printf(" %s", std::string(to_string(c)).c_str());
   std::printf("\n");
 }

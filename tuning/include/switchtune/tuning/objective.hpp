@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "switchtune/core/evaluation.hpp"
+#include "switchtune/core/verdict.hpp"
 #include "switchtune/io/csv.hpp"
 
 namespace switchtune::tuning {
@@ -67,8 +68,8 @@ struct EvalRecord {
   Metrics metrics;
   double track = 0.0, chatter = 0.0, objective = 0.0;
   bool feasible = false;
-  std::string verdict;             ///< VERIFIED / VIOLATED / INCONCLUSIVE, empty if not computed
-  std::string failed_checks;       ///< ';'-separated
+  std::optional<Verdict> verdict;  ///< the verifier's on the fast trace; nullopt if not computed
+  std::vector<Check> failed_checks;  ///< the checks it failed (evaluations.csv: ';'-separated names)
   bool ok() const { return status == "ok"; }
 };
 
@@ -105,9 +106,6 @@ void clear_metric_vectors(Metrics& m, std::uint32_t mask);
 /// Read records back (for --resume). @throws InputError naming the file,
 /// line and column on a malformed file.
 std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);
-
-/// The cells of one CSV line: io's split_csv_line (csv.hpp).
-using switchtune::split_csv_line;
 
 /// Shortest round-trip decimal text of a double: io's number_text (number_format.hpp).
 std::string num(double v);

@@ -19,11 +19,6 @@ struct PlotSpec {
   std::vector<double> sweep_epsilons, sweep_gammas;
 };
 
-/// The gnuplot helpers are io's (plot.hpp); these names stay for the tuner's callers.
-using switchtune::draw_gnuplot_figure;
-using switchtune::gnuplot_available;
-using switchtune::shell_quote;
-
 /// @returns false with `message` set if gnuplot is missing or fails (the data files stay).
 bool draw_tuning_plots(const std::string& dir, const PlotSpec& spec, std::string* message);
 

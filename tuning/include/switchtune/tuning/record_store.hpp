@@ -36,7 +36,7 @@ struct RecordHead {
   double track_sum = 0.0;  ///< track_sum(metrics): the raw sum the tracking bound is on
   double tau_max = 0.0;    ///< max(0, max_i metrics.tau_max_i), NaN ignored (as score() compares it)
   bool ok = false, feasible = false;
-  bool verified = false;   ///< verdict == "VERIFIED"
+  bool verified = false;   ///< verdict == Verdict::verified
   bool seeded = false;     ///< stage == "(seeded)"
   static RecordHead of(const EvalRecord& r);
 };

@@ -23,7 +23,7 @@ namespace switchtune::tuning {
 /// The verifier's verdict on one gain set (accurate integrator, nominal trajectory).
 struct VerifierCheck {
   Verdict verdict = Verdict::inconclusive;
-  std::vector<std::string> failed;
+  std::vector<Check> failed;
   std::string error;
   bool robust_active = false;  ///< the robust term acted on the checked trajectory (false: a VERIFIED is vacuous)
   /// The verdict as printed: a VERIFIED with the robust term silent is marked vacuous.

@@ -148,7 +148,7 @@ struct AssumptionReport {
 
 struct VerificationReport {
   Verdict verdict = Verdict::inconclusive;
-  std::vector<std::string> violated_checks;   ///< e.g. "switch_delta_v", "mb_ge_bound"
+  std::vector<Check> violated_checks;         ///< in kChecks order
   std::vector<std::string> notes;             ///< why inconclusive, etc.
   std::vector<TrajectoryReport> trajectories; ///< [0] = nominal
   AssumptionReport assumptions;

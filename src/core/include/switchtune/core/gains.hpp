@@ -39,6 +39,7 @@ enum class GainRule {
 /// One gain of the table.
 struct GainField {
   std::string_view name;  ///< scenario key under `controller:`
+  std::string_view label;  ///< in printed tables and reports (the paper's short name)
   std::string_view unit;
   GainRule rule;
   double lower, upper;  ///< the tuner's default search bounds
@@ -49,11 +50,11 @@ struct GainField {
 
 /// The gains, in the order of every list of them (CSV columns, files, keys).
 inline constexpr std::array<GainField, 5> kGainFields{{
-    {"gamma", "1/s", GainRule::positive, 1.0, 100.0, true, &Gains::gamma},
-    {"epsilon", "rad/s", GainRule::positive, 1e-4, 0.1, true, &Gains::epsilon},
-    {"kd", "N m s/rad", GainRule::any_sign, 1.0, 100.0, true, &Gains::kd},
-    {"eta", "N m/rad", GainRule::positive, 0.01, 100.0, true, &Gains::eta},
-    {"mb", "N m", GainRule::nonnegative, 0.0, 50.0, false, nullptr},
+    {"gamma", "gamma", "1/s", GainRule::positive, 1.0, 100.0, true, &Gains::gamma},
+    {"epsilon", "eps", "rad/s", GainRule::positive, 1e-4, 0.1, true, &Gains::epsilon},
+    {"kd", "kd", "N m s/rad", GainRule::any_sign, 1.0, 100.0, true, &Gains::kd},
+    {"eta", "eta", "N m/rad", GainRule::positive, 0.01, 100.0, true, &Gains::eta},
+    {"mb", "MB", "N m", GainRule::nonnegative, 0.0, 50.0, false, nullptr},
 }};
 /// MB, the one gain with a value per joint.
 inline constexpr const GainField& kMbField = kGainFields[4];
