@@ -9,6 +9,7 @@
 #include <set>
 
 #include "switchtune/tuning/moea.hpp"
+#include "switchtune/tuning/options.hpp"
 #include "switchtune/tuning/tuner.hpp"
 #include "test_support.hpp"
 
@@ -242,7 +243,7 @@ TEST(MoeaOptionsTest, InvalidOptionsNameTheOption) {
   EXPECT_TRUE(mo.IsValid(&why)) << why;
   mo.algorithm = "spea2";
   EXPECT_FALSE(mo.IsValid(&why));
-  EXPECT_NE(why.find("--moea: spea2"), std::string::npos) << why;
+  EXPECT_EQ(why, "algorithm: spea2: unknown; choose one of nsga2, moead, nspso, none");
   mo.algorithm = "nsga2";
   mo.population = 30;
   EXPECT_FALSE(mo.IsValid(&why));
@@ -252,7 +253,12 @@ TEST(MoeaOptionsTest, InvalidOptionsNameTheOption) {
   TunerOptions o;
   o.moea_algorithm = "nope";
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("--moea"), std::string::npos) << why;
+  EXPECT_EQ(why, "moea_algorithm: nope: unknown; choose one of nsga2, moead, nspso, none");  // the field; the tuner adds its flag
+  EXPECT_EQ(with_flag(why), "--moea: nope: unknown; choose one of nsga2, moead, nspso, none");
+  o.moea_algorithm = "nsga2";
+  o.moea_population = 30;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(with_flag(why), "--moea-population: 30: NSGA-II needs a multiple of 4");
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// Robust sets (tuning/robust_set): the worst case over the members' metrics.
+// Robust sets (tuning/robust_set): the worst case over the members' metrics;
+// the set file's errors name the file and the field (the tuner adds its flag).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,7 +7,9 @@
 #include <random>
 #include <vector>
 
+#include "cli_support.hpp"
 #include "switchtune/core/metrics.hpp"
+#include "switchtune/io/scenario.hpp"
 #include "switchtune/tuning/robust_set.hpp"
 
 namespace {
@@ -59,6 +62,30 @@ TEST(RobustSetTest, WorstCaseTakesTheWorstMemberOfEveryAveragedMetric) {
     EXPECT_TRUE(w.min_switch_sample_distance_s == c.min_switch_sample_distance_s ||
                 (std::isnan(w.min_switch_sample_distance_s) && std::isnan(c.min_switch_sample_distance_s)));
   }
+}
+
+TEST(RobustSetTest, FileErrorsNameTheFileAndFieldNotAFlag) {
+  switchtune_test::TempDir tmp;
+  const Scenario base = load_scenario("", {});
+  const std::string path = (tmp.path() / "set.yaml").string();
+  const auto error_of = [&](const std::string& text) {
+    switchtune_test::write_text(path, text);
+    try {
+      tuning::load_robust_set(path, base);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error_of("aggregate: median\nmembers: [{name: a}]\n"), path + ": aggregate: median: choose one of mean | worst");
+  EXPECT_EQ(error_of("members: []\n"), path + ": members: expected a list of 1 to 64 members");
+  EXPECT_EQ(error_of("members: [{name: a, massscale: 2}]\n"),
+            path + ": members[0].massscale: unknown field (name, set, mass_scale, initial_offset_m)");
+  EXPECT_EQ(error_of("members: [a: [\n").rfind(path + ": malformed YAML: ", 0), 0u);
+  const tuning::RobustSet ok = (switchtune_test::write_text(path, "members: [{name: a}, {name: b, mass_scale: 2}]\n"),
+                                tuning::load_robust_set(path, base));
+  ASSERT_EQ(ok.members.size(), 2u);
+  EXPECT_EQ(ok.members[1].name, "b");
 }
 
 }  // namespace

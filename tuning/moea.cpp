@@ -90,11 +90,11 @@ bool MoeaOptions::IsValid(std::string* why) const {
     return false;
   };
   if (std::find(moea_algorithms().begin(), moea_algorithms().end(), algorithm) == moea_algorithms().end())
-    return bad("--moea: " + algorithm + ": unknown; choose one of nsga2, moead, nspso, none");
-  if (population < 8 || population > 10000) return bad("--moea-population: " + std::to_string(population) + ": must be in [8, 10000]");
+    return bad("algorithm: " + algorithm + ": unknown; choose one of nsga2, moead, nspso, none");
+  if (population < 8 || population > 10000) return bad("population: " + std::to_string(population) + ": must be in [8, 10000]");
   if (algorithm == "nsga2" && population % 4 != 0)
-    return bad("--moea-population: " + std::to_string(population) + ": NSGA-II needs a multiple of 4");
-  if (budget < 0) return bad("moea budget: " + std::to_string(budget) + ": must be >= 0");
+    return bad("population: " + std::to_string(population) + ": NSGA-II needs a multiple of 4");
+  if (budget < 0) return bad("budget: " + std::to_string(budget) + ": must be >= 0");
   return true;
 }
 
@@ -107,27 +107,31 @@ std::array<double, 2> moea_objectives(const ObjectiveSpec& spec, const RecordHea
   return {p, p};
 }
 
-StageReport moea_stage(Engine& E, const ParameterSpace& sp, const MoeaOptions& mo) {
-  StageReport rep;
-  rep.name = "moea";
-  rep.algorithm = "pagmo " + mo.algorithm + " (population " + std::to_string(mo.population) + ")";
-  rep.best_before = best_feasible(E);
-  const std::size_t before = E.records().size();
-  E.begin_stage("moea", mo.budget);
-  const unsigned d = static_cast<unsigned>(sp.dimension());
-  std::string why;
-  if (!mo.IsValid(&why)) throw InputError(why);
-  if (d == 0 || mo.budget <= 0 || mo.algorithm == "none") {
-    rep.termination = d == 0 ? "skipped (no free parameter)" : mo.algorithm == "none" ? "skipped (--moea none)" : "skipped (no budget)";
-    rep.best_after = rep.best_before;
-    return rep;
-  }
-  const Context ctx{&E, &sp};
-  pagmo::problem prob{FrontProblem{&ctx, d}};
-  pagmo::population pop(prob, 0u, seed32(mo.seed));
+namespace {
 
-  // The first population: the best of the records already in the space (the
-  // studies' grid and sweeps, earlier stages), in record order for ties.
+/// m points of a Latin hypercube in [0, 1]^d (seeded, portable), point after point.
+pagmo::vector_double latin_hypercube(std::size_t m, unsigned d, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<std::vector<double>> cols(d, std::vector<double>(m));
+  for (unsigned j = 0; j < d; ++j) {
+    std::vector<std::size_t> perm(m);
+    for (std::size_t k = 0; k < m; ++k) perm[k] = k;
+    for (std::size_t k = m; k > 1; --k) std::swap(perm[k - 1], perm[static_cast<std::size_t>(rng() % k)]);  // Fisher-Yates, portable
+    for (std::size_t k = 0; k < m; ++k) cols[j][k] = (static_cast<double>(perm[k]) + U(rng)) / static_cast<double>(m);
+  }
+  pagmo::vector_double dvs;
+  for (std::size_t k = 0; k < m; ++k)
+    for (unsigned j = 0; j < d; ++j) dvs.push_back(cols[j][k]);
+  return dvs;
+}
+
+/// The first population: the best of the records already in the space (the
+/// studies' grid and sweeps, earlier stages), in record order for ties,
+/// topped up with a Latin hypercube sample evaluated as one batch.
+void seed_population(const Context& ctx, const pagmo::problem& prob, const MoeaOptions& mo, pagmo::population& pop) {
+  const Engine& E = *ctx.engine;
+  const ParameterSpace& sp = *ctx.space;
   std::vector<pagmo::vector_double> xs, fs;
   for (std::size_t i = 0; i < E.records().size(); ++i) {
     if (E.records().head(i).seeded || !E.in_space(i)) continue;
@@ -145,32 +149,25 @@ StageReport moea_stage(Engine& E, const ParameterSpace& sp, const MoeaOptions& m
     for (std::size_t k = 0; k < xs.size(); ++k) pick.push_back(k);
   }
   for (std::size_t k : pick) pop.push_back(xs[k], fs[k]);
-  if (pop.size() < N) {
-    // Top up with a Latin hypercube sample (seeded), evaluated as one batch.
-    const std::size_t m = N - pop.size();
-    std::mt19937_64 rng(mo.seed);
-    std::uniform_real_distribution<double> U(0.0, 1.0);
-    std::vector<std::vector<double>> cols(d, std::vector<double>(m));
-    for (unsigned j = 0; j < d; ++j) {
-      std::vector<std::size_t> perm(m);
-      for (std::size_t k = 0; k < m; ++k) perm[k] = k;
-      for (std::size_t k = m; k > 1; --k) std::swap(perm[k - 1], perm[static_cast<std::size_t>(rng() % k)]);  // Fisher-Yates, portable
-      for (std::size_t k = 0; k < m; ++k) cols[j][k] = (static_cast<double>(perm[k]) + U(rng)) / static_cast<double>(m);
-    }
-    pagmo::vector_double dvs;
-    for (std::size_t k = 0; k < m; ++k)
-      for (unsigned j = 0; j < d; ++j) dvs.push_back(cols[j][k]);
-    const pagmo::vector_double f = EngineBatch{&ctx}(prob, dvs);
-    for (std::size_t k = 0; k < m; ++k)
-      pop.push_back(pagmo::vector_double(dvs.begin() + k * d, dvs.begin() + (k + 1) * d), {f[2 * k], f[2 * k + 1]});
-  }
+  if (pop.size() >= N) return;
+  const std::size_t m = N - pop.size();
+  const unsigned d = static_cast<unsigned>(sp.dimension());
+  const pagmo::vector_double dvs = latin_hypercube(m, d, mo.seed);
+  const pagmo::vector_double f = EngineBatch{&ctx}(prob, dvs);
+  for (std::size_t k = 0; k < m; ++k)
+    pop.push_back(pagmo::vector_double(dvs.begin() + k * d, dvs.begin() + (k + 1) * d), {f[2 * k], f[2 * k + 1]});
+}
 
+/// Evolve `pop` one generation per evolve() call with one algorithm object
+/// for the whole stage (its random engine carries on between calls), until
+/// the budget, a stop, or 3 generations without a new gain set. Returns why
+/// it ended; counts the generations.
+std::string evolve(const Context& ctx, const MoeaOptions& mo, unsigned d, pagmo::population& pop, long& generations) {
+  Engine& E = *ctx.engine;
   const pagmo::bfe bfe{EngineBatch{&ctx}};
   const unsigned s = seed32(mo.seed + 1);
-  // One algorithm object for the whole stage, one generation per evolve()
-  // call (its random engine carries on between calls), so the loop can stop
-  // at the budget.
-  long stall = 0, generations = 0;
+  const std::size_t N = static_cast<std::size_t>(mo.population);
+  long stall = 0;
   auto run = [&](const auto& algo) {
     while (E.stage_done() < mo.budget && !E.stopped() && stall < 3) {
       const long done = E.stage_done();
@@ -195,13 +192,38 @@ StageReport moea_stage(Engine& E, const ParameterSpace& sp, const MoeaOptions& m
       pagmo::moead a(1u, "grid", "tchebycheff", nb, 1.0, 0.5, 20.0, 0.9, 2u, true, s);
       run(a);
     }
-    rep.termination = E.interrupted()     ? "stopped (interrupted)"
-                      : E.time_limited()  ? "stopped (time limit)"
-                      : stall >= 3        ? "converged (3 generations without a new gain set)"
-                                          : "evaluation budget";
+    return E.interrupted()     ? "stopped (interrupted)"
+           : E.time_limited()  ? "stopped (time limit)"
+           : stall >= 3        ? "converged (3 generations without a new gain set)"
+                               : "evaluation budget";
   } catch (const std::exception& e) {
-    rep.termination = std::string("failure: ") + e.what();
+    return std::string("failure: ") + e.what();
   }
+}
+
+}  // namespace
+
+StageReport moea_stage(Engine& E, const ParameterSpace& sp, const MoeaOptions& mo) {
+  StageReport rep;
+  rep.name = "moea";
+  rep.algorithm = "pagmo " + mo.algorithm + " (population " + std::to_string(mo.population) + ")";
+  rep.best_before = best_feasible(E);
+  const std::size_t before = E.records().size();
+  E.begin_stage("moea", mo.budget);
+  const unsigned d = static_cast<unsigned>(sp.dimension());
+  std::string why;
+  if (!mo.IsValid(&why)) throw InputError(why);
+  if (d == 0 || mo.budget <= 0 || mo.algorithm == "none") {
+    rep.termination = d == 0 ? "skipped (no free parameter)" : mo.algorithm == "none" ? "skipped (--moea none)" : "skipped (no budget)";
+    rep.best_after = rep.best_before;
+    return rep;
+  }
+  const Context ctx{&E, &sp};
+  pagmo::problem prob{FrontProblem{&ctx, d}};
+  pagmo::population pop(prob, 0u, seed32(mo.seed));
+  seed_population(ctx, prob, mo, pop);
+  long generations = 0;
+  rep.termination = evolve(ctx, mo, d, pop, generations);
   rep.algorithm += ", " + std::to_string(generations) + " generations";
   rep.evaluations = static_cast<long>(E.records().size() - before);
   rep.best_after = best_feasible(E);

@@ -44,6 +44,8 @@ constexpr std::pair<std::string_view, std::string_view> kFlagOfField[] = {
     {"w_track: ", "--weights: track="},
     {"w_chatter: ", "--weights: chatter="},
     {"kind: constrained: needs max_track ", "--objective: constrained: needs --max-track "},
+    {"moea_algorithm: ", "--moea: "},
+    {"moea_population: ", "--moea-population: "},
 };
 
 /// Errors of the parameter space name the option they came from.
@@ -101,7 +103,13 @@ std::vector<TuningSetting> load_settings(const TunerRequest& req) {
   }
   if (!req.robust.empty()) {
     if (req.paper_study) throw InputError("--robust: not with --paper-study (the paper tuned on the nominal scenario)");
-    for (TuningSetting& s : settings) s.robust = load_robust_set(req.robust, s.scenario);
+    for (TuningSetting& s : settings) {
+      try {
+        s.robust = load_robust_set(req.robust, s.scenario);
+      } catch (const InputError& e) {
+        throw InputError(std::string("--robust: ") + e.what());
+      }
+    }
   }
   return settings;
 }

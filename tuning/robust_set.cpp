@@ -13,20 +13,16 @@ namespace switchtune::tuning {
 RobustSet load_robust_set(const std::string& path, const Scenario& base) {
   RobustSet rs;
   rs.path = path;
-  try {
-    rs.text = read_input_file(path, "scenario-set file");
-  } catch (const InputError& e) {
-    throw InputError(std::string("--robust: ") + e.what());
-  }
+  rs.text = read_input_file(path, "scenario-set file");
   YAML::Node root;
   try {
     root = YAML::Load(rs.text);
   } catch (const YAML::Exception& e) {
-    throw InputError("--robust: " + path + ": malformed YAML: " + e.msg);
+    throw InputError(path + ": malformed YAML: " + e.msg);
   }
-  const std::string where = "--robust: " + path + ": ";
+  const std::string where = path + ": ";
   if (!root.IsMap()) throw InputError(where + "expected a map with 'aggregate' and 'members'");
-  check_yaml_keys(root, "--robust: " + path);
+  check_yaml_keys(root, path);
   for (const auto& kv : root) {
     const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : "?";
     if (k != "aggregate" && k != "members") throw InputError(where + k + ": unknown field (a set has 'aggregate' and 'members')");

@@ -57,7 +57,10 @@ bool TunerOptions::IsValid(std::string* why) const {
   MoeaOptions mo;
   mo.algorithm = moea_algorithm;
   mo.population = moea_population;
-  if (!mo.IsValid(why)) return false;
+  if (!mo.IsValid(why)) {  // its fields are ours with a moea_ prefix
+    if (why) *why = "moea_" + *why;
+    return false;
+  }
   return gains_valid(reference_gains, static_cast<int>(reference_gains.mb.size()), why);
 }
 

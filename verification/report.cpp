@@ -144,6 +144,72 @@ std::string switches_csv(const VerificationReport& r) {
   return os;
 }
 
+namespace {
+
+/// One trajectory's block of the text report: its start, every switch, the
+/// flow, the adaptation steps, the robust term, the sequence, the ultimate bound.
+void trajectory_text(std::ostream& os, const TrajectoryReport& t) {
+  os << "trajectory " << t.index << (t.index == 0 ? " (nominal)" : "") << ": q0=" << vec_text(t.initial.q_rad)
+     << " dq0=" << vec_text(t.initial.dq_rad_per_s) << " Bhat0=" << vec_text(t.initial.bhat0) << "\n";
+  if (t.status != SimulationStatus::ok) {
+    os << "  SIMULATION FAILED (" << to_string(t.status) << "): " << t.message << "\n";
+    return;
+  }
+  os << "  B used in V = " << vec_text(t.bound) << " N m\n";
+  os << "  switches:        t [s]  sigma     V-          V+          dV      dV(impact)  dV(reference)\n";
+  for (const SwitchCheck& s : t.switches) {
+    char b[256];
+    std::snprintf(b, sizeof b, "    %s %12.6f  %g->%g  %10.5g  %10.5g  %+10.3e  %+10.3e  %+10.3e\n", s.violated ? "!" : " ", s.t,
+                  s.sigma_from, s.sigma_to, s.v_minus, s.v_plus, s.dv, s.dv_impact, s.dv_reference);
+    os << b;
+  }
+  int jumps = 0;
+  double worst = 0.0, worst_t = 0.0;
+  for (const auto& x : t.reference_jumps)
+    if (x.dqd_jump > 1e-9) {
+      ++jumps;
+      if (x.dv > worst) worst = x.dv, worst_t = x.t;
+    }
+  os << "  reference events apart from switches: " << t.reference_jumps.size() << " (" << jumps
+     << " with a velocity jump; largest dV " << fmt("%+.3e", worst) << " at t=" << fmt("%.4f", worst_t) << ")\n";
+  os << "  flow (Bhat held at Bhat_k): largest rise of V between events " << fmt("%+.3e", t.flow_max_rise) << " at t=" << fmt("%.4f", t.flow_max_rise_t)
+     << "; judged (with the adaptation shares that lower V) " << fmt("%+.3e", t.flow_max_net_rise) << " at t=" << fmt("%.4f", t.flow_max_net_rise_t)
+     << (t.flow_ok ? "  ok" : "  VIOLATED") << "\n";
+  os << "  Vdot <= -kd se'se: largest excess " << fmt("%+.3e", t.vdot_max_excess) << " at t=" << fmt("%.4f", t.vdot_max_excess_t)
+     << (t.vdot_ok ? "  ok" : "  VIOLATED") << "\n";
+  if (t.adapt_steps > 0)
+    os << "  adaptation steps (Bhat_k -> Bhat_k+1, apart from the flow; reported): " << t.adapt_steps << ", largest dV "
+       << fmt("%+.3e", t.adapt_max_dv) << " at t=" << fmt("%.4f", t.adapt_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_sum_dv)
+       << "; set apart from the flow (the shares raising V, Bhat >= B): largest " << fmt("%+.3e", t.adapt_apart_max_dv)
+       << " at t=" << fmt("%.4f", t.adapt_apart_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_apart_sum_dv)
+       << "; beyond the continuous-time cancellation: largest " << fmt("%+.3e", t.adapt_max_mismatch) << " at t="
+       << fmt("%.4f", t.adapt_max_mismatch_t) << ", sum " << fmt("%+.3e", t.adapt_sum_mismatch) << "\n";
+  else
+    os << "  adaptation steps: none (Bhat constant)\n";
+  os << "  robust term: " << activity_text(t.robust) << "\n";
+  os << "  switching sequence (V+ at successive switches): largest rise " << fmt("%+.3e", t.sequence_max_rise)
+     << (t.sequence_ok ? "  ok" : "  VIOLATED") << "\n";
+  os << "  ultimate bound |e| <= |e(t_e)| exp(-gamma (t - t_e)) + eps/gamma, |de| <= gamma |e| + eps while |s| <= eps: entered at t="
+     << vec_text(t.ub_t_enter) << ", held at " << vec_text(t.ub_held_share, "%.3f") << " of the samples in the layer, largest excess "
+     << vec_text(t.ub_excess, "%+.3e") << " rad at t=" << vec_text(t.ub_excess_t, "%.4f") << (t.ub_ok ? "  ok" : "  FAILS") << "\n";
+}
+
+/// The assumptions' block of the text report.
+void assumptions_text(std::ostream& os, const VerificationReport& r) {
+  const AssumptionReport& a = r.assumptions;
+  os << "\nassumptions:\n";
+  os << "  MB >= B (Theorems 2, 3): MB=" << vec_text(a.mb) << " max B=" << vec_text(a.bound_max) << " margin="
+     << vec_text(a.mb_margin) << (a.mb_ok ? "  holds" : "  FAILS") << "\n";
+  os << "  kd >= 0: " << (a.kd_ok ? "holds" : "FAILS") << "\n";
+  os << "  ultimate bound on every trajectory: " << (a.ub_ok ? "holds" : "FAILS") << "\n";
+  os << "  reference continuity (dqd continuous): " << a.reference_velocity_jumps << " velocity jumps"
+     << (a.reference_continuous ? "  holds" : "  FAILS") << "\n";
+  os << "  plant model: " << a.plant.message << "\n";
+  os << "  controller model: " << a.controller_model.message << "\n";
+}
+
+}  // namespace
+
 std::string report_text(const Scenario& sc, const VerificationReport& r, bool all) {
   std::ostringstream os;
   os << to_string(r.verdict);
@@ -162,49 +228,7 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
   for (const TrajectoryReport& t : r.trajectories) {
     const bool interesting = t.index == 0 || all || t.status != SimulationStatus::ok;
     if (!interesting) continue;
-    os << "trajectory " << t.index << (t.index == 0 ? " (nominal)" : "") << ": q0=" << vec_text(t.initial.q_rad)
-       << " dq0=" << vec_text(t.initial.dq_rad_per_s) << " Bhat0=" << vec_text(t.initial.bhat0) << "\n";
-    if (t.status != SimulationStatus::ok) {
-      os << "  SIMULATION FAILED (" << to_string(t.status) << "): " << t.message << "\n";
-      continue;
-    }
-    os << "  B used in V = " << vec_text(t.bound) << " N m\n";
-    os << "  switches:        t [s]  sigma     V-          V+          dV      dV(impact)  dV(reference)\n";
-    for (const SwitchCheck& s : t.switches) {
-      char b[256];
-      std::snprintf(b, sizeof b, "    %s %12.6f  %g->%g  %10.5g  %10.5g  %+10.3e  %+10.3e  %+10.3e\n", s.violated ? "!" : " ", s.t,
-                    s.sigma_from, s.sigma_to, s.v_minus, s.v_plus, s.dv, s.dv_impact, s.dv_reference);
-      os << b;
-    }
-    int jumps = 0;
-    double worst = 0.0, worst_t = 0.0;
-    for (const auto& x : t.reference_jumps)
-      if (x.dqd_jump > 1e-9) {
-        ++jumps;
-        if (x.dv > worst) worst = x.dv, worst_t = x.t;
-      }
-    os << "  reference events apart from switches: " << t.reference_jumps.size() << " (" << jumps
-       << " with a velocity jump; largest dV " << fmt("%+.3e", worst) << " at t=" << fmt("%.4f", worst_t) << ")\n";
-    os << "  flow (Bhat held at Bhat_k): largest rise of V between events " << fmt("%+.3e", t.flow_max_rise) << " at t=" << fmt("%.4f", t.flow_max_rise_t)
-       << "; judged (with the adaptation shares that lower V) " << fmt("%+.3e", t.flow_max_net_rise) << " at t=" << fmt("%.4f", t.flow_max_net_rise_t)
-       << (t.flow_ok ? "  ok" : "  VIOLATED") << "\n";
-    os << "  Vdot <= -kd se'se: largest excess " << fmt("%+.3e", t.vdot_max_excess) << " at t=" << fmt("%.4f", t.vdot_max_excess_t)
-       << (t.vdot_ok ? "  ok" : "  VIOLATED") << "\n";
-    if (t.adapt_steps > 0)
-      os << "  adaptation steps (Bhat_k -> Bhat_k+1, apart from the flow; reported): " << t.adapt_steps << ", largest dV "
-         << fmt("%+.3e", t.adapt_max_dv) << " at t=" << fmt("%.4f", t.adapt_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_sum_dv)
-         << "; set apart from the flow (the shares raising V, Bhat >= B): largest " << fmt("%+.3e", t.adapt_apart_max_dv)
-         << " at t=" << fmt("%.4f", t.adapt_apart_max_dv_t) << ", sum " << fmt("%+.3e", t.adapt_apart_sum_dv)
-         << "; beyond the continuous-time cancellation: largest " << fmt("%+.3e", t.adapt_max_mismatch) << " at t="
-         << fmt("%.4f", t.adapt_max_mismatch_t) << ", sum " << fmt("%+.3e", t.adapt_sum_mismatch) << "\n";
-    else
-      os << "  adaptation steps: none (Bhat constant)\n";
-    os << "  robust term: " << activity_text(t.robust) << "\n";
-    os << "  switching sequence (V+ at successive switches): largest rise " << fmt("%+.3e", t.sequence_max_rise)
-       << (t.sequence_ok ? "  ok" : "  VIOLATED") << "\n";
-    os << "  ultimate bound |e| <= |e(t_e)| exp(-gamma (t - t_e)) + eps/gamma, |de| <= gamma |e| + eps while |s| <= eps: entered at t="
-       << vec_text(t.ub_t_enter) << ", held at " << vec_text(t.ub_held_share, "%.3f") << " of the samples in the layer, largest excess "
-       << vec_text(t.ub_excess, "%+.3e") << " rad at t=" << vec_text(t.ub_excess_t, "%.4f") << (t.ub_ok ? "  ok" : "  FAILS") << "\n";
+    trajectory_text(os, t);
   }
   if (!all) {
     int bad = 0;
@@ -215,16 +239,7 @@ std::string report_text(const Scenario& sc, const VerificationReport& r, bool al
   }
   os << "\nrobust term over all trajectories (acted on " << r.robust_active_trajectories << " of " << r.trajectories.size()
      << "): " << activity_text(r.robust) << "\n";
-  const AssumptionReport& a = r.assumptions;
-  os << "\nassumptions:\n";
-  os << "  MB >= B (Theorems 2, 3): MB=" << vec_text(a.mb) << " max B=" << vec_text(a.bound_max) << " margin="
-     << vec_text(a.mb_margin) << (a.mb_ok ? "  holds" : "  FAILS") << "\n";
-  os << "  kd >= 0: " << (a.kd_ok ? "holds" : "FAILS") << "\n";
-  os << "  ultimate bound on every trajectory: " << (a.ub_ok ? "holds" : "FAILS") << "\n";
-  os << "  reference continuity (dqd continuous): " << a.reference_velocity_jumps << " velocity jumps"
-     << (a.reference_continuous ? "  holds" : "  FAILS") << "\n";
-  os << "  plant model: " << a.plant.message << "\n";
-  os << "  controller model: " << a.controller_model.message << "\n";
+  assumptions_text(os, r);
   return os.str();
 }
 
