@@ -8,12 +8,14 @@
 #include <nlohmann/json.hpp>
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -364,6 +366,55 @@ TEST(TunerCliTest, ResumeFromADifferentSetupSaysWhatDiffers) {
   EXPECT_EQ(c.rc, 2);
   EXPECT_TRUE(matches(c.err, "differs in parameters")) << c.err;
   EXPECT_EQ(read_text(tmp / "a/evaluations.csv"), before) << "a refused resume changes nothing";
+}
+
+// Issue 22: the files --resume reads are untrusted input. A FIFO in place of
+// either blocked forever in open(); /dev/zero or a huge file ran out of
+// memory after 15-25 s. Each is now exit 2 within a few seconds (timeout(1)
+// gives 124 if not), naming the file, and the folder is left as it was.
+TEST(TunerCliTest, ResumeFilesAreUntrustedInput) {
+  TempDir tmp;
+  const CliResult a = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--out", (tmp / "a").string()});
+  ASSERT_EQ(a.rc, 0) << a.err;
+  struct Case {
+    const char* name;
+    const char* file;
+    std::function<void(const fs::path&)> make;
+    const char* message;
+  };
+  const std::vector<Case> cases{
+      {"fifo_records", "evaluations.csv", [](const fs::path& p) { ASSERT_EQ(::mkfifo(p.c_str(), 0600), 0); },
+       "evaluations\\.csv: not a regular file \\(a tuner record file must be a file, not a directory, a device or a FIFO\\)"},
+      {"fifo_summary", "summary.json", [](const fs::path& p) { ASSERT_EQ(::mkfifo(p.c_str(), 0600), 0); },
+       "summary\\.json: not a regular file \\(a tuner summary must be a file, not a directory, a device or a FIFO\\)"},
+      {"dev_zero", "evaluations.csv", [](const fs::path& p) { fs::create_symlink("/dev/zero", p); },
+       "evaluations\\.csv: a symbolic link \\(a tuner record file must be a file of its own\\)"},
+      {"huge_records", "evaluations.csv",
+       [](const fs::path& p) {
+         write_text(p, "x");
+         fs::resize_file(p, (std::uintmax_t{600} << 20));  // sparse: no disk used
+       },
+       "evaluations\\.csv: 629145600 bytes: larger than the limit of 536870912 bytes for a tuner record file"},
+      {"directory", "summary.json", [](const fs::path& p) { fs::create_directory(p); },
+       "summary\\.json: not a regular file \\(a tuner summary must be a file, not a directory, a device or a FIFO\\)"},
+  };
+  for (const Case& c : cases) {
+    const fs::path dir = tmp / c.name;
+    fs::copy(tmp / "a", dir, fs::copy_options::recursive);
+    fs::remove(dir / c.file);
+    c.make(dir / c.file);
+    const auto listing = [&] {
+      std::vector<std::string> names;
+      for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+      std::sort(names.begin(), names.end());
+      return names;
+    };
+    const std::vector<std::string> before = listing();
+    const CliResult r = run_command("timeout", tmp, {"20", kTuner, "--quick", "--max-evals", "6", "--no-plots", "--resume", dir.string()});
+    EXPECT_EQ(r.rc, 2) << c.name << ": " << r.err;
+    EXPECT_TRUE(matches(r.err, std::string("^error: --resume: .*") + c.message + "\n$")) << c.name << ": " << r.err;
+    EXPECT_EQ(listing(), before) << c.name << ": the folder is left as it was";
+  }
 }
 
 }  // namespace

@@ -200,11 +200,21 @@ nlohmann::json resume_key_of(const TunerRequest& req, const ParameterSpace& spac
 
 /// --resume DIR: the records of DIR/evaluations.csv, if DIR/summary.json's resume key is `key`.
 std::vector<EvalRecord> resumed_records(const std::string& dir, const nlohmann::json& key, int joints) {
-  std::ifstream sj(dir + "/summary.json"), ev(dir + "/evaluations.csv");
-  if (!sj || !ev) throw InputError("--resume: " + dir + ": no summary.json and evaluations.csv of a tuner run there");
+  // Untrusted files: regular files of bounded size, no symbolic links (a
+  // results folder the tuner wrote has none), opened without blocking.
+  std::error_code ec;
+  if (!std::filesystem::exists(dir + "/summary.json", ec) && !std::filesystem::is_symlink(dir + "/summary.json", ec))
+    throw InputError("--resume: " + dir + ": no summary.json and evaluations.csv of a tuner run there");
+  std::string summary_text, records_text;
+  try {
+    summary_text = read_input_file(dir + "/summary.json", "tuner summary", {kMaxInputFileBytes, false});
+    records_text = read_input_file(dir + "/evaluations.csv", "tuner record file", {kMaxResumeRecordBytes, false});
+  } catch (const InputError& e) {
+    throw InputError(std::string("--resume: ") + e.what());
+  }
   nlohmann::json old;
   try {
-    old = nlohmann::json::parse(sj).at("resume_key");
+    old = nlohmann::json::parse(summary_text).at("resume_key");
   } catch (const std::exception& e) {
     throw InputError("--resume: " + dir + "/summary.json: not a tuner summary (" + e.what() + ")");
   }
@@ -212,9 +222,7 @@ std::vector<EvalRecord> resumed_records(const std::string& dir, const nlohmann::
     if (!old.contains(it.key()) || old[it.key()] != it.value())
       throw InputError("--resume: " + dir + ": differs in " + it.key() + ": was " +
                        (old.contains(it.key()) ? old[it.key()].dump() : "absent") + ", now " + it.value().dump());
-  std::stringstream ss;
-  ss << ev.rdbuf();
-  return parse_records_csv(ss.str(), dir + "/evaluations.csv", joints);
+  return parse_records_csv(records_text, dir + "/evaluations.csv", joints);
 }
 
 }  // namespace

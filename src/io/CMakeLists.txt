@@ -7,7 +7,7 @@ file(READ ${PROJECT_SOURCE_DIR}/data/scenarios/paper-smoothed.yaml SWITCHTUNE_PA
 configure_file(embedded_scenarios.cpp.in ${SWITCHTUNE_EMBED_SRC} @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/scenarios/paper.yaml
   ${PROJECT_SOURCE_DIR}/data/scenarios/paper-encoder.yaml ${PROJECT_SOURCE_DIR}/data/scenarios/paper-smoothed.yaml)
-add_library(switchtune_io scenario.cpp initial_condition.cpp gains_file.cpp evaluator_factory.cpp
+add_library(switchtune_io scenario.cpp input_file.cpp initial_condition.cpp gains_file.cpp evaluator_factory.cpp
   number_format.cpp csv.cpp trace_csv.cpp summary_json.cpp termination.cpp results_folder.cpp plot.cpp
   ${SWITCHTUNE_EMBED_SRC})
 add_library(switchtune::io ALIAS switchtune_io)

@@ -530,25 +530,6 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   return sc;
 }
 
-std::string read_input_file(const std::string& path, const std::string& what) {
-  std::error_code ec;
-  const auto st = std::filesystem::status(path, ec);
-  if (ec || !std::filesystem::exists(st)) throw InputError(path + ": cannot open the " + what);
-  if (!std::filesystem::is_regular_file(st))
-    throw InputError(path + ": not a regular file (a " + what + " must be a file, not a directory or a device)");
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) throw InputError(path + ": cannot open the " + what + ": " + ec.message());
-  if (size > kMaxInputFileBytes)
-    throw InputError(path + ": " + std::to_string(size) + " bytes: larger than the limit of " + std::to_string(kMaxInputFileBytes) +
-                     " bytes for a " + what);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the " + what);
-  std::string text(static_cast<std::size_t>(size), '\0');
-  in.read(text.data(), static_cast<std::streamsize>(size));
-  text.resize(static_cast<std::size_t>(in.gcount()));
-  return text;
-}
-
 Scenario load_scenario_file(const std::string& path, const std::vector<std::string>& overrides) {
   return parse_scenario(read_input_file(path, "scenario file"), path, overrides);
 }

@@ -7,6 +7,7 @@
 /// the model of the `tuner` command line, which the program fills with CLI11.
 
 #include <atomic>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,11 @@ TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop
 /// fast integrator, on the scenario or on each member of its robust set.
 /// Sets `s.eval_duration_s` and `s.cycles`.
 TuningRun run_setting(TuningSetting& s, const TunerOptions& o);
+
+/// Largest evaluations.csv that --resume reads [bytes] (a row of a 2-joint
+/// arm is about 1.8 kB: some 290 000 evaluations); its summary.json is held
+/// to kMaxInputFileBytes.
+inline constexpr std::size_t kMaxResumeRecordBytes = std::size_t{512} << 20;
 
 /// A library message that opens with an option's field name ("max_evals: -5:
 /// must be in [0, 10000000]", TunerOptions::IsValid, ObjectiveSpec::IsValid)

@@ -13,6 +13,7 @@
 
 #include "switchtune/core/metrics.hpp"
 #include "switchtune/core/simulator.hpp"
+#include "switchtune/io/input_file.hpp"
 
 namespace switchtune {
 
@@ -99,12 +100,6 @@ std::string scenario_fields_markdown(const std::string& section);
 /// section has no marker pair or a marker names an unknown section.
 std::string splice_scenario_field_tables(const std::string& doc);
 
-/// Largest input file (scenario, gains, scenario set) read [bytes].
-inline constexpr std::size_t kMaxInputFileBytes = 4u << 20;
-/// The text of an input file: it must be a readable regular file of at most
-/// kMaxInputFileBytes (so not a directory, a device or a FIFO). `what` names
-/// it in messages ("scenario file"). @throws InputError.
-std::string read_input_file(const std::string& path, const std::string& what);
 
 /// Deepest nesting of lists and maps in an input file (a scenario needs 4).
 inline constexpr int kMaxYamlDepth = 64;
