@@ -417,6 +417,46 @@ TEST(TunerCliTest, ResumeFilesAreUntrustedInput) {
   }
 }
 
+// Issue 22: --resume trusted the record file: a foreign run's evaluations.csv,
+// a tampered metric or reference row were used and changed every output.
+// summary.json now holds the FNV-1a of evaluations.csv; any other file is
+// exit 2 and the folder is left as it was.
+TEST(TunerCliTest, ResumeRefusesARecordFileTheSummaryWasNotWrittenWith) {
+  TempDir tmp;
+  for (const char* seed : {"1", "2"}) {
+    const CliResult r = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--seed", seed, "--out", (tmp / seed).string()});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  const std::string own = read_text(tmp / "1/evaluations.csv");
+  std::string tampered = own;
+  const std::size_t row = tampered.find('\n') + 1, cell = tampered.find(",ok,", row) + 4;
+  ASSERT_NE(tampered.find(",ok,", row), std::string::npos);
+  tampered[cell] = tampered[cell] == '1' ? '2' : '1';  // the first metric of the first row, one digit
+  const std::vector<std::pair<std::string, std::string>> cases{{"foreign", read_text(tmp / "2/evaluations.csv")}, {"tampered", tampered}};
+  for (const auto& [name, text] : cases) {
+    fs::copy(tmp / "1", tmp / name, fs::copy_options::recursive);
+    write_text(tmp / name / "evaluations.csv", text);
+    const CliResult r = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--resume", (tmp / name).string()});
+    EXPECT_EQ(r.rc, 2) << name << ": " << r.err;
+    EXPECT_TRUE(matches(r.err, "^error: --resume: .*/evaluations\\.csv: changed since the tuner wrote it \\(FNV-1a [0-9a-f]{16}, "
+                               "summary\\.json's evaluations_fnv1a \"[0-9a-f]{16}\"\\)"))
+        << name << ": " << r.err;
+    EXPECT_EQ(read_text(tmp / name / "evaluations.csv"), text) << name;
+  }
+  // A summary without the digest (an older tuner's) is not resumed from either.
+  fs::copy(tmp / "1", tmp / "old", fs::copy_options::recursive);
+  nlohmann::json summary = nlohmann::json::parse(read_text(tmp / "old/summary.json"));
+  summary.erase("evaluations_fnv1a");
+  write_text(tmp / "old/summary.json", summary.dump(2));
+  const CliResult old = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--resume", (tmp / "old").string()});
+  EXPECT_EQ(old.rc, 2) << old.err;
+  EXPECT_TRUE(matches(old.err, "summary\\.json: not a tuner summary of this version")) << old.err;
+  // The untouched folder resumes.
+  const CliResult ok = run_command(kTuner, tmp, {"--quick", "--max-evals", "6", "--no-plots", "--resume", (tmp / "1").string()});
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+  EXPECT_EQ(read_text(tmp / "1/evaluations.csv"), own);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------

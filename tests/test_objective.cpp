@@ -149,4 +149,35 @@ TEST_F(RecordRowTest, ACellThatIsNotWhatItsColumnHoldsIsRefusedNamingTheColumn) 
     EXPECT_EQ(error_of("failed_checks", bad), "f.csv: line 2, column failed_checks: " + bad + ": not the verifier's check names separated by ';'");
 }
 
+// --resume reads evaluations.csv back through parse_records_csv: a count that
+// an int cannot hold (1e300 came back as -2147483648), a status or sensor
+// setting the tuner never writes, a gain that breaks the gain table's rule
+// is refused naming the line and the column.
+TEST_F(RecordRowTest, AResumedRowHoldsOnlyWhatTheTunerWrites) {
+  const std::string head = records_csv({}, 2);
+  const auto error_of_file = [&](const std::string& name, const std::string& text) {
+    std::vector<std::string> cells = split_csv_line(row_);
+    cells[static_cast<std::size_t>(std::find(header_.begin(), header_.end(), name) - header_.begin())] = text;
+    std::string line;
+    for (std::size_t i = 0; i < cells.size(); ++i) line += (i ? "," : "") + csv_quote(cells[i]);
+    try {
+      parse_records_csv(head + line + "\n", "e.csv", 2);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error_of_file("gamma", "10"), "");
+  const std::string count = ": not a count (an integer in [0, 2147483647])";
+  EXPECT_EQ(error_of_file("switch_count", "1e300"), "e.csv: line 2, column switch_count: 1e300" + count);
+  EXPECT_EQ(error_of_file("switch_count", "-1"), "e.csv: line 2, column switch_count: -1" + count);
+  EXPECT_EQ(error_of_file("switch_count", "2.5"), "e.csv: line 2, column switch_count: 2.5" + count);
+  EXPECT_EQ(error_of_file("switch_count", "2147483648"), "e.csv: line 2, column switch_count: 2147483648" + count);
+  EXPECT_EQ(error_of_file("switch_count", "2147483647"), "");
+  EXPECT_EQ(error_of_file("status", "diverged"), "e.csv: line 2, column status: diverged: not a status the tuner writes");
+  EXPECT_EQ(error_of_file("sensors", "perfect"), "e.csv: line 2, column sensors: perfect: not ideal or encoder");
+  EXPECT_EQ(error_of_file("gamma", "-3"), "e.csv: line 2, column gamma: -3: must be > 0");
+  EXPECT_EQ(error_of_file("mb2", "1e12"), "e.csv: line 2, column mb2: 1e+12: must be in [0, 1e9]");
+}
+
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -168,7 +169,12 @@ void metric_columns(std::vector<Column>& c, const MetricField& f, int joints) {
       return;
     case MetricShape::count:
       c.push_back({std::string(f.name), [m = f.count](const EvalRecord& r) { return std::to_string(r.metrics.*m); },
-                   [m = f.count](EvalRecord& r, const std::string& s, bool& ok) { r.metrics.*m = static_cast<int>(parse_num(s, ok)); }});
+                   [m = f.count](EvalRecord& r, const std::string& s, bool& ok) {
+                     const double v = parse_num(s, ok);  // a count: an integer an int holds (1e300 must not wrap)
+                     ok = ok && v >= 0.0 && v <= std::numeric_limits<int>::max() && v == std::floor(v);
+                     r.metrics.*m = ok ? static_cast<int>(v) : 0;
+                   },
+                   "a count (an integer in [0, 2147483647])"});
       return;
   }
 }
@@ -267,6 +273,30 @@ EvalRecord parse_fields(const std::vector<std::string>& f, const std::vector<Col
   return r;
 }
 
+/// A record read back for --resume holds what the tuner writes: a known
+/// status and sensor setting, and gains that keep the gain table's rules
+/// (unless the record says they were refused: status "invalid").
+void check_record(const EvalRecord& r, const std::string& where) {
+  static const std::vector<std::string> statuses = [] {
+    std::vector<std::string> s{"invalid"};
+    for (SimulationStatus st : {SimulationStatus::ok, SimulationStatus::integrator_failure, SimulationStatus::nan_state,
+                                SimulationStatus::singular_configuration, SimulationStatus::event_storm})
+      s.emplace_back(to_string(st));
+    return s;
+  }();
+  if (std::find(statuses.begin(), statuses.end(), r.status) == statuses.end())
+    throw InputError(where + ", column status: " + r.status + ": not a status the tuner writes");
+  if (r.sensors != "ideal" && r.sensors != "encoder") throw InputError(where + ", column sensors: " + r.sensors + ": not ideal or encoder");
+  if (r.status == "invalid") return;
+  for (const GainField& f : kGainFields) {
+    const std::vector<double> values = f.per_joint() ? r.gains.mb : std::vector<double>{r.gains.*f.member};
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (const std::string_view rule = violated_rule(f, values[i]); !rule.empty())
+        throw InputError(where + ", column " + std::string(f.name) + (f.per_joint() ? std::to_string(i + 1) : "") + ": " + num(values[i]) + ": " +
+                         std::string(rule));
+  }
+}
+
 }  // namespace
 
 std::uint32_t empty_metric_vectors(const Metrics& m) {
@@ -340,7 +370,9 @@ std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::st
       throw InputError(source + ": line 1: column " + std::to_string(k + 1) + " is '" + head[k] + "', expected '" + cols[k].name + "'");
   for (int ln = 2; std::getline(ss, line); ++ln) {
     if (line.empty()) continue;
-    out.push_back(parse_fields(split_csv_line(line), cols, joints, source + ": line " + std::to_string(ln)));
+    const std::string where = source + ": line " + std::to_string(ln);
+    out.push_back(parse_fields(split_csv_line(line), cols, joints, where));
+    check_record(out.back(), where);
   }
   return out;
 }

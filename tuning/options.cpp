@@ -212,17 +212,25 @@ std::vector<EvalRecord> resumed_records(const std::string& dir, const nlohmann::
   } catch (const InputError& e) {
     throw InputError(std::string("--resume: ") + e.what());
   }
-  nlohmann::json old;
+  nlohmann::json old, digest;
   try {
-    old = nlohmann::json::parse(summary_text).at("resume_key");
+    const nlohmann::json summary = nlohmann::json::parse(summary_text);
+    old = summary.at("resume_key");
+    digest = summary.at("evaluations_fnv1a");
   } catch (const std::exception& e) {
-    throw InputError("--resume: " + dir + "/summary.json: not a tuner summary (" + e.what() + ")");
+    throw InputError("--resume: " + dir + "/summary.json: not a tuner summary of this version (" + e.what() + ")");
   }
   for (auto it = key.begin(); it != key.end(); ++it)
     if (!old.contains(it.key()) || old[it.key()] != it.value())
       throw InputError("--resume: " + dir + ": differs in " + it.key() + ": was " +
                        (old.contains(it.key()) ? old[it.key()].dump() : "absent") + ", now " + it.value().dump());
-  return parse_records_csv(records_text, dir + "/evaluations.csv", joints);
+  // The record file must be the one this summary was written with: a foreign
+  // or edited evaluations.csv would change every output of the resumed run.
+  if (!digest.is_string() || digest.get<std::string>() != fnv1a_hex(records_text))
+    throw InputError("--resume: " + dir + "/evaluations.csv: changed since the tuner wrote it (FNV-1a " + fnv1a_hex(records_text) +
+                     ", summary.json's evaluations_fnv1a " + digest.dump() + "); resume only from a results folder as the tuner left it");
+  std::vector<EvalRecord> records = parse_records_csv(records_text, dir + "/evaluations.csv", joints);
+  return records;
 }
 
 }  // namespace

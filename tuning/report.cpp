@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 
+#include "switchtune/io/digest.hpp"
 #include "switchtune/io/output.hpp"
 #include "switchtune/io/json.hpp"
 #include "switchtune/io/strings.hpp"
@@ -397,6 +398,14 @@ nlohmann::json timing_json(const std::vector<TuningSetting>& settings, const Rep
 
 }  // namespace
 
+void stream_evaluations_csv(const std::vector<TuningSetting>& settings, const std::function<void(std::string_view)>& put) {
+  const int joints = static_cast<int>(settings[0].scenario.robot.link_lengths_m.size());
+  std::vector<std::pair<const RecordStore*, std::size_t>> rows;
+  for (const TuningSetting& s : settings)
+    for (std::size_t i = 0; i < s.run.records.size(); ++i) rows.emplace_back(&s.run.records, i);
+  stream_rows_csv(rows.size(), joints, [&](std::size_t k, std::string& out) { out += rows[k].first->row(rows[k].second); }, put);
+}
+
 TuningReport tuning_report(const std::vector<TuningSetting>& settings, const ReportInputs& in) {
   const int joints = static_cast<int>(settings[0].scenario.robot.link_lengths_m.size());
   nlohmann::json summary = summary_head(in);
@@ -415,6 +424,9 @@ TuningReport tuning_report(const std::vector<TuningSetting>& settings, const Rep
   }
   summary["settings"] = sets_j;
   summary["timing"] = timing_json(settings, in);
+  Fnv1a digest;  // of evaluations.csv as the folder will hold it: a changed or foreign record file is refused by --resume
+  stream_evaluations_csv(settings, [&](std::string_view piece) { digest.add(piece); });
+  summary["evaluations_fnv1a"] = digest.hex();
   // evaluations.csv is streamed (stream_rows_csv, from the record files) into the folder.
   out.files = {{"pareto.csv", records_csv(rows.front, joints, {"knee", "recommended", "paper"}, rows.front_extra)},
                {"sweep_gamma.csv", records_csv(rows.sweep_gamma, joints, {"curve_epsilon"}, rows.sweep_gamma_extra)},

@@ -164,14 +164,8 @@ int run_settings(TunerSetup& setup, std::optional<int>& stop_code) {
 /// the figures, into a folder that then replaces the results folder whole.
 void write_results(const TunerSetup& setup, const TuningReport& report, bool no_plots) {
   const std::vector<TuningSetting>& settings = setup.settings;
-  const int joints = static_cast<int>(settings[0].scenario.robot.link_lengths_m.size());
   ResultsFolder folder(setup.out_dir);
-  std::vector<std::pair<const RecordStore*, std::size_t>> rows;
-  for (const TuningSetting& s : settings)
-    for (std::size_t i = 0; i < s.run.records.size(); ++i) rows.emplace_back(&s.run.records, i);
-  folder.write_streamed("evaluations.csv", [&](const ResultsFolder::PieceWriter& put) {
-    stream_rows_csv(rows.size(), joints, [&](std::size_t k, std::string& out) { out += rows[k].first->row(rows[k].second); }, put);
-  });
+  folder.write_streamed("evaluations.csv", [&](const ResultsFolder::PieceWriter& put) { stream_evaluations_csv(settings, put); });
   for (const auto& [name, content] : report.files) folder.write(name, content);
   if (!no_plots) {
     std::string msg;

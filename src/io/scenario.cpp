@@ -1,6 +1,7 @@
 #include "switchtune/io/scenario_yaml.hpp"
 
 #include "switchtune/core/gains.hpp"
+#include "switchtune/io/digest.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -582,11 +583,9 @@ std::string scenario_yaml(const Scenario& sc) {
 }
 
 std::string fnv1a_hex(std::string_view text) {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ULL;
-  char b[17];
-  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
-  return b;
+  Fnv1a h;
+  h.add(text);
+  return h.hex();
 }
 
 std::string scenario_hash(const Scenario& sc) { return fnv1a_hex(YAML::Dump(to_yaml(sc))); }

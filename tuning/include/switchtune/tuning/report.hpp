@@ -9,6 +9,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -64,6 +65,11 @@ struct TuningReport {
   std::vector<std::pair<std::string, std::string>> replays;  ///< per setting: label, the verifier command of the recorded verdict
 };
 TuningReport tuning_report(const std::vector<TuningSetting>& settings, const ReportInputs& in);
+
+/// evaluations.csv of the settings' records (every setting's, in order),
+/// streamed from the record files to `put` in pieces. summary.json holds the
+/// FNV-1a of this text ("evaluations_fnv1a"), which --resume checks.
+void stream_evaluations_csv(const std::vector<TuningSetting>& settings, const std::function<void(std::string_view)>& put);
 
 /// Where the paper gains lie against the front, in words (docs/tuning.md).
 std::string paper_point_wording(const TuningRun& run);
