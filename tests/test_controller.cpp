@@ -2,11 +2,13 @@
 // mode T1, adaptive T2, robust adaptive T3) against its formula written out
 // by hand, the bound update with projection, the torque limit, the model
 // mismatch, parameter validation; the boundary layer's dead zone; the
-// fixed-size control terms of a 2-link arm against the general ones.
+// fixed-size control terms of a 2-link arm against the general ones; the
+// general path's C(q, dq) w products against its former matrix form.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -490,6 +492,72 @@ TEST(FastPathTest, FixedSizeControlTermsEqualTheGeneralOnes) {
     }
   }
   EXPECT_EQ(cases, 2000);
+}
+
+// ---------------------------------------------------------------------------
+// The general path (n != 2): C(q, dq) w through RobotModel::coriolis_times
+// ---------------------------------------------------------------------------
+
+// The torque of the general path as it was computed from the matrices of
+// PlanarArm::control_terms, in the same operation order.
+Vec MatrixFormTorque(const ControllerParameters& cp, const PlanarArm& model, const Vec& q, const Vec& dq,
+                     const JointReference& ref, const Vec& bhat) {
+  const ControlTerms mt = model.control_terms(q, dq);
+  const Vec e = q - ref.q, de = dq - ref.dq;
+  const Vec s = de + cp.gamma * e;
+  const Vec se = cp.type == ControllerType::robust_adaptive ? boundary_layer_error(s, cp.epsilon) : s;
+  const Vec dqr = ref.dq - cp.gamma * e;
+  const Vec ddqr = ref.ddq - cp.gamma * de;
+  Vec robust = s;
+  if (cp.type == ControllerType::robust_adaptive) {
+    Vec esat = s;
+    for (int i = 0; i < s.size(); ++i) esat[i] = (std::abs(s[i]) <= cp.epsilon) ? s[i] : cp.epsilon * sgn(s[i]);
+    for (int i = 0; i < s.size(); ++i) robust[i] = bhat[i] * sgn(se[i]);
+    return mt.C * (esat + dqr) + mt.M * ddqr + mt.G - robust - cp.kd * s;
+  }
+  for (int i = 0; i < s.size(); ++i) robust[i] = bhat[i] * sgn(s[i]);
+  return mt.C * dqr + mt.G + mt.M * ddqr - robust - cp.kd * s;
+}
+
+TEST(GeneralPathTest, TorqueThroughCoriolisProductsIsTheMatrixFormBitForBit) {
+  std::mt19937_64 rng(property_seed() + 19);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), length(0.2, 1.5), mass(0.2, 3.0), log_eps(-3.0, 0.0);
+  int cases = 0;
+  for (int n : {1, 3, 4, 5, 6})
+    for (ControllerType type : {ControllerType::sliding_mode, ControllerType::adaptive, ControllerType::robust_adaptive})
+      for (CoriolisModel model : {CoriolisModel::christoffel, CoriolisModel::paper_eq61})
+        for (int a = 0; a < 4; ++a) {
+          ArmParameters ap;
+          ap.link_lengths_m.clear();
+          ap.masses_kg.clear();
+          for (int i = 0; i < n; ++i) ap.link_lengths_m.push_back(length(rng)), ap.masses_kg.push_back(mass(rng));
+          const PlanarArm arm(ap);
+          ControllerParameters cp = Params(type);
+          cp.mb.assign(n, 0.5);
+          cp.bhat0.assign(n, 0.1);
+          cp.epsilon = std::pow(10.0, log_eps(rng));
+          cp.model_mass_scale = 1.0 + 0.5 * u(rng);
+          cp.model_coriolis = model;
+          const ControlLaw law(cp, arm);
+          const PlanarArm model_arm = arm.scaled(cp.model_mass_scale, cp.model_length_scale, cp.model_coriolis);
+          for (int k = 0; k < 25; ++k, ++cases) {
+            Vec q(n), dq(n), bhat(n);
+            JointReference ref;
+            ref.q.resize(n), ref.dq.resize(n), ref.ddq.resize(n);
+            for (int i = 0; i < n; ++i) {
+              q[i] = 3.0 * u(rng), dq[i] = 5.0 * u(rng), bhat[i] = 0.5 * std::abs(u(rng));
+              ref.q[i] = q[i] + 0.05 * u(rng), ref.dq[i] = dq[i] + 0.5 * u(rng), ref.ddq[i] = 5.0 * u(rng);
+            }
+            const Vec tau = law.compute(q, dq, ref, bhat).tau;
+            const Vec expected = MatrixFormTorque(cp, model_arm, q, dq, ref, bhat);
+            ASSERT_EQ(tau.size(), n);
+            for (int i = 0; i < n; ++i)
+              ASSERT_EQ(std::memcmp(&tau[i], &expected[i], sizeof(double)), 0)
+                  << "n = " << n << ", " << to_string(type) << ", " << to_string(model) << ": tau[" << i << "] = " << num(tau[i])
+                  << ", matrix form " << num(expected[i]);
+          }
+        }
+  EXPECT_EQ(cases, 5 * 3 * 2 * 4 * 25);
 }
 
 }  // namespace

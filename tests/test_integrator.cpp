@@ -102,20 +102,20 @@ INSTANTIATE_TEST_SUITE_P(Battery, NativeVsSundialsErk, ::testing::ValuesIn(batte
 // ---------------------------------------------------------------------------
 
 struct Plant {
-  PlanarArm arm;
+  RobotModel robot;
   Guide guide;
   FlowContext ctx;
   Vec y0;
   Plant() {
-    ctx.arm = &arm;
+    ctx.robot = &robot;
     ctx.guide = &guide;
     ctx.mode = Mode{0, false};
     ctx.tau = Vec::Zero(2);
     ctx.tau << 3.0, -1.0;  // a constant torque: a smooth, non-trivial flow along segment 1
     Vec q0;
-    const bool ok = Reference::inverse_kinematics(arm, Vec2(0.1, 1.2), ElbowBranch::positive, q0);
+    const bool ok = Reference::inverse_kinematics(*robot.planar_arm(), Vec2(0.1, 1.2), ElbowBranch::positive, q0);
     EXPECT_TRUE(ok);
-    const Eigen::Matrix2d j = arm.jacobian(q0);
+    const Eigen::Matrix2d j = robot.tool_jacobian(q0);
     const Vec dq0 = j.inverse() * Eigen::Vector2d(0.3, 0.0);
     y0.resize(4);
     y0 << q0, dq0;
@@ -187,7 +187,7 @@ TEST(NativeRkTest, RootMatchesSundialsAndTheAnalyticCrossing) {
       ArmParameters ap;
       ap.masses_kg = {0.0, 1.0};
       ap.gravity_m_per_s2 = 0.0;
-      p.arm = PlanarArm(ap);
+      p.robot = PlanarArm(ap);
       p.ctx.tau = Vec::Zero(2);
       const auto integ = make_integrator(fast_options(1e-3, order, b), 2, &p.ctx);
       Vec y = p.y0;

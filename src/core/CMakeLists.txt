@@ -1,7 +1,7 @@
 # core: model, guide, reference, controller, sensors, integrators, simulator,
 # metrics, the Lyapunov function, evaluation. No YAML, no JSON, no files (STYLE.md).
 add_library(switchtune_core
-  types.cpp arm.cpp guide.cpp reference.cpp controller.cpp sensors.cpp dynamics.cpp
+  types.cpp arm.cpp robot_model.cpp guide.cpp reference.cpp controller.cpp sensors.cpp dynamics.cpp
   integrator.cpp rk_integrator.cpp large_block.cpp simulator.cpp metrics.cpp gains.cpp evaluation.cpp model_check.cpp
   lyapunov_function.cpp workers.cpp)
 add_library(switchtune::core ALIAS switchtune_core)

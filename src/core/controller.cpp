@@ -82,7 +82,7 @@ const ControllerParameters& validated(const ControllerParameters& p, int n) {
 }
 }  // namespace
 
-ControlLaw::ControlLaw(ControllerParameters p, const PlanarArm& plant)
+ControlLaw::ControlLaw(ControllerParameters p, const RobotModel& plant)
     : p_(validated(p, plant.dof())), model_(plant.scaled(p_.model_mass_scale, p_.model_length_scale, p_.model_coriolis)) {
   const int n = plant.dof();
   mb_ = Eigen::Map<const Eigen::VectorXd>(p_.mb.data(), n);
@@ -98,12 +98,13 @@ Vec ControlLaw::initial_bound() const {
 }
 
 namespace {
-// The torque of Theorems 1-3 from the model's M, C and G, for any vector and
-// matrix types: Vec/Mat for n joints, Vector2d/Matrix2d for the paper's arm
-// (Eigen's dynamic-size products cost more than the fixed-size ones).
-template <class V, class M>
+// The torque of Theorems 1-3 from the model's M, G and products C(q, dq) w
+// (`c_times(w)`), for any vector and matrix types: Vec/Mat for n joints,
+// Vector2d/Matrix2d for the paper's arm (Eigen's dynamic-size products cost
+// more than the fixed-size ones).
+template <class V, class M, class CTimes>
 V law_torque(const ControllerParameters& p, const V& e, const V& de, const V& s, const V& se, const V& dqd, const V& ddqd,
-             const V& bhat, const M& m, const M& c, const V& g) {
+             const V& bhat, const M& m, const CTimes& c_times, const V& g) {
   const V dqr = dqd - p.gamma * e;  // eq. (12)
   const V ddqr = ddqd - p.gamma * de;
   V robust = s;
@@ -111,10 +112,10 @@ V law_torque(const ControllerParameters& p, const V& e, const V& de, const V& s,
     V esat = s;  // eps sat(s / eps), branch-wise: s inside the layer, eps sgn(s) outside
     for (int i = 0; i < s.size(); ++i) esat[i] = (std::abs(s[i]) <= p.epsilon) ? s[i] : p.epsilon * sgn(s[i]);
     for (int i = 0; i < s.size(); ++i) robust[i] = bhat[i] * sgn(se[i]);
-    return c * (esat + dqr) + m * ddqr + g - robust - p.kd * s;  // Theorem 3, eq. (46)
+    return c_times(V(esat + dqr)) + m * ddqr + g - robust - p.kd * s;  // Theorem 3, eq. (46)
   }
   for (int i = 0; i < s.size(); ++i) robust[i] = bhat[i] * sgn(s[i]);
-  return c * dqr + g + m * ddqr - robust - p.kd * s;  // eqs. (15), (31)
+  return c_times(dqr) + g + m * ddqr - robust - p.kd * s;  // eqs. (15), (31)
 }
 }  // namespace
 
@@ -130,15 +131,18 @@ ControlOutput ControlLaw::compute(const Vec& q, const Vec& dq, const JointRefere
     return o;
   }
   if (p_.type == ControllerType::robust_adaptive) o.se = boundary_layer_error(o.s, p_.epsilon);  // eq. (45)
-  if (n == 2) {
+  if (const PlanarArm* arm = model_.planar_arm(); arm && n == 2) {
+    // The paper's arm: M, C and G in fixed-size types from one sin/cos per joint.
     using V2 = Eigen::Vector2d;
     Eigen::Matrix2d m, c;
     V2 g;
-    model_.control_terms_2(q, dq, m, c, g);
-    o.tau = law_torque<V2>(p_, V2(o.e), V2(o.de), V2(o.s), V2(o.se), V2(ref.dq), V2(ref.ddq), V2(bhat), m, c, g);
+    arm->control_terms_2(q, dq, m, c, g);
+    const auto c_times = [&c](const V2& w) { return V2(c * w); };
+    o.tau = law_torque<V2>(p_, V2(o.e), V2(o.de), V2(o.s), V2(o.se), V2(ref.dq), V2(ref.ddq), V2(bhat), m, c_times, g);
   } else {
-    const ControlTerms mt = model_.control_terms(q, dq);
-    o.tau = law_torque<Vec>(p_, o.e, o.de, o.s, o.se, ref.dq, ref.ddq, bhat, mt.M, mt.C, mt.G);
+    const auto c_times = [&](const Vec& w) { return model_.coriolis_times(q, dq, w); };
+    o.tau = law_torque<Vec>(p_, o.e, o.de, o.s, o.se, ref.dq, ref.ddq, bhat, model_.mass_matrix(q), c_times,
+                            model_.gravity(q));
   }
   if (p_.torque_limit_nm > 0.0) o.tau = o.tau.cwiseMax(-p_.torque_limit_nm).cwiseMin(p_.torque_limit_nm);
   return o;

@@ -7,19 +7,21 @@
 
 namespace switchtune {
 
-ConstraintMat constraint_rows(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q) {
-  const Jac jac = arm.jacobian(q);
+ConstraintMat constraint_rows(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q) {
+  const Jac jac = robot.tool_jacobian(q);
   const int m = guide.rows(mode);
-  ConstraintMat a(m, arm.dof());
+  ConstraintMat a(m, robot.dof());
   for (int r = 0; r < m; ++r) a.row(r) = guide.row_normal(mode, r).transpose() * jac;
   return a;
 }
 
 namespace {
-/// The paper's case of constrained_dynamics written out for fixed sizes:
-/// n = 2, one active row (not a corner), Christoffel C.
-bool fixed_size_case(const PlanarArm& arm, const Mode& mode) {
-  return arm.dof() == 2 && !mode.corner && arm.parameters().coriolis == CoriolisModel::christoffel;
+/// The paper's case of constrained_dynamics written out for fixed sizes: a
+/// 2-link PlanarArm with Christoffel C, one active row (not a corner). Returns
+/// the arm in that case, else null.
+const PlanarArm* fixed_size_case(const RobotModel& robot, const Mode& mode) {
+  const PlanarArm* arm = robot.planar_arm();
+  return (arm && arm->dof() == 2 && !mode.corner && arm->parameters().coriolis == CoriolisModel::christoffel) ? arm : nullptr;
 }
 /// PlanarArm::terms and the m = 1 solve of constrained_dynamics for n = 2:
 /// ddq, the multiplier and the row a0 = (n' J)'.
@@ -55,23 +57,23 @@ void constrained_dynamics_2(const PlanarArm& arm, const Guide& guide, const Mode
 }
 }  // namespace
 
-ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q,
+ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q,
                                              const Vec& dq, const Vec& tau) {
-  if (fixed_size_case(arm, mode) && q.size() == 2 && dq.size() == 2 && tau.size() == 2) {
+  if (const PlanarArm* arm = fixed_size_case(robot, mode); arm && q.size() == 2 && dq.size() == 2 && tau.size() == 2) {
     ConstrainedAcceleration out;
     out.ddq.resize(2);
     double lam;
     Eigen::Vector2d a0;
-    constrained_dynamics_2(arm, guide, mode, q.data(), dq.data(), tau.data(), out.ddq.data(), lam, a0);
+    constrained_dynamics_2(*arm, guide, mode, q.data(), dq.data(), tau.data(), out.ddq.data(), lam, a0);
     out.lambda = ConstraintVec::Constant(1, lam);
     out.f = a0 * lam;
     return out;
   }
   const int m = guide.rows(mode);
   const double wb = guide.parameters().baumgarte_rate_per_s;
-  const ArmTerms t = arm.terms(q, dq);
+  const RobotTerms t = robot.terms(q, dq);
   const Vec rhs1 = tau - t.h;
-  ConstraintMat a(m, arm.dof());
+  ConstraintMat a(m, robot.dof());
   ConstraintVec rhs2(m);
   for (int r = 0; r < m; ++r) {
     const Vec2& nr = guide.row_normal(mode, r);
@@ -79,7 +81,7 @@ ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& 
     rhs2[r] = -nr.dot(t.jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * guide.row_phi(mode, r, t.p);
   }
   ConstrainedAcceleration out;
-  if (arm.dof() == 2 && m == 1) {
+  if (robot.dof() == 2 && m == 1) {
     // Fixed-size fast path for the paper's arm (the tuner's hot loop).
     const Eigen::Matrix2d minv = Eigen::Matrix2d(t.M).inverse();
     const Eigen::Vector2d a0 = a.row(0).transpose();
@@ -93,7 +95,7 @@ ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& 
   }
   Eigen::LLT<Mat> llt(t.M);
   const Vec minv_rhs1 = llt.solve(rhs1);
-  Mat minv_at(arm.dof(), m);
+  Mat minv_at(robot.dof(), m);
   for (int r = 0; r < m; ++r) minv_at.col(r) = llt.solve(Vec(a.row(r).transpose()));
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxConstraints> s = a * minv_at;
   if (m == 1) {
@@ -106,19 +108,19 @@ ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& 
   return out;
 }
 
-bool constrained_acceleration(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+bool constrained_acceleration(const RobotModel& robot, const Guide& guide, const Mode& mode, const double* q, const double* dq,
                               const double* tau, double* ddq) {
-  const int n = arm.dof();
-  if (fixed_size_case(arm, mode)) {
+  const int n = robot.dof();
+  if (const PlanarArm* arm = fixed_size_case(robot, mode)) {
     double lam;
     Eigen::Vector2d a0;
-    constrained_dynamics_2(arm, guide, mode, q, dq, tau, ddq, lam, a0);
+    constrained_dynamics_2(*arm, guide, mode, q, dq, tau, ddq, lam, a0);
     return std::isfinite(ddq[0]) && std::isfinite(ddq[1]);
   }
   const Vec qv = Eigen::Map<const Eigen::VectorXd>(q, n);
   const Vec dqv = Eigen::Map<const Eigen::VectorXd>(dq, n);
   const Vec tv = Eigen::Map<const Eigen::VectorXd>(tau, n);
-  const ConstrainedAcceleration ca = constrained_dynamics(arm, guide, mode, qv, dqv, tv);
+  const ConstrainedAcceleration ca = constrained_dynamics(robot, guide, mode, qv, dqv, tv);
   bool finite = true;
   for (int i = 0; i < n; ++i) {
     ddq[i] = ca.ddq[i];
@@ -127,9 +129,9 @@ bool constrained_acceleration(const PlanarArm& arm, const Guide& guide, const Mo
   return finite;
 }
 
-Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double e) {
-  const Mat mm = arm.mass_matrix(q);
-  const ConstraintMat a = constraint_rows(arm, guide, mode, q);
+Vec impact(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double e) {
+  const Mat mm = robot.mass_matrix(q);
+  const ConstraintMat a = constraint_rows(robot, guide, mode, q);
   Eigen::LLT<Mat> llt(mm);
   const Mat minv_at = llt.solve(Mat(a.transpose()));
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxConstraints> s = a * minv_at;
@@ -137,17 +139,17 @@ Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec
   return dq - (1.0 + e) * minv_at * impulse;
 }
 
-void guards(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
+void guards(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
             double g[kGuardCount]) {
   const int k = mode.segment;
   if (!mode.corner) {
-    const Vec2 p = arm.end_effector(q);
+    const Vec2 p = robot.tool_point(q);
     const double u = guide.arc(k, p);
     g[0] = (k + 1 < guide.segment_count()) ? guide.length(k) - u : 1.0;
     g[1] = (k > 0) ? u : 1.0;
     return;
   }
-  const ConstrainedAcceleration ca = constrained_dynamics(arm, guide, mode, q, dq, tau);
+  const ConstrainedAcceleration ca = constrained_dynamics(robot, guide, mode, q, dq, tau);
   // Leave onto segment k: release row 1 (segment k+1), move along -t_k.
   // kCornerReleaseForce keeps round-off-sized forces (Baumgarte terms of an arm
   // at rest in the corner) from toggling the mode.

@@ -57,23 +57,23 @@ namespace {
 
 int rhs(sunrealtype /*t*/, N_Vector y, N_Vector ydot, void* user) {
   auto* ctx = static_cast<FlowContext*>(user);
-  const int n = ctx->arm->dof();
+  const int n = ctx->robot->dof();
   const double* yy = N_VGetArrayPointer(y);
   double* yd = N_VGetArrayPointer(ydot);
   ++ctx->rhs_evals;
   for (int i = 0; i < n; ++i) yd[i] = yy[n + i];
-  const bool finite = constrained_acceleration(*ctx->arm, *ctx->guide, ctx->mode, yy, yy + n, ctx->tau.data(), yd + n);
+  const bool finite = constrained_acceleration(*ctx->robot, *ctx->guide, ctx->mode, yy, yy + n, ctx->tau.data(), yd + n);
   return finite ? 0 : 1;  // recoverable: lets SUNDIALS cut the step
 }
 
 int root_fn(sunrealtype /*t*/, N_Vector y, sunrealtype* gout, void* user) {
   auto* ctx = static_cast<FlowContext*>(user);
-  const int n = ctx->arm->dof();
+  const int n = ctx->robot->dof();
   const double* yy = N_VGetArrayPointer(y);
   const Vec q = Eigen::Map<const Eigen::VectorXd>(yy, n);
   const Vec dq = Eigen::Map<const Eigen::VectorXd>(yy + n, n);
   ++ctx->guard_evals;
-  guards(*ctx->arm, *ctx->guide, ctx->mode, q, dq, ctx->tau, gout);
+  guards(*ctx->robot, *ctx->guide, ctx->mode, q, dq, ctx->tau, gout);
   return 0;
 }
 

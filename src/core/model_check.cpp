@@ -22,28 +22,30 @@ double min_eigenvalue(const Mat& m) {
 }
 }  // namespace
 
-ModelCheckResult check_model(const PlanarArm& arm, const ModelCheckOptions& opt) {
-  const int n = arm.dof();
+ModelCheckResult check_model(const RobotModel& robot, const ModelCheckOptions& opt) {
+  const int n = robot.dof();
+  // Mdot from central differences if asked, or if the robot has no closed form.
+  const bool numeric_mdot = opt.numeric_mdot || !robot.has_analytic_mdot();
   std::mt19937_64 rng(opt.seed);
   std::uniform_real_distribution<double> uq(-opt.q_range_rad, opt.q_range_rad), udq(-opt.dq_range_rad_per_s, opt.dq_range_rad_per_s),
       ux(-1.0, 1.0);
   ModelCheckResult r;
   r.min_eigenvalue = std::numeric_limits<double>::infinity();
-  const double scale = arm.mass_matrix(Vec::Zero(n)).cwiseAbs().maxCoeff();
+  const double scale = robot.mass_matrix(Vec::Zero(n)).cwiseAbs().maxCoeff();
   for (int k = 0; k < opt.samples; ++k) {
     Vec q(n), dq(n), x(n);
     for (int i = 0; i < n; ++i) q[i] = uq(rng), dq[i] = udq(rng), x[i] = ux(rng);
-    const Mat m = arm.mass_matrix(q);
+    const Mat m = robot.mass_matrix(q);
     r.max_asymmetry = std::max(r.max_asymmetry, (m - m.transpose()).cwiseAbs().maxCoeff());
     r.min_eigenvalue = std::min(r.min_eigenvalue, min_eigenvalue(m));
     Mat md;
-    if (opt.numeric_mdot) {
+    if (numeric_mdot) {
       const double h = 1e-6;
-      md = (arm.mass_matrix(q + h * dq) - arm.mass_matrix(q - h * dq)) / (2 * h);
+      md = (robot.mass_matrix(q + h * dq) - robot.mass_matrix(q - h * dq)) / (2 * h);
     } else {
-      md = arm.mass_matrix_derivative(q, dq);
+      md = *robot.mass_matrix_derivative(q, dq);
     }
-    const Mat c = arm.coriolis_matrix(q, dq);
+    const Mat c = robot.coriolis_matrix(q, dq);
     const double v = std::abs(x.dot((md - 2.0 * c) * x)) / (x.squaredNorm() * std::max(dq.norm(), 1e-12) * scale);
     if (v > r.max_p2_violation) {
       r.max_p2_violation = v;
@@ -53,7 +55,7 @@ ModelCheckResult check_model(const PlanarArm& arm, const ModelCheckOptions& opt)
   }
   // Relative threshold: a singular M must not pass on the sign of round-off.
   r.p1_holds = r.min_eigenvalue > 1e-12 * scale && r.max_asymmetry <= 1e-12 * scale;
-  const double tol = opt.numeric_mdot ? std::max(opt.p2_tolerance, 1e-6) : opt.p2_tolerance;
+  const double tol = numeric_mdot ? std::max(opt.p2_tolerance, 1e-6) : opt.p2_tolerance;
   r.p2_holds = r.max_p2_violation <= tol;
   std::ostringstream s;
   s << "P1 (M > 0): " << (r.p1_holds ? "holds" : "FAILS") << " (min eigenvalue " << r.min_eigenvalue

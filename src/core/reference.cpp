@@ -57,12 +57,14 @@ bool Reference::inverse_kinematics(const PlanarArm& arm, const Vec2& p, ElbowBra
   return true;
 }
 
-Reference::Reference(ReferenceParameters p, const PlanarArm& arm) : p_(std::move(p)), arm_(arm) {
+Reference::Reference(ReferenceParameters p, const RobotModel& robot) : p_(std::move(p)), robot_(robot) {
   std::string why;
   if (!p_.IsValid(&why)) throw InputError(why);
-  if (arm_.dof() != 2)
+  if (!robot_.planar_arm())
+    throw InputError("robot: the closed-form inverse kinematics of the reference needs a planar arm (robot.link_lengths_m)");
+  if (robot_.dof() != 2)
     throw InputError("robot.link_lengths_m: the closed-form inverse kinematics of the reference needs a 2-link arm, got " +
-                     std::to_string(arm_.dof()) + " links");
+                     std::to_string(robot_.dof()) + " links");
   closed_ = (p_.waypoints_m.front() - p_.waypoints_m.back()).norm() < 1e-12;
   leg_start_.push_back(0.0);
   const double v = p_.speed_m_per_s, a = p_.max_accel_m_per_s2;
@@ -78,11 +80,11 @@ Reference::Reference(ReferenceParameters p, const PlanarArm& arm) : p_(std::move
   }
   // Reachability and distance from singularity: check every waypoint, then
   // sample every leg densely (the path is a straight line between them).
-  const double l1 = arm_.parameters().link_lengths_m[0], l2 = arm_.parameters().link_lengths_m[1];
+  const double l1 = arm().parameters().link_lengths_m[0], l2 = arm().parameters().link_lengths_m[1];
   for (std::size_t j = 0; j < p_.waypoints_m.size(); ++j) {
     Vec q;
     const Vec2& w = p_.waypoints_m[j];
-    if (!inverse_kinematics(arm_, w, p_.elbow, q)) {
+    if (!inverse_kinematics(arm(), w, p_.elbow, q)) {
       std::ostringstream s;
       s << "reference.waypoints_m[" << j << "]: " << fmt_point(w) << ": out of reach (|p| = " << w.norm()
         << " m, reach [" << std::abs(l1 - l2) << ", " << l1 + l2 << "] m)";
@@ -93,7 +95,7 @@ Reference::Reference(ReferenceParameters p, const PlanarArm& arm) : p_(std::move
     for (int i = 0; i <= 200; ++i) {
       const Vec2 w = p_.waypoints_m[k] + (p_.waypoints_m[k + 1] - p_.waypoints_m[k]) * (i / 200.0);
       Vec q;
-      if (!inverse_kinematics(arm_, w, p_.elbow, q)) {
+      if (!inverse_kinematics(arm(), w, p_.elbow, q)) {
         std::ostringstream s;
         s << "reference.waypoints_m: leg " << k << " passes through " << fmt_point(w) << ", out of reach";
         throw InputError(s.str());
@@ -111,7 +113,7 @@ Reference::Reference(ReferenceParameters p, const PlanarArm& arm) : p_(std::move
 bool Reference::same_joint_path(const Reference& o) const {
   // joint() depends on the parameters (every field) and the link lengths; the
   // rest of the object is derived from them.
-  return p_ == o.p_ && arm_.parameters().link_lengths_m == o.arm_.parameters().link_lengths_m;
+  return p_ == o.p_ && arm().parameters().link_lengths_m == o.arm().parameters().link_lengths_m;
 }
 
 TaskReference Reference::eval_leg(int leg_abs, double tau) const {
@@ -206,10 +208,10 @@ JointReference Reference::to_joint(const TaskReference& tr) const {
   JointReference jr;
   jr.leg = tr.leg;
   jr.p = tr.p;
-  if (!inverse_kinematics(arm_, tr.p, p_.elbow, jr.q))
+  if (!inverse_kinematics(arm(), tr.p, p_.elbow, jr.q))
     throw InputError("reference: point " + fmt_point(tr.p) + " out of reach");  // excluded by the constructor
   // J and Jdot dq of the 2-link arm from one sin/cos per joint.
-  const double l1 = arm_.parameters().link_lengths_m[0], l2 = arm_.parameters().link_lengths_m[1];
+  const double l1 = arm().parameters().link_lengths_m[0], l2 = arm().parameters().link_lengths_m[1];
   const double s1 = std::sin(jr.q[0]), c1 = std::cos(jr.q[0]), s2 = std::sin(jr.q[1]), c2 = std::cos(jr.q[1]);
   Eigen::Matrix2d j2;
   j2 << l1 * c1, l2 * c2, -l1 * s1, -l2 * s2;

@@ -267,7 +267,7 @@ class NativeRk final : public FlowIntegrator {
   bool eval(const SVec& y, SVec& f) {
     ++ctx_->rhs_evals;
     f.head(n_) = y.tail(n_);
-    return constrained_acceleration(*ctx_->arm, *ctx_->guide, ctx_->mode, y.data(), y.data() + n_, ctx_->tau.data(),
+    return constrained_acceleration(*ctx_->robot, *ctx_->guide, ctx_->mode, y.data(), y.data() + n_, ctx_->tau.data(),
                                     f.data() + n_) &&
            f.head(n_).allFinite();
   }
@@ -292,7 +292,7 @@ class NativeRk final : public FlowIntegrator {
     glo_mode_ = ctx_->mode;
     glo_valid_ = true;
     const Vec q = y.head(n_), dq = y.tail(n_);
-    guards(*ctx_->arm, *ctx_->guide, ctx_->mode, q, dq, ctx_->tau, g);
+    guards(*ctx_->robot, *ctx_->guide, ctx_->mode, q, dq, ctx_->tau, g);
   }
 
   // Cubic Hermite interpolant of the step [t_, t_ + h] at t_ + s h (y_, y1_, k_[0] = f(y_), f1_ = f(y1_)).

@@ -176,14 +176,12 @@ class ClosedLoop {
  public:
   ClosedLoop(const SystemModel& sys, const SimulationOptions& opt, SimulationWorkspace& ws, SimulationResult& res,
              SampleSink* sink, Trace* record)
-      : sys_(sys), opt_(opt), arm_(sys.plant), guide_(sys.guide), n_(arm_.dof()), rate_(opt.control_rate_hz),
+      : sys_(sys), opt_(opt), robot_(sys.plant), guide_(sys.guide), n_(robot_.dof()), rate_(opt.control_rate_hz),
         ts_(1.0 / rate_), K_(opt.last_sample()), ws_(ws), ctx_(ws.context()), res_(res), sink_(sink), rec_(record) {
     gamma_ = sys.law.parameters().gamma;
     eps_ = sys.law.parameters().epsilon;
     t3_ = sys.law.parameters().type == ControllerType::robust_adaptive;
-    double reach = 0.0;
-    for (double l : arm_.parameters().link_lengths_m) reach += l;
-    reach4_ = std::pow(reach, 4);
+    reach4_ = std::pow(robot_.reach_m(), 4);
     ref_events_ = sampled_reference_events(sys.reference, opt);
     sampled_ref_ = ws.sampled_reference(sys.reference, rate_, K_);
   }
@@ -214,7 +212,7 @@ class ClosedLoop {
 
   const SystemModel& sys_;
   const SimulationOptions& opt_;
-  const PlanarArm& arm_;
+  const RobotModel& robot_;
   const Guide& guide_;
   const int n_;
   const double rate_, ts_;
@@ -250,7 +248,7 @@ void ClosedLoop::start(const InitialState& init) {
       (init.mode.corner && init.mode.segment + 1 >= guide_.segment_count()))
     throw InputError("initial.sigma: " + std::to_string(init.mode.sigma()) + ": no such contact mode");
   // The initial state must be consistent with the active constraint(s).
-  const Vec2 p0 = arm_.end_effector(q0);
+  const Vec2 p0 = robot_.tool_point(q0);
   const double phi0 = max_abs_phi(guide_, init.mode, p0);
   if (phi0 > 1e-6) {
     std::ostringstream s;
@@ -258,8 +256,8 @@ void ClosedLoop::start(const InitialState& init) {
       << " m off the constraint of sigma = " << init.mode.sigma() << " (at most 1e-6 m)";
     throw InputError(s.str());
   }
-  const double v0 = (constraint_rows(arm_, guide_, init.mode, q0) * dq0).cwiseAbs().maxCoeff();
-  const double speed = (arm_.jacobian(q0) * dq0).norm();
+  const double v0 = (constraint_rows(robot_, guide_, init.mode, q0) * dq0).cwiseAbs().maxCoeff();
+  const double speed = (robot_.tool_jacobian(q0) * dq0).norm();
   if (v0 > 1e-6 + 1e-9 * speed) {
     std::ostringstream s;
     s << "initial.dq_rad_per_s: " << vec_str(dq0) << ": moves the end effector off the constraint of sigma = "
@@ -270,7 +268,7 @@ void ClosedLoop::start(const InitialState& init) {
   y_ << q0, dq0;
   mode_ = init.mode;
   bhat_ = sys_.law.initial_bound();
-  ctx_.arm = &arm_;
+  ctx_.robot = &robot_;
   ctx_.guide = &guide_;
   ctx_.mode = mode_;
   ctx_.tau = Vec::Zero(n_);
@@ -310,7 +308,7 @@ void ClosedLoop::emit_switch(double t, const Mode& from, const Mode& to, const V
   ev.bhat = bhat_;
   // The constraint torque peaks right after an impact, usually between two
   // samples: keep it so that the run's bound B does not depend on sampling.
-  ev.f_plus = constrained_dynamics(arm_, guide_, to, ev.q, dqp, ctx_.tau).f;
+  ev.f_plus = constrained_dynamics(robot_, guide_, to, ev.q, dqp, ctx_.tau).f;
   emit(ev);
 }
 
@@ -333,7 +331,7 @@ bool ClosedLoop::reset_integrator(double t) {
 bool ClosedLoop::leave_corner_if_pulled(double t, bool at_root, const int* roots) {
   if (!mode_.corner) return true;
   double g[kGuardCount];
-  guards(arm_, guide_, mode_, y_.head(n_), y_.tail(n_), ctx_.tau, g);
+  guards(robot_, guide_, mode_, y_.head(n_), y_.tail(n_), ctx_.tau, g);
   int which = (g[0] <= g[1]) ? 0 : 1;
   if (at_root && !(g[which] < 0.0)) {
     // The crossing guard is at +round-off: it is the one that fired.
@@ -361,11 +359,11 @@ bool ClosedLoop::on_root(const AdvanceResult& r) {
   const int k0 = mode_.segment;
   const int target = (which == 0) ? k0 + 1 : k0 - 1;
   Mode to{target, false};
-  Vec dqp = impact(arm_, guide_, to, qe, dqe, guide_.parameters().restitution);
+  Vec dqp = impact(robot_, guide_, to, qe, dqe, guide_.parameters().restitution);
   // Outward direction on the new segment, away from the vertex.
   const Vec2 out_dir = (which == 0) ? guide_.tangent(target) : Vec2(-guide_.tangent(target));
-  const double v_out = out_dir.dot(arm_.jacobian(qe) * dqp);
-  const double v_in = (arm_.jacobian(qe) * dqe).norm();
+  const double v_out = out_dir.dot(robot_.tool_jacobian(qe) * dqp);
+  const double v_in = (robot_.tool_jacobian(qe) * dqe).norm();
   // A round-off-sized outward speed (a head-on approach leaves exactly 0 in
   // exact arithmetic) must not decide the mode: below 1e-9 of the approach
   // speed it counts as none.
@@ -373,7 +371,7 @@ bool ClosedLoop::on_root(const AdvanceResult& r) {
     // Pushed back into the segment it came from (or not moving out of the
     // corner): held in the corner, with a plastic impact on both rows.
     to = Mode{std::min(k0, target), true};
-    dqp = impact(arm_, guide_, to, qe, dqe, 0.0);
+    dqp = impact(robot_, guide_, to, qe, dqe, 0.0);
   }
   mode_ = to;
   y_.tail(n_) = dqp;
@@ -398,7 +396,7 @@ void ClosedLoop::on_reference_vertex(const ReferenceEvent& re) {
   ev.dqd_minus = re.dqd_minus;
   ev.dqd_plus = re.dqd_plus;
   ev.bhat = bhat_;
-  ev.f_plus = constrained_dynamics(arm_, guide_, mode_, ev.q, ev.dq_plus, ctx_.tau).f;
+  ev.f_plus = constrained_dynamics(robot_, guide_, mode_, ev.q, ev.dq_plus, ctx_.tau).f;
   emit(ev);
 }
 
@@ -413,7 +411,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
     fail(SimulationStatus::nan_state, tk, "torque is NaN/Inf at t = " + std::to_string(tk) + " s, q = " + vec_str(q));
     return false;
   }
-  if (singularity_measure(arm_.jacobian(q), reach4_) < kSingularThreshold) {
+  if (singularity_measure(robot_.tool_jacobian(q), reach4_) < kSingularThreshold) {
     fail(SimulationStatus::singular_configuration, tk,
          "singular configuration reached at t = " + std::to_string(tk) + " s, q = " + vec_str(q) + " rad");
     return false;
@@ -421,7 +419,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   // tau jumps at a sample: a corner may release now.
   if (!leave_corner_if_pulled(tk, false, nullptr)) return false;
 
-  const ConstrainedAcceleration ca = constrained_dynamics(arm_, guide_, mode_, q, dq, out.tau);
+  const ConstrainedAcceleration ca = constrained_dynamics(robot_, guide_, mode_, q, dq, out.tau);
   f_sample_.resize(2 * n_);
   f_sample_ << dq, ca.ddq;  // the flow's first stage (ClosedLoop::flow)
   // Built in place: in the trace if one is recorded (no 1.2 kB copy per sample).
@@ -445,7 +443,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   smp.tau = out.tau;
   smp.f = ca.f;
   for (int r = 0; r < ca.lambda.size(); ++r) smp.lambda[r] = ca.lambda[r];
-  smp.p = arm_.end_effector(q);
+  smp.p = robot_.tool_point(q);
   smp.pd = ref.p;
   smp.phi = max_abs_phi(guide_, mode_, smp.p);
   if (sink_) sink_->on_sample(smp);
@@ -471,7 +469,7 @@ bool ClosedLoop::flow(long k, bool restart) {
     if (!at_stop && r.status == AdvanceStatus::reached && r.t > t_start && (y_.array() == y_start.array()).all()) {
       // SUNDIALS can report success without moving (step-size underflow on absurd
       // accelerations). A state that should have changed and did not is a failure.
-      const ConstrainedAcceleration c0 = constrained_dynamics(arm_, guide_, mode_, y_.head(n_), y_.tail(n_), ctx_.tau);
+      const ConstrainedAcceleration c0 = constrained_dynamics(robot_, guide_, mode_, y_.head(n_), y_.tail(n_), ctx_.tau);
       const double rate_norm = std::sqrt(y_.tail(n_).squaredNorm() + c0.ddq.squaredNorm());
       if (!(rate_norm * (r.t - t_start) <= 1e-14 * (1.0 + y_.norm()))) {
         r.status = AdvanceStatus::failure;

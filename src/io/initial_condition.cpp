@@ -18,9 +18,12 @@ bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double
   const Vec2 t = sys.guide.tangent(seg);
   // The reference start projected onto the segment, so that the draws are on the constraint.
   const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
+  // The closed-form IK of the 2-link planar arm (the only robot a Reference takes).
+  const PlanarArm* arm = sys.plant.planar_arm();
+  if (!arm) throw InputError("robot: initial states on the guide need a planar arm (closed-form inverse kinematics)");
   Vec q;
-  if (!Reference::inverse_kinematics(sys.plant, base + du * t, sc.reference.elbow, q)) return false;
-  const Eigen::Matrix2d j2 = sys.plant.jacobian(q);
+  if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
+  const Eigen::Matrix2d j2 = sys.plant.tool_jacobian(q);
   const Vec dq = j2.inverse() * (v * t);  // tangent to the constraint
   out.q_rad = to_std(q);
   out.dq_rad_per_s = to_std(dq);

@@ -564,12 +564,12 @@ Scenario load_default_scenario(const std::vector<std::string>& overrides) {
 
 SystemModel build_system(const Scenario& sc) {
   try {
-    PlanarArm arm(sc.robot);
+    const RobotModel robot(PlanarArm(sc.robot));
     Guide guide(sc.environment);
-    Reference ref(sc.reference, arm);
-    ControlLaw law(sc.controller, arm);
+    Reference ref(sc.reference, robot);
+    ControlLaw law(sc.controller, robot);
     SensorModel sensors(sc.sensors);
-    return SystemModel{arm, guide, ref, law, sensors};
+    return SystemModel{robot, guide, ref, law, sensors};
   } catch (const InputError& e) {
     throw InputError(with_source(sc, e.what()));
   }

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/core/arm.hpp"
 #include "switchtune/core/reference.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/types.hpp"
 
 namespace switchtune {
@@ -55,9 +55,9 @@ Vec boundary_layer_error(const Vec& s, double eps);
 class ControlLaw {
  public:
   /// @throws InputError if the parameters are invalid for `plant`'s number of joints.
-  ControlLaw(ControllerParameters p, const PlanarArm& plant);
+  ControlLaw(ControllerParameters p, const RobotModel& plant);
   const ControllerParameters& parameters() const { return p_; }
-  const PlanarArm& model() const { return model_; }
+  const RobotModel& model() const { return model_; }
   /// Control at one sample from the measured state (q, dq), the reference and Bhat.
   ControlOutput compute(const Vec& q, const Vec& dq, const JointReference& ref, const Vec& bhat) const;
   /// Bhat_{k+1} = min(MB, Bhat_k + Ts eta |s_eps|) (T3; |s| for T2; unchanged for T1/none).
@@ -69,7 +69,7 @@ class ControlLaw {
 
  private:
   ControllerParameters p_;
-  PlanarArm model_;
+  RobotModel model_;
   Vec mb_, bhat0_;
 };
 

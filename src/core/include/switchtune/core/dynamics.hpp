@@ -3,8 +3,8 @@
 /// Constrained forward dynamics (index-1 form with Baumgarte stabilisation),
 /// the impact map and the switching guards (SPEC section 2).
 
-#include "switchtune/core/arm.hpp"
 #include "switchtune/core/guide.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/types.hpp"
 
 namespace switchtune {
@@ -17,22 +17,22 @@ struct ConstrainedAcceleration {
 };
 
 /// Active constraint rows A = D_sigma J(q), one per active segment normal.
-ConstraintMat constraint_rows(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q);
+ConstraintMat constraint_rows(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q);
 
 /// Solves [M -A'; A 0][ddq; lambda] = [tau - C dq - G; -D Jdot dq - 2 wb A dq - wb^2 phi].
-ConstrainedAcceleration constrained_dynamics(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q,
+ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q,
                                              const Vec& dq, const Vec& tau);
 
 /// The joint accelerations of constrained_dynamics only, on raw arrays of
 /// size n (the integrators' right-hand side): the same formulas, with a
-/// fixed-size, allocation-free kernel for the paper's case (n = 2, one active
-/// row, Christoffel C) and constrained_dynamics otherwise. Returns whether
+/// fixed-size, allocation-free kernel for the paper's case (a 2-link PlanarArm,
+/// one active row, Christoffel C) and constrained_dynamics otherwise. Returns whether
 /// every ddq is finite.
-bool constrained_acceleration(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+bool constrained_acceleration(const RobotModel& robot, const Guide& guide, const Mode& mode, const double* q, const double* dq,
                               const double* tau, double* ddq);
 
 /// Impact map of a switch into `mode`: dq+ = dq- - (1+e) M^-1 A' (A M^-1 A')^-1 A dq-.
-Vec impact(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
+Vec impact(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
 
 /// A corner is left only once the released constraint pulls harder than this [N].
 inline constexpr double kCornerReleaseForce = 1e-6;
@@ -46,7 +46,7 @@ inline constexpr int kGuardCount = 2;
 ///    g[1] = F . d_out for leaving onto k+1, F the force of the released row
 ///    (negative when the constraint holds the end effector back from leaving),
 ///    plus kCornerReleaseForce.
-void guards(const PlanarArm& arm, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
+void guards(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
             double g[kGuardCount]);
 
 }  // namespace switchtune

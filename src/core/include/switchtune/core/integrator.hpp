@@ -11,17 +11,17 @@
 #include <memory>
 #include <string>
 
-#include "switchtune/core/arm.hpp"
 #include "switchtune/core/dynamics.hpp"
 #include "switchtune/core/guide.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/types.hpp"
 
 namespace switchtune {
 
-/// What the flow needs to evaluate its right-hand side: the (const) plant and
+/// What the flow needs to evaluate its right-hand side: the (const) robot and
 /// guide, and the current mode and held torque.
 struct FlowContext {
-  const PlanarArm* arm = nullptr;
+  const RobotModel* robot = nullptr;
   const Guide* guide = nullptr;
   Mode mode;
   Vec tau;

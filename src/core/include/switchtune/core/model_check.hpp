@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "switchtune/core/arm.hpp"
+#include "switchtune/core/robot_model.hpp"
 
 namespace switchtune {
 
@@ -16,7 +16,8 @@ struct ModelCheckOptions {
   double dq_range_rad_per_s = 5.0;
   std::uint64_t seed = 7;
   /// Mdot from central finite differences of M along dq (independent of the
-  /// analytic derivative) instead of the analytic one.
+  /// analytic derivative) instead of the analytic one. Always so for a robot
+  /// without an analytic Mdot (RobotModel::has_analytic_mdot).
   bool numeric_mdot = false;
   double p2_tolerance = 1e-9;    ///< relative tolerance for P2
 };
@@ -31,6 +32,8 @@ struct ModelCheckResult {
   std::string message;           ///< one-line verdict
 };
 
-ModelCheckResult check_model(const PlanarArm& arm, const ModelCheckOptions& opt = {});
+/// C is RobotModel::coriolis_matrix (PlanarArm's closed form; else built
+/// column by column from C(q, dq) e_j).
+ModelCheckResult check_model(const RobotModel& robot, const ModelCheckOptions& opt = {});
 
 }  // namespace switchtune

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "switchtune/core/arm.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/types.hpp"
 
 namespace switchtune {
@@ -54,10 +55,10 @@ class Reference {
   /// Times within this of a vertex are at the vertex [s].
   static constexpr double kSnap_s = 1e-9;
 
-  /// @throws InputError if invalid, if the arm is not 2-link (closed-form IK),
-  /// or if any point of the path is out of reach or at a singular configuration
-  /// (the message names the waypoint or leg).
-  Reference(ReferenceParameters p, const PlanarArm& arm);
+  /// @throws InputError if invalid, if the robot is not a 2-link PlanarArm
+  /// (closed-form IK), or if any point of the path is out of reach or at a
+  /// singular configuration (the message names the waypoint or leg).
+  Reference(ReferenceParameters p, const RobotModel& robot);
 
   const ReferenceParameters& parameters() const { return p_; }
   /// Whether `o` gives the same joint reference at every instant: the same
@@ -95,8 +96,10 @@ class Reference {
   TaskReference eval_leg(int leg_abs, double tau) const;
   std::pair<int, double> locate(double t, bool right) const;
   int leg_count() const { return static_cast<int>(leg_start_.size()) - 1; }
+  // The planar chain of robot_ (the constructor checks there is one).
+  const PlanarArm& arm() const { return *robot_.planar_arm(); }
   ReferenceParameters p_;
-  PlanarArm arm_;
+  RobotModel robot_;
   bool closed_ = false;
   std::vector<double> leg_start_;  // leg_start_[k]: start time of leg k within a cycle; back() = cycle
   std::vector<double> leg_length_;

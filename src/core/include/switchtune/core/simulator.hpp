@@ -10,11 +10,11 @@
 #include <string>
 #include <vector>
 
-#include "switchtune/core/arm.hpp"
 #include "switchtune/core/controller.hpp"
 #include "switchtune/core/guide.hpp"
 #include "switchtune/core/integrator.hpp"
 #include "switchtune/core/reference.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/sensors.hpp"
 #include "switchtune/core/trace.hpp"
 
@@ -65,7 +65,7 @@ struct SimulationResult {
 
 /// Everything a run needs. Immutable once built; `simulate` owns all state.
 struct SystemModel {
-  PlanarArm plant;
+  RobotModel plant;
   Guide guide;
   Reference reference;
   ControlLaw law;

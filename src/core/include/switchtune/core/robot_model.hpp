@@ -1,0 +1,98 @@
+#pragma once
+/// @file robot_model.hpp
+/// The robot as the rest of the core sees it (issue 19, docs/design/general-robots.md
+/// section 2): an immutable value over the implementations of a serial chain
+/// behind one interface (M, C, G, the tool point's kinematics, energies).
+/// Today the one implementation is PlanarArm. The planar chain's closed-form
+/// pieces (the 2-link IK, the paper's fixed-size kernels) stay reachable
+/// through planar_arm(), which is null for any other robot.
+
+#include <optional>
+#include <variant>
+
+#include "switchtune/core/arm.hpp"
+#include "switchtune/core/types.hpp"
+
+namespace switchtune {
+
+/// M, h = C(q, dq) dq + G, J, Jdot dq and the tool point at one state (the
+/// integrators' right-hand side).
+using RobotTerms = ArmTerms;
+
+/// Immutable robot model, a value: copying it copies the robot (SystemModel,
+/// Reference and ControlLaw each hold one).
+///
+/// Every method dispatches to the implementation held in one place
+/// (robot_model.cpp): a new implementation is one more alternative of the
+/// variant and one more branch per method there.
+class RobotModel {
+ public:
+  /// The paper's arm (PlanarArm's default).
+  RobotModel() : RobotModel(PlanarArm{}) {}
+  /// Implicit: a PlanarArm is a robot model, so call sites and aggregates
+  /// given a PlanarArm (SystemModel{arm, ...}) take it as one.
+  RobotModel(PlanarArm arm) : impl_(std::move(arm)) {}
+
+  /// Number of joints n.
+  int dof() const;
+  /// Dimension d of the tool point: 2 for a planar robot.
+  int task_dim() const;
+  /// Whether the tool moves in the x-y plane (the planar guide applies).
+  bool planar() const;
+
+  Mat mass_matrix(const Vec& q) const;
+  /// Whether mass_matrix_derivative has a closed form.
+  bool has_analytic_mdot() const;
+  /// dM/dt along dq in closed form; empty if the robot has none (the model
+  /// check then differentiates M numerically).
+  std::optional<Mat> mass_matrix_derivative(const Vec& q, const Vec& dq) const;
+  Vec gravity(const Vec& q) const;
+  /// c(q, v) = C(q, v) v, the velocity-product torque at velocity v.
+  Vec coriolis_vector(const Vec& q, const Vec& v) const;
+  /// C(q, dq) w with the robot's C (Christoffel unless a PlanarArm is built
+  /// with the paper's eq. 61). Not coriolis_vector(q, w) = C(q, w) w.
+  Vec coriolis_times(const Vec& q, const Vec& dq, const Vec& w) const;
+  /// The matrix C(q, dq): PlanarArm's closed form, else column j = C(q, dq) e_j.
+  Mat coriolis_matrix(const Vec& q, const Vec& dq) const;
+
+  /// Tool point p(q) [m] (PlanarArm: the end effector).
+  Vec2 tool_point(const Vec& q) const;
+  /// dp/dq, d x n.
+  Jac tool_jacobian(const Vec& q) const;
+  /// Jdot(q, dq) dq of the tool point.
+  Vec2 tool_jdot_qdot(const Vec& q, const Vec& dq) const;
+
+  /// 1/2 dq' M dq [J].
+  double kinetic_energy(const Vec& q, const Vec& dq) const;
+  /// Potential energy of gravity [J].
+  double potential_energy(const Vec& q) const;
+  /// M, C dq + G, J, Jdot dq and p together (same values as the separate calls).
+  RobotTerms terms(const Vec& q, const Vec& dq) const;
+
+  /// A copy with masses and lengths scaled and the given C variant (the
+  /// controller's model in mismatch studies).
+  /// @throws InputError if this robot cannot be scaled so.
+  RobotModel scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const;
+
+  /// Size of the robot [m]: the longest distance of the tool point from the
+  /// first joint (PlanarArm: the sum of the link lengths).
+  double reach_m() const;
+
+  /// The planar chain, for its closed-form pieces; null for any other robot.
+  const PlanarArm* planar_arm() const { return std::get_if<PlanarArm>(&impl_); }
+
+ private:
+  std::variant<PlanarArm> impl_;
+};
+
+/// The matrix C(q, dq) from products C(q, dq) e_j, column by column (for a
+/// robot whose C exists only as products, e.g. by polarization).
+template <class Robot>
+Mat coriolis_matrix_by_columns(const Robot& robot, const Vec& q, const Vec& dq) {
+  const int n = static_cast<int>(dq.size());
+  Mat c(n, n);
+  for (int j = 0; j < n; ++j) c.col(j) = robot.coriolis_times(q, dq, Vec::Unit(n, j));
+  return c;
+}
+
+}  // namespace switchtune
