@@ -15,6 +15,7 @@
 #include "switchtune/core/metrics.hpp"
 #include "switchtune/core/model_check.hpp"
 #include "switchtune/core/reference.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/sensors.hpp"
 #include "switchtune/core/simulator.hpp"
 #include "switchtune/core/trace.hpp"

@@ -2,9 +2,21 @@
 // PlanarArm's value bit for bit, on random arms of 1..6 links (both Coriolis
 // variants) and random states; copies and assignments evaluate the same; the
 // C matrix built column by column from C(q, dq) e_j equals the closed form.
+// The polarization C(q, dq) w = |dq||w| 1/4 [c(q, u + v) - c(q, u - v)]
+// against PlanarArm's analytic Christoffel C w, also for |w| << |dq| and the
+// reverse, and the misuse c(q, w) = C(q, w) w shown to be something else.
+//
+// Tolerance of the polarization: |C(q, dq) w|_inf <= a |dq| |w| with
+// a = max_ij |a_ij| = max |M(0)| (|C_ij| <= a_ij |dq_j|, Cauchy-Schwarz), and
+// the two c evaluations are O(4 a) each, so round-off is a few eps of
+// a |dq| |w|: the tests allow 1e-12 of that scale, whatever the ratio |w|/|dq|.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <iostream>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -165,6 +177,87 @@ TEST(RobotModelTest, CoriolisMatrixByColumnsEqualsTheClosedForm) {
           for (int j = 0; j < n; ++j)
             EXPECT_EQ(by_columns(i, j), closed(i, j)) << "n = " << n << ", " << to_string(cm) << ", entry (" << i << "," << j << ")";
       }
+}
+
+// The scale of C(q, dq) w: max |a_ij| |dq| |w| (see the header comment).
+double coriolis_scale(const RobotModel& robot, const Vec& dq, const Vec& w) {
+  return robot.mass_matrix(Vec::Zero(robot.dof())).cwiseAbs().maxCoeff() * dq.norm() * w.norm();
+}
+
+TEST(PolarizationTest, EqualsTheAnalyticChristoffelProduct) {
+  std::mt19937_64 rng(property_seed() + 23);
+  std::uniform_real_distribution<double> log_size(-3.0, 2.0);
+  const int arms = property_count(20);
+  double worst = 0.0;
+  for (int n = 1; n <= 6; ++n)
+    for (int k = 0; k < arms; ++k) {
+      const RobotModel robot(random_arm(rng, n, CoriolisModel::christoffel));
+      for (int s = 0; s < 20; ++s) {
+        const Vec q = random_vec(rng, n, 3.2);
+        const Vec dq = std::pow(10.0, log_size(rng)) * random_vec(rng, n, 1.0);
+        const Vec w = std::pow(10.0, log_size(rng)) * random_vec(rng, n, 1.0);
+        const Vec pol = coriolis_times_by_polarization(robot, q, dq, w);
+        const Vec exact = robot.planar_arm()->coriolis_matrix(q, dq) * w;  // the analytic Christoffel C
+        const double err = (pol - exact).cwiseAbs().maxCoeff() / coriolis_scale(robot, dq, w);
+        worst = std::max(worst, err);
+        ASSERT_LE(err, 1e-12) << "n = " << n << ", arm " << k << ", state " << s << ": |dq| = " << dq.norm()
+                              << ", |w| = " << w.norm();
+      }
+    }
+  std::cout << "[ measured ] largest polarization error / (a |dq| |w|): " << worst << "\n";
+}
+
+// |w| = 1e-8 |dq| and the reverse: the unit-vector form keeps 1e-12 of the
+// scale (the plain 1/4 [c(dq + w) - c(dq - w)] loses about eps / 1e-8 = 2e-8).
+TEST(PolarizationTest, HoldsWhenOneVectorIsTinyAgainstTheOther) {
+  std::mt19937_64 rng(property_seed() + 24);
+  for (int n = 1; n <= 6; ++n)
+    for (int k = 0; k < 10; ++k) {
+      const RobotModel robot(random_arm(rng, n, CoriolisModel::christoffel));
+      const Vec q = random_vec(rng, n, 3.2);
+      const Vec big = random_vec(rng, n, 5.0), tiny = 1e-8 * random_vec(rng, n, 5.0);
+      for (bool tiny_w : {true, false}) {
+        const Vec& dq = tiny_w ? big : tiny;
+        const Vec& w = tiny_w ? tiny : big;
+        const Vec exact = robot.planar_arm()->coriolis_matrix(q, dq) * w;
+        const double err =
+            (coriolis_times_by_polarization(robot, q, dq, w) - exact).cwiseAbs().maxCoeff() / coriolis_scale(robot, dq, w);
+        EXPECT_LE(err, 1e-12) << "n = " << n << ", arm " << k << (tiny_w ? ", |w| = 1e-8 |dq|" : ", |dq| = 1e-8 |w|");
+      }
+    }
+}
+
+TEST(PolarizationTest, IsZeroWhenEitherVectorIsZero) {
+  std::mt19937_64 rng(property_seed() + 25);
+  const RobotModel robot(random_arm(rng, 3, CoriolisModel::christoffel));
+  const Vec q = random_vec(rng, 3, 3.2), v = random_vec(rng, 3, 5.0);
+  EXPECT_EQ(coriolis_times_by_polarization(robot, q, Vec::Zero(3), v), Vec::Zero(3));
+  EXPECT_EQ(coriolis_times_by_polarization(robot, q, v, Vec::Zero(3)), Vec::Zero(3));
+}
+
+// The known misuse: c(q, w) = C(q, w) w (what a library's "Coriolis" call
+// returns when given w) is not C(q, dq) w. For n >= 2 and independent dq, w
+// they differ at the scale of the term itself (n = 1 has C = 0): never by as
+// little as 1e-6 of it, by more than 0.1 of it somewhere.
+TEST(PolarizationTest, TheVelocityProductAtWIsNotTheProductWithW) {
+  std::mt19937_64 rng(property_seed() + 26);
+  double smallest = std::numeric_limits<double>::infinity(), largest = 0.0;
+  for (int n = 2; n <= 6; ++n)
+    for (int k = 0; k < 20; ++k) {
+      const RobotModel robot(random_arm(rng, n, CoriolisModel::christoffel));
+      const Vec q = random_vec(rng, n, 3.2), dq = random_vec(rng, n, 5.0), w = random_vec(rng, n, 5.0);
+      const Vec exact = robot.planar_arm()->coriolis_matrix(q, dq) * w;  // the analytic Christoffel C
+      const double misuse = (robot.coriolis_vector(q, w) - exact).cwiseAbs().maxCoeff() / coriolis_scale(robot, dq, w);
+      smallest = std::min(smallest, misuse);
+      largest = std::max(largest, misuse);
+      EXPECT_GT(misuse, 1e-6) << "n = " << n << ", arm " << k;
+      // The polarization of the same c is C(q, dq) w.
+      EXPECT_LE((coriolis_times_by_polarization(robot, q, dq, w) - exact).cwiseAbs().maxCoeff() /
+                    coriolis_scale(robot, dq, w),
+                1e-12);
+    }
+  EXPECT_GT(largest, 0.1);
+  std::cout << "[ measured ] |c(q, w) - C(q, dq) w| / (a |dq| |w|) from " << smallest << " to " << largest << "\n";
 }
 
 }  // namespace

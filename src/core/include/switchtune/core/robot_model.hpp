@@ -50,7 +50,8 @@ class RobotModel {
   /// c(q, v) = C(q, v) v, the velocity-product torque at velocity v.
   Vec coriolis_vector(const Vec& q, const Vec& v) const;
   /// C(q, dq) w with the robot's C (Christoffel unless a PlanarArm is built
-  /// with the paper's eq. 61). Not coriolis_vector(q, w) = C(q, w) w.
+  /// with the paper's eq. 61): PlanarArm's closed form; for a robot that only
+  /// has c(q, v), coriolis_times_by_polarization. Not coriolis_vector(q, w) = C(q, w) w.
   Vec coriolis_times(const Vec& q, const Vec& dq, const Vec& w) const;
   /// The matrix C(q, dq): PlanarArm's closed form, else column j = C(q, dq) e_j.
   Mat coriolis_matrix(const Vec& q, const Vec& dq) const;
@@ -84,6 +85,23 @@ class RobotModel {
  private:
   std::variant<PlanarArm> impl_;
 };
+
+/// C(q, dq) w from the velocity-product torque c(q, v) = C(q, v) v alone, by
+/// polarization (SPEC section 8; docs/design/general-robots.md 2.3): c is the
+/// quadratic form of the symmetric bilinear form B(q; u, w) = C(q, u) w of the
+/// Christoffel C, so C(q, dq) w = 1/4 [c(q, dq + w) - c(q, dq - w)]. Evaluated
+/// with unit vectors, |dq| |w| 1/4 [c(q, u + v) - c(q, u - v)] with u = dq/|dq|
+/// and v = w/|w|, so that neither vector's size drowns the other's in round-off;
+/// zero if either is zero. Works for anything with coriolis_vector(q, v). The
+/// C it gives is the Christoffel one: for a C that is not (the paper's eq. 61)
+/// it is not that C. Not coriolis_vector(q, w) = C(q, w) w.
+template <class Robot>
+Vec coriolis_times_by_polarization(const Robot& robot, const Vec& q, const Vec& dq, const Vec& w) {
+  const double ndq = dq.norm(), nw = w.norm();
+  if (ndq == 0.0 || nw == 0.0) return Vec::Zero(dq.size());
+  const Vec u = dq / ndq, v = w / nw;
+  return (ndq * nw * 0.25) * (robot.coriolis_vector(q, u + v) - robot.coriolis_vector(q, u - v));
+}
 
 /// The matrix C(q, dq) from products C(q, dq) e_j, column by column (for a
 /// robot whose C exists only as products, e.g. by polarization).
