@@ -34,6 +34,7 @@
 #include "switchtune/io/output.hpp"
 #include "switchtune/io/scenario.hpp"
 #include "switchtune/io/plot.hpp"
+#include "switchtune/io/strings.hpp"
 
 using namespace switchtune;
 using namespace switchtune::reproduce;
@@ -112,7 +113,7 @@ SubRun run(const std::string& what, const std::string& cmd, const std::string& l
     std::ifstream in(log + ".err");
     for (std::string line; std::getline(in, line);)
       if (!line.empty()) r.error = line;
-    std::fprintf(stderr, "reproduce: %s FAILED (exit %d): %s\n", what.c_str(), r.rc, r.error.c_str());
+    std::fprintf(stderr, "reproduce: %s FAILED (exit %d): %s\n", what.c_str(), r.rc, printable(r.error).c_str());
   }
   return r;
 }
@@ -418,7 +419,7 @@ auto read_summary(const std::string& out, const std::string& file, const std::st
     s.unreadable.insert(file);
     for (SubRun& r : runs)
       if (r.what == what) r.summary_error = e.what();
-    std::fprintf(stderr, "reproduce: %s: summary unreadable: %s\n", what.c_str(), e.what());
+    std::fprintf(stderr, "reproduce: %s: summary unreadable: %s\n", what.c_str(), printable(e.what()).c_str());
     return std::nullopt;
   }
 }

@@ -4,6 +4,9 @@
 #include <cstdio>
 #include <iostream>
 #include <new>
+#include <sstream>
+
+#include "switchtune/io/strings.hpp"
 
 namespace switchtune {
 
@@ -17,7 +20,7 @@ int guarded_main(const char* program, int argc, char** argv, int (*body)(int, ch
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "error: %s: internal error: out of memory\n", program);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s: internal error: %s (please report it with the command line)\n", program, e.what());
+    std::fprintf(stderr, "error: %s: internal error: %s (please report it with the command line)\n", program, printable(e.what()).c_str());
   } catch (...) {
     std::fprintf(stderr, "error: %s: internal error: unknown exception (please report it with the command line)\n", program);
   }
@@ -29,7 +32,7 @@ int guarded_main(const char* program, int argc, char** argv, int (*body)(int, ch
 namespace switchtune::cli {
 
 int fail(ExitCode c, const std::string& message) {
-  std::cerr << "error: " << message << "\n";
+  std::cerr << "error: " << printable(message) << "\n";
   return code(c);
 }
 
@@ -37,7 +40,12 @@ std::optional<int> parse(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
+    // CLI11's message echoes the arguments: printed line by line, made printable.
+    std::ostringstream out, err;
+    const int rc = app.exit(e, out, err);
+    std::cout << out.str();
+    std::istringstream lines(err.str());
+    for (std::string line; std::getline(lines, line);) std::cerr << printable(line) << "\n";
     return rc == 0 ? code(ExitCode::ok) : code(ExitCode::bad_input);
   }
   return std::nullopt;

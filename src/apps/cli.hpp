@@ -42,7 +42,8 @@ constexpr int code(ExitCode c) { return static_cast<int>(c); }
 /// 128 + the signal number (130 SIGINT, 143 SIGTERM), the shell's convention.
 constexpr int signal_code(int signal) { return 128 + signal; }
 
-/// Prints "error: MESSAGE" on stderr; @returns code(c).
+/// Prints "error: MESSAGE" on stderr, MESSAGE made printable (control
+/// characters escaped: a value from a file cannot drive the terminal); @returns code(c).
 int fail(ExitCode c, const std::string& message);
 
 /// Parses the command line. @returns the exit code if the program should stop

@@ -150,7 +150,8 @@ int run_settings(TunerSetup& setup, std::optional<int>& stop_code) {
       std::fprintf(stderr, "tuner [%s] warning: %d of %d worker threads could be started (a process thread or memory limit); "
                    "the started ones did the work, the results are the same\n", s.label.c_str(), s.run.threads_started, s.run.threads_asked);
     if (!s.run.records[s.run.reference].ok()) {
-      std::cerr << "error: " << s.scenario.source << ": the scenario's own gains did not simulate: " << s.run.records[s.run.reference].reason << "\n";
+      std::cerr << "error: " << printable(s.scenario.source + ": the scenario's own gains did not simulate: " + s.run.records[s.run.reference].reason)
+                << "\n";
       rc = cli::code(ExitCode::simulation_failed);
     }
     verify_recommendation(s, setup.base.objective.require_verified);
@@ -169,7 +170,7 @@ void write_results(const TunerSetup& setup, const TuningReport& report, bool no_
   for (const auto& [name, content] : report.files) folder.write(name, content);
   if (!no_plots) {
     std::string msg;
-    if (!draw_tuning_plots(folder.staging(), plot_spec(settings), &msg)) std::cerr << "warning: " << msg << "\n";
+    if (!draw_tuning_plots(folder.staging(), plot_spec(settings), &msg)) std::cerr << "warning: " << printable(msg) << "\n";
   }
   folder.commit();
 }

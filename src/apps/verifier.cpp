@@ -15,6 +15,7 @@
 
 #include "switchtune/io/output.hpp"
 #include "switchtune/io/scenario_yaml.hpp"
+#include "switchtune/io/strings.hpp"
 #include "switchtune/verification/falsify.hpp"
 #include "switchtune/io/gains_file.hpp"
 #include "switchtune/verification/verifier.hpp"
@@ -226,7 +227,7 @@ void print_results(const Options& o, const Scenario& sc, const VerificationRepor
                  << (files.size() > 2 ? ",counterexample-*.yaml" : "") << "}\n";
   if (rep.simulation_failed) {
     const TrajectoryReport& t = rep.trajectories[rep.failed_trajectory];
-    std::cerr << "error: trajectory " << t.index << " failed: " << t.message << "\n";
+    std::cerr << "error: trajectory " << t.index << " failed: " << printable(t.message) << "\n";
   }
 }
 
