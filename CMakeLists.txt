@@ -34,6 +34,15 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# URDF robots (issue 19): KDL evaluates the chain (core, private), urdfdom reads
+# the file (io, private). Not kdl_parser: it pulls in roscpp (design/general-robots.md 2.5).
+# Debian's orocos_kdl config defines no target, only orocos_kdl_LIBRARIES (the
+# bare name orocos-kdl) and the include dirs: the library is looked up here by
+# full path so core's exported link line names a file, not a -l guess.
+find_package(orocos_kdl 1.5 REQUIRED CONFIG)
+find_library(SWITCHTUNE_KDL_LIBRARY NAMES ${orocos_kdl_LIBRARIES} orocos-kdl
+  HINTS ${orocos_kdl_DIR}/../.. ${orocos_kdl_DIR}/../../.. REQUIRED)
+find_package(urdfdom REQUIRED CONFIG)  # targets urdfdom::urdfdom_model (+ urdfdom_headers, console_bridge)
 
 # Layers, each a folder with its own include prefix; dependencies point down only:
 # core <- io <- verification, tuning <- apps, reproduce.

@@ -5,7 +5,8 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build}"
 pkgs=(build-essential cmake pkg-config libeigen3-dev libsundials-dev libboost-math-dev libnlopt-cxx-dev libceres-dev
-      libyaml-cpp-dev nlohmann-json3-dev libpagmo-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox zlib1g-dev chromium)
+      libyaml-cpp-dev nlohmann-json3-dev libpagmo-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox zlib1g-dev chromium
+      liborocos-kdl-dev liburdfdom-dev liburdfdom-headers-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
