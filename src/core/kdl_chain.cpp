@@ -1,0 +1,543 @@
+/// @file kdl_chain.cpp
+/// KdlChain: a ChainDescription mapped to a KDL::Chain (plus one fixed "tool"
+/// segment), evaluated by KDL's recursive solvers through per-thread solver
+/// bundles; validation of descriptions (design/general-robots.md sections 2.3-2.5 and 5).
+
+#include "switchtune/core/kdl_chain.hpp"
+
+#include <kdl/chain.hpp>
+#include <kdl/chaindynparam.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainidsolver_recursive_newton_euler.hpp>
+#include <kdl/chainjnttojacdotsolver.hpp>
+#include <kdl/chainjnttojacsolver.hpp>
+#include <kdl/jntarray.hpp>
+#include <kdl/jntarrayvel.hpp>
+#include <kdl/jntspaceinertiamatrix.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include "switchtune/core/arm.hpp"  // kMaxMass_kg, kMaxLinkLength_m, kMaxGravity_m_per_s2
+
+namespace switchtune {
+
+std::string_view to_string(ChainJointType t) {
+  switch (t) {
+    case ChainJointType::revolute: return "revolute";
+    case ChainJointType::continuous: return "continuous";
+    case ChainJointType::prismatic: return "prismatic";
+    case ChainJointType::fixed: return "fixed";
+  }
+  return "?";
+}
+
+namespace {
+
+// Numbers in messages: 10 significant digits, enough to tell a rounded
+// published tensor from one that is really off.
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+std::string vec3(const Eigen::Vector3d& v) {
+  char b[96];
+  std::snprintf(b, sizeof b, "(%.10g, %.10g, %.10g)", v.x(), v.y(), v.z());
+  return b;
+}
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+std::string with_source(const std::string& source, const std::string& msg) { return source.empty() ? msg : source + ": " + msg; }
+
+bool fail(std::string* why, const std::string& m) {
+  if (why) *why = m;
+  return false;
+}
+
+// URDF rpy: fixed-axis X, then Y, then Z (R = Rz(yaw) Ry(pitch) Rx(roll)), as KDL::Rotation::RPY.
+Eigen::Matrix3d rpy_matrix(const Eigen::Vector3d& rpy) {
+  return (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Matrix3d tensor_of(const ChainLink& l) {
+  Eigen::Matrix3d i;
+  i << l.ixx, l.ixy, l.ixz, l.ixy, l.iyy, l.iyz, l.ixz, l.iyz, l.izz;
+  return i;
+}
+
+bool finite_within(const Eigen::Vector3d& v, double limit) { return v.allFinite() && v.cwiseAbs().maxCoeff() <= limit; }
+
+}  // namespace
+
+bool inertia_is_physical(const ChainLink& l, std::string* why) {
+  const Eigen::Matrix3d i = tensor_of(l);
+  const std::string what = "inertia (ixx " + num(l.ixx) + ", ixy " + num(l.ixy) + ", ixz " + num(l.ixz) + ", iyy " + num(l.iyy) +
+                           ", iyz " + num(l.iyz) + ", izz " + num(l.izz) + ")";
+  if (!i.allFinite()) return fail(why, what + ": not finite");
+  const Eigen::Vector3d lam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(i, Eigen::EigenvaluesOnly).eigenvalues();  // ascending
+  // Published tensors are rounded to about 8 digits; a thin rod (I1 ~ 0,
+  // I2 = I3) may then miss the triangle inequality by a rounding unit.
+  const double tol = 1e-9 * lam.cwiseAbs().maxCoeff();
+  if (lam[0] < -tol)
+    return fail(why, what + ": not positive semidefinite (principal moment " + num(lam[0]) + " < 0)");
+  if (lam[0] + lam[1] < lam[2] - tol)
+    return fail(why, what + ": principal moments " + num(lam[0]) + ", " + num(lam[1]) + ", " + num(lam[2]) +
+                         " break the triangle inequality I1 + I2 >= I3 (no rigid body has them)");
+  return true;
+}
+
+int ChainDescription::dof() const {
+  int n = 0;
+  for (const ChainJoint& j : joints) n += j.type != ChainJointType::fixed;
+  return n;
+}
+
+bool ChainDescription::IsValid(std::string* why) const {
+  const int n = dof();
+  if (n < 1 || n > kMaxJoints)
+    return fail(why, "the chain from base_link " + quoted(base_link) + " has " + std::to_string(n) +
+                         " moving joints: needs 1.." + std::to_string(kMaxJoints));
+  for (const ChainJoint& j : joints) {
+    const std::string jn = "joint " + quoted(j.name);
+    if (!finite_within(j.origin_xyz_m, kMaxLinkLength_m))
+      return fail(why, jn + ": origin xyz " + vec3(j.origin_xyz_m) + ": must be finite, each entry within " + num(kMaxLinkLength_m) + " m");
+    if (!j.origin_rpy_rad.allFinite()) return fail(why, jn + ": origin rpy " + vec3(j.origin_rpy_rad) + ": must be finite");
+    if (j.type != ChainJointType::fixed && !(j.axis.allFinite() && j.axis.norm() > 0.0))
+      return fail(why, jn + ": axis " + vec3(j.axis) + ": must be a finite nonzero vector");
+    if (j.limits && j.type != ChainJointType::fixed) {
+      const ChainJointLimits& lim = *j.limits;
+      if (std::isnan(lim.lower) || std::isnan(lim.upper) || !(lim.lower <= lim.upper))
+        return fail(why, jn + ": limit lower " + num(lim.lower) + ", upper " + num(lim.upper) + ": needs lower <= upper");
+      if (!(lim.velocity >= 0.0) || !(lim.effort >= 0.0))
+        return fail(why, jn + ": limit velocity " + num(lim.velocity) + ", effort " + num(lim.effort) + ": must be >= 0");
+    }
+    const ChainLink& l = j.child;
+    const std::string ln = "link " + quoted(l.name);
+    if (!(l.mass_kg >= 0.0 && l.mass_kg <= kMaxMass_kg))
+      return fail(why, ln + ": mass " + num(l.mass_kg) + ": must be in [0, " + num(kMaxMass_kg) + "] kg");
+    if (!finite_within(l.com_xyz_m, kMaxLinkLength_m))
+      return fail(why, ln + ": inertial origin xyz " + vec3(l.com_xyz_m) + ": must be finite, each entry within " + num(kMaxLinkLength_m) + " m");
+    if (!l.com_rpy_rad.allFinite()) return fail(why, ln + ": inertial origin rpy " + vec3(l.com_rpy_rad) + ": must be finite");
+    std::string w;
+    if (!inertia_is_physical(l, &w)) return fail(why, ln + ": " + w);
+  }
+  if (!finite_within(tool_offset_m, kMaxLinkLength_m))
+    return fail(why, "robot.tool_offset_m: " + vec3(tool_offset_m) + ": must be finite, each entry within " + num(kMaxLinkLength_m) + " m");
+  if (!finite_within(gravity_m_per_s2, kMaxGravity_m_per_s2))
+    return fail(why, "robot.gravity_vector_m_per_s2: " + vec3(gravity_m_per_s2) + ": each entry must be in [-" +
+                         num(kMaxGravity_m_per_s2) + ", " + num(kMaxGravity_m_per_s2) + "] m/s^2");
+  return true;
+}
+
+// ---------------------------------------------------------------------------
+// Shared, immutable data
+// ---------------------------------------------------------------------------
+
+struct KdlChainData {
+  // A process-wide serial number: the solver bundles are looked up by it, not
+  // by this object's address, which a later chain may reuse after this one is gone.
+  std::uint64_t id = 0;
+  ChainDescription description;
+  int n = 0;
+  // The chain as built; never evaluated itself, only copied into the solver
+  // bundles (KDL's Joint::pose writes a cache, see Bundle).
+  KDL::Chain chain;
+  KDL::Vector gravity;
+  std::optional<JointRange> limits;
+  bool planar = false;
+  Eigen::Vector3d planar_axis = Eigen::Vector3d::Zero();
+  std::string not_planar_why;  // why planar is false
+};
+
+namespace {
+
+std::atomic<std::uint64_t> next_chain_id{1};
+
+KDL::Vector kdl(const Eigen::Vector3d& v) { return KDL::Vector(v.x(), v.y(), v.z()); }
+Eigen::Vector3d eig(const KDL::Vector& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
+
+KDL::Frame frame_of(const Eigen::Vector3d& xyz, const Eigen::Vector3d& rpy) {
+  return KDL::Frame(KDL::Rotation::RPY(rpy.x(), rpy.y(), rpy.z()), kdl(xyz));
+}
+
+// The link's inertia as KDL wants it: about the centre of mass, but in the
+// link frame's axes (URDF gives it in the inertial frame, rotated by its rpy).
+KDL::RigidBodyInertia inertia_of(const ChainLink& l) {
+  const Eigen::Matrix3d r = rpy_matrix(l.com_rpy_rad);
+  const Eigen::Matrix3d ic = r * tensor_of(l) * r.transpose();
+  return KDL::RigidBodyInertia(l.mass_kg, kdl(l.com_xyz_m),
+                               KDL::RotationalInertia(ic(0, 0), ic(1, 1), ic(2, 2), ic(0, 1), ic(0, 2), ic(1, 2)));
+}
+
+// Segment i = joint i and the link it moves, as kdl_parser maps a URDF joint:
+// the KDL joint's origin and axis in the parent frame, the segment's tip frame
+// the joint frame at q = 0 (so the link's inertia is in the link frame).
+KDL::Segment segment_of(const ChainJoint& j) {
+  const KDL::Frame f = frame_of(j.origin_xyz_m, j.origin_rpy_rad);
+  const KDL::Vector axis = f.M * kdl(j.axis.normalized());
+  KDL::Joint joint(j.name, KDL::Joint::Fixed);
+  switch (j.type) {
+    case ChainJointType::revolute:
+    case ChainJointType::continuous: joint = KDL::Joint(j.name, f.p, axis, KDL::Joint::RotAxis); break;
+    case ChainJointType::prismatic: joint = KDL::Joint(j.name, f.p, axis, KDL::Joint::TransAxis); break;
+    case ChainJointType::fixed: break;
+  }
+  return KDL::Segment(j.child.name, joint, f, inertia_of(j.child));
+}
+
+// Planar: every moving joint revolute, all axes parallel with one sense, and
+// joint origins and tool point in one plane normal to them, at q = 0 (then at
+// every q: rotations about that axis keep it and the plane). One sense because
+// the absolute angles are the sums of the relative ones only then.
+void find_planarity(KdlChainData& d, KDL::Chain chain /* a copy: pose() writes Joint's cache */) {
+  KDL::Frame acc = KDL::Frame::Identity();
+  std::vector<Eigen::Vector3d> points;  // moving joints' origins, then the tool point
+  std::vector<std::string> names;
+  Eigen::Vector3d axis0 = Eigen::Vector3d::Zero();
+  std::string first;
+  auto not_planar = [&](const std::string& why) {
+    d.planar = false;
+    d.planar_axis.setZero();
+    d.not_planar_why = why;
+  };
+  for (unsigned i = 0; i < chain.getNrOfSegments(); ++i) {
+    const KDL::Segment& s = chain.getSegment(i);
+    const KDL::Joint& j = s.getJoint();
+    if (j.getType() != KDL::Joint::Fixed) {
+      if (j.getType() != KDL::Joint::RotAxis) return not_planar("joint " + quoted(j.getName()) + " is prismatic");
+      const Eigen::Vector3d a = eig(acc.M * j.JointAxis()).normalized();
+      points.push_back(eig(acc * j.JointOrigin()));
+      names.push_back("joint " + quoted(j.getName()) + "'s origin");
+      if (first.empty()) {
+        axis0 = a;
+        first = j.getName();
+      } else if (a.cross(axis0).norm() > 1e-12 || a.dot(axis0) < 0.0) {
+        return not_planar("joint " + quoted(j.getName()) + "'s axis " + vec3(a) + " in the base frame is not joint " +
+                          quoted(first) + "'s " + vec3(axis0));
+      }
+    }
+    acc = acc * s.pose(0.0);
+  }
+  points.push_back(eig(acc.p));
+  names.push_back("the tool point");
+  double reach = 1.0;
+  for (const auto& p : points) reach = std::max(reach, (p - points.front()).norm());
+  for (std::size_t k = 1; k < points.size(); ++k) {
+    const double off = axis0.dot(points[k] - points.front());
+    if (std::abs(off) > 1e-12 * reach)
+      return not_planar(names[k] + " lies " + num(off) + " m off the plane of joint " + quoted(first) + " normal to its axis");
+  }
+  d.planar = true;
+  d.planar_axis = axis0;
+}
+
+void check(int rc, const KDL::SolverI& solver, const char* what) {
+  // E_NOERROR is 0; anything else (E_SIZE_MISMATCH, E_NOT_UP_TO_DATE) is a
+  // programming error here, never bad input: the sizes are fixed at construction.
+  if (rc != KDL::SolverI::E_NOERROR)
+    throw std::logic_error(std::string("KDL ") + what + " failed: " + solver.strError(rc));
+}
+
+// ---------------------------------------------------------------------------
+// Per-thread solver bundles
+// ---------------------------------------------------------------------------
+
+// KDL's solvers keep a `const Chain&` and work in member buffers (non-const
+// methods), and KDL's Joint::pose (RotAxis) caches its last angle and
+// rotation in `mutable` members (joint.hpp, v1.5.1): even a const KDL::Chain
+// is not safe to evaluate from two threads. So each thread gets its own copy
+// of the chain, with the solvers bound to it and every buffer preallocated;
+// the bundle sits behind a unique_ptr, so the chain keeps its address.
+struct Bundle {
+  explicit Bundle(const KdlChainData& d)
+      : id(d.id),
+        chain(d.chain),
+        dyn(chain, d.gravity),
+        rne(chain, d.gravity),
+        fk(chain),
+        jac(chain),
+        jacdot(chain),
+        qv(static_cast<unsigned>(d.n)),
+        zero(static_cast<unsigned>(d.n)),
+        out(static_cast<unsigned>(d.n)),
+        J(static_cast<unsigned>(d.n)),
+        M(static_cast<unsigned>(d.n)),
+        fext(chain.getNrOfSegments(), KDL::Wrench::Zero()) {
+    SetToZero(zero);
+  }
+  std::uint64_t id;
+  KDL::Chain chain;  // first: the solvers below refer to it
+  KDL::ChainDynParam dyn;         // JntToMass, JntToCoriolis (RNE, g = 0, ddq = 0), JntToGravity
+  KDL::ChainIdSolver_RNE rne;     // with gravity: c + G in one pass
+  KDL::ChainFkSolverPos_recursive fk;
+  KDL::ChainJntToJacSolver jac;
+  KDL::ChainJntToJacDotSolver jacdot;  // HYBRID (base axes, tool point) by default
+  KDL::JntArrayVel qv;  // qv.q: the relative joint positions of every call; qv.qdot the velocities
+  KDL::JntArray zero, out;
+  KDL::Jacobian J;
+  KDL::JntSpaceInertiaMatrix M;
+  KDL::Wrenches fext;
+  KDL::Frame F;
+  KDL::Twist tw;
+};
+
+// A few chains per thread (the plant, a controller's model of another robot,
+// a test's): found by id, the oldest replaced. Built on a thread's first call
+// with a chain (allocates), then reused (does not).
+constexpr std::size_t kBundleSlots = 4;
+Bundle& bundle_for(const KdlChainData& d) {
+  thread_local std::array<std::unique_ptr<Bundle>, kBundleSlots> slots;
+  thread_local std::size_t next = 0;
+  for (auto& b : slots)
+    if (b && b->id == d.id) return *b;
+  std::unique_ptr<Bundle>& s = slots[next];
+  next = (next + 1) % kBundleSlots;
+  s = std::make_unique<Bundle>(d);
+  return *s;
+}
+
+// C(q, dq) w from the quadratic form c(q, .) alone (SPEC section 8):
+// c(q, v) = B(v, v) with B symmetric bilinear (Christoffel symbols of the first
+// kind), C(q, dq) w = B(dq, w) = 1/4 [c(dq + w) - c(dq - w)]. With unit
+// vectors and the norms outside, the two evaluations are of equal size and
+// nothing cancels when |w| << |dq| or the other way round.
+template <class CoriolisVector>
+void polarized_coriolis(const Vec& dq, const Vec& w, CoriolisVector&& c, Vec& out) {
+  const double a = dq.norm(), b = w.norm();
+  out.setZero(dq.size());
+  if (a == 0.0 || b == 0.0) return;
+  const Vec u = dq / a + w / b;
+  const Vec v = dq / a - w / b;
+  Vec cu, cv;
+  c(u, cu);
+  c(v, cv);
+  out = (0.25 * a * b) * (cu - cv);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// KdlChain
+// ---------------------------------------------------------------------------
+
+namespace {
+
+std::shared_ptr<const KdlChainData> make_data(const ChainDescription& desc) {
+  std::string why;
+  if (!desc.IsValid(&why)) throw InputError(with_source(desc.source, why));
+  auto d = std::make_shared<KdlChainData>();
+  d->id = next_chain_id.fetch_add(1);
+  d->description = desc;
+  d->n = desc.dof();
+  for (const ChainJoint& j : desc.joints) d->chain.addSegment(segment_of(j));
+  d->chain.addSegment(KDL::Segment("tool", KDL::Joint("tool", KDL::Joint::Fixed), KDL::Frame(kdl(desc.tool_offset_m))));
+  d->gravity = kdl(desc.gravity_m_per_s2);
+
+  bool any_limit = false;
+  JointRange r{Vec::Constant(d->n, -std::numeric_limits<double>::infinity()),
+               Vec::Constant(d->n, std::numeric_limits<double>::infinity())};
+  int k = 0;
+  for (const ChainJoint& j : desc.joints) {
+    if (j.type == ChainJointType::fixed) continue;
+    if (j.limits && j.type != ChainJointType::continuous) {
+      r.lower[k] = j.limits->lower;
+      r.upper[k] = j.limits->upper;
+      any_limit = true;
+    }
+    ++k;
+  }
+  if (any_limit) d->limits = r;
+  find_planarity(*d, d->chain);
+
+  // M positive definite at a generic configuration (all joints at different
+  // values), as ArmParameters::IsValid: else some joint moves no mass.
+  KDL::Chain c = d->chain;
+  KDL::ChainDynParam dyn(c, d->gravity);
+  KDL::JntArray q(static_cast<unsigned>(d->n));
+  for (int i = 0; i < d->n; ++i) q(i) = 0.3 + 0.7 * i;
+  KDL::JntSpaceInertiaMatrix m(static_cast<unsigned>(d->n));
+  check(dyn.JntToMass(q, m), dyn, "ChainDynParam::JntToMass");
+  const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m.data, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+  if (!(lmin > 1e-9 * m.data.cwiseAbs().maxCoeff())) {
+    std::string which;
+    k = 0;
+    for (const ChainJoint& j : desc.joints) {
+      if (j.type == ChainJointType::fixed) continue;
+      if (!(m.data(k, k) > 1e-9 * m.data.cwiseAbs().maxCoeff())) which = " (joint " + quoted(j.name) + " moves no mass)";
+      ++k;
+    }
+    throw InputError(with_source(desc.source, "the links' masses and inertias make the mass matrix M singular" + which));
+  }
+  return d;
+}
+
+}  // namespace
+
+KdlChain::KdlChain(const ChainDescription& d) : KdlChain(make_data(d), 1.0) {}
+
+KdlChain::KdlChain(std::shared_ptr<const KdlChainData> d, double mass_scale) : d_(std::move(d)), mass_scale_(mass_scale) {}
+
+int KdlChain::dof() const { return d_->n; }
+const ChainDescription& KdlChain::description() const { return d_->description; }
+bool KdlChain::planar() const { return d_->planar; }
+const Eigen::Vector3d& KdlChain::planar_axis() const { return d_->planar_axis; }
+const std::optional<JointRange>& KdlChain::joint_limits() const { return d_->limits; }
+
+KdlChain KdlChain::scaled(double mass_scale) const {
+  if (!(std::isfinite(mass_scale) && mass_scale > 0.0))
+    throw InputError("controller.model_mass_scale: " + num(mass_scale) + ": must be finite and > 0");
+  return KdlChain(d_, mass_scale_ * mass_scale);
+}
+
+namespace {
+
+// A joint vector into KDL's array.
+void to_relative(const Vec& x, int n, KDL::JntArray& out) {
+  if (x.size() != n) throw std::invalid_argument("KdlChain: a joint vector of size " + std::to_string(x.size()) + " for " + std::to_string(n) + " joints");
+  for (int i = 0; i < n; ++i) out(i) = x[i];
+}
+
+// A joint-space force from KDL's array, times the mass scale.
+void from_relative(const KDL::JntArray& f, int n, double s, Vec& y) {
+  y.resize(n);
+  for (int i = 0; i < n; ++i) y[i] = f(i);
+  y *= s;
+}
+
+void mass_from_relative(const Eigen::MatrixXd& m_rel, double s, Mat& M) {
+  M = m_rel;
+  M *= s;
+}
+
+}  // namespace
+
+void KdlChain::mass_matrix(const Vec& q, Mat& M) const {
+  Bundle& b = bundle_for(*d_);
+  const int n = d_->n;
+  to_relative(q, n, b.qv.q);
+  check(b.dyn.JntToMass(b.qv.q, b.M), b.dyn, "ChainDynParam::JntToMass");
+  mass_from_relative(b.M.data, mass_scale_, M);
+}
+
+void KdlChain::gravity(const Vec& q, Vec& G) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  check(b.dyn.JntToGravity(b.qv.q, b.out), b.dyn, "ChainDynParam::JntToGravity");
+  from_relative(b.out, d_->n, mass_scale_, G);
+}
+
+void KdlChain::coriolis_vector(const Vec& q, const Vec& v, Vec& c) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  to_relative(v, d_->n, b.qv.qdot);
+  check(b.dyn.JntToCoriolis(b.qv.q, b.qv.qdot, b.out), b.dyn, "ChainDynParam::JntToCoriolis");
+  from_relative(b.out, d_->n, mass_scale_, c);
+}
+
+void KdlChain::bias(const Vec& q, const Vec& v, Vec& h) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  to_relative(v, d_->n, b.qv.qdot);
+  check(b.rne.CartToJnt(b.qv.q, b.qv.qdot, b.zero, b.fext, b.out), b.rne, "ChainIdSolver_RNE::CartToJnt");
+  from_relative(b.out, d_->n, mass_scale_, h);
+}
+
+void KdlChain::coriolis_times(const Vec& q, const Vec& dq, const Vec& w, Vec& out) const {
+  polarized_coriolis(dq, w, [&](const Vec& v, Vec& c) { coriolis_vector(q, v, c); }, out);
+}
+
+void KdlChain::tool_point(const Vec& q, Eigen::Vector3d& p) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
+  p = eig(b.F.p);
+}
+
+void KdlChain::pose(const Vec& q, Eigen::Isometry3d& T) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
+  T.setIdentity();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) T.linear()(i, j) = b.F.M(i, j);
+  T.translation() = eig(b.F.p);
+}
+
+void KdlChain::tool_jacobian(const Vec& q, Jac3& J) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
+  J = b.J.data.topRows<3>();
+}
+
+void KdlChain::jacobian6(const Vec& q, Jac6& J) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
+  J = b.J.data;
+}
+
+void KdlChain::tool_jdot_qdot(const Vec& q, const Vec& dq, Eigen::Vector3d& a) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  to_relative(dq, d_->n, b.qv.qdot);
+  check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
+  a = eig(b.tw.vel);
+}
+
+void KdlChain::jdot_qdot6(const Vec& q, const Vec& dq, Vec6& a) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  to_relative(dq, d_->n, b.qv.qdot);
+  check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
+  a << eig(b.tw.vel), eig(b.tw.rot);
+}
+
+double KdlChain::kinetic_energy(const Vec& q, const Vec& dq) const {
+  Mat m;
+  mass_matrix(q, m);
+  return 0.5 * dq.dot(m * dq);
+}
+
+double KdlChain::potential_energy(const Vec& q) const {
+  Bundle& b = bundle_for(*d_);
+  to_relative(q, d_->n, b.qv.q);
+  KDL::Frame acc = KDL::Frame::Identity();
+  double u = 0.0;
+  unsigned j = 0;
+  for (unsigned i = 0; i < b.chain.getNrOfSegments(); ++i) {
+    const KDL::Segment& s = b.chain.getSegment(i);
+    acc = acc * s.pose(s.getJoint().getType() != KDL::Joint::Fixed ? b.qv.q(j++) : 0.0);
+    const KDL::RigidBodyInertia& in = s.getInertia();
+    if (in.getMass() > 0.0) u -= in.getMass() * KDL::dot(d_->gravity, acc * in.getCOG());
+  }
+  return mass_scale_ * u;
+}
+
+void KdlChain::terms(const Vec& q, const Vec& dq, KdlTerms& t) const {
+  Bundle& b = bundle_for(*d_);
+  const int n = d_->n;
+  to_relative(q, n, b.qv.q);
+  to_relative(dq, n, b.qv.qdot);
+  check(b.dyn.JntToMass(b.qv.q, b.M), b.dyn, "ChainDynParam::JntToMass");
+  check(b.rne.CartToJnt(b.qv.q, b.qv.qdot, b.zero, b.fext, b.out), b.rne, "ChainIdSolver_RNE::CartToJnt");
+  check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
+  check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
+  check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
+  mass_from_relative(b.M.data, mass_scale_, t.M);
+  from_relative(b.out, n, mass_scale_, t.h);
+  t.J = b.J.data.topRows<3>();
+  t.jdq = eig(b.tw.vel);
+  t.p = eig(b.F.p);
+}
+
+}  // namespace switchtune
