@@ -1,6 +1,6 @@
 // Unit tests of KdlChain (core/kdl_chain.hpp): the paper arm read from
-// data/robots/paper_2link.urdf against the analytic PlanarArm (mapped to the
-// URDF's relative angles here); a spatial RRR elbow arm against its closed-form M, C, G
+// data/robots/paper_2link.urdf and mapped to absolute angles against the
+// analytic PlanarArm; a spatial RRR elbow arm against its closed-form M, C, G
 // written out below; the polarized Coriolis product against P2 on a random
 // 6-joint chain; zero heap allocations after warm-up (a global operator new
 // hook in this file); two threads against one; planarity, mass scaling,
@@ -108,14 +108,14 @@ constexpr double kH = 1e-6;
 const std::string kPaperUrdf = std::string(SWITCHTUNE_SOURCE_DIR) + "/data/robots/paper_2link.urdf";
 
 // The paper arm from its URDF (design/general-robots.md section 7): tool at the
-// second mass, gravity -9.8 along y; the URDF's relative joint angles.
-KdlChain paper_urdf_chain() {
+// second mass, gravity -9.8 along y, absolute angles from +y.
+KdlChain paper_urdf_chain(JointCoordinates c = JointCoordinates::absolute) {
   UrdfChainOptions o;
   o.base_link = "base";
   o.tip_link = "link2";
   o.tool_offset_m = {0.0, 1.0, 0.0};
   o.gravity_m_per_s2 = {0.0, -9.8, 0.0};
-  return KdlChain(load_urdf_file(kPaperUrdf, o));
+  return KdlChain(load_urdf_file(kPaperUrdf, o), c);
 }
 
 Vec random_vec(std::mt19937_64& rng, int n, double lo, double hi) {
@@ -174,11 +174,51 @@ Evaluated evaluate(const KdlChain& k, const Vec& q, const Vec& dq, const Vec& w)
 // The paper arm as a URDF = the analytic PlanarArm
 // ---------------------------------------------------------------------------
 
+TEST(KdlChainTest, PaperUrdfInAbsoluteCoordinatesIsThePlanarArm) {
+  const KdlChain k = paper_urdf_chain();
+  const PlanarArm arm{ArmParameters{}};
+  ASSERT_EQ(k.dof(), 2);
+  ASSERT_TRUE(k.planar());
+  std::mt19937_64 rng(property_seed() + 19);
+  MaxDiff md;
+  const int count = property_count(500);
+  for (int it = 0; it < count; ++it) {
+    const Vec q = random_vec(rng, 2, -std::numbers::pi, std::numbers::pi);
+    const Vec dq = random_vec(rng, 2, -5.0, 5.0);
+    const Vec w = random_vec(rng, 2, -5.0, 5.0);
+    const Evaluated e = evaluate(k, q, dq, w);
+    const Mat C = arm.coriolis_matrix(q, dq);
+    md.add("M", max_abs(e.M - arm.mass_matrix(q)));
+    md.add("G", max_abs(e.G - arm.gravity(q)));
+    md.add("c", max_abs(e.c - C * dq));
+    md.add("Cw", max_abs(e.cw - C * w));
+    md.add("h", max_abs(e.h - (C * dq + arm.gravity(q))));
+    md.add("p", max_abs(e.p.head<2>() - arm.end_effector(q)));
+    md.add("J", max_abs(e.J.topRows<2>() - arm.jacobian(q)));
+    md.add("Jdq", max_abs(e.a.head<2>() - arm.jacobian_dot_times_dq(q, dq)));
+    // The plane z = 0: nothing leaves it.
+    md.add("z", std::max({std::abs(e.p.z()), max_abs(e.J.row(2)), std::abs(e.a.z())}));
+    md.add("T", std::abs(k.kinetic_energy(q, dq) - arm.kinetic_energy(q, dq)));
+    md.add("U", std::abs(k.potential_energy(q) - arm.potential_energy(q)));
+    KdlTerms t;
+    k.terms(q, dq, t);
+    // terms = the separate calls, bit for bit.
+    EXPECT_EQ(t.M, e.M);
+    EXPECT_EQ(t.h, e.h);
+    EXPECT_EQ(t.J, e.J);
+    EXPECT_EQ(t.jdq, e.a);
+    EXPECT_EQ(t.p, e.p);
+  }
+  md.print("paper_2link.urdf (absolute) vs PlanarArm:");
+  for (const auto& [what, v] : md.d) EXPECT_LE(v, kExact) << what;
+}
+
 // In the URDF's own relative coordinates the chain is the analytic arm seen
 // through q_abs = T q_rel: M_rel = T' M T, c_rel = T' C(q, dq) dq, G_rel = T' G,
 // J_rel = J T at q = T q_rel, dq = T dq_rel (the map written out here, not KdlChain's).
 TEST(KdlChainTest, PaperUrdfInRelativeCoordinatesIsThePlanarArmMappedByT) {
-  const KdlChain k = paper_urdf_chain();
+  const KdlChain k = paper_urdf_chain(JointCoordinates::relative);
+  EXPECT_EQ(k.coordinates(), JointCoordinates::relative);
   const PlanarArm arm{ArmParameters{}};
   Mat T(2, 2);
   T << 1.0, 0.0, 1.0, 1.0;
@@ -201,6 +241,52 @@ TEST(KdlChainTest, PaperUrdfInRelativeCoordinatesIsThePlanarArmMappedByT) {
     EXPECT_TRUE(t.M == e.M && t.h == e.h && t.J == e.J && t.jdq == e.a && t.p == e.p) << "terms differs from the separate calls";
   }
   md.print("paper_2link.urdf (relative) vs T-mapped PlanarArm:");
+  for (const auto& [what, v] : md.d) EXPECT_LE(v, kExact) << what;
+}
+
+// Three links of other lengths and masses (point masses, as PlanarArm's),
+// written as a description: the absolute map with n = 3 (the paper's n = 2
+// leaves the middle rows of D' M D untested), also in a mass-scaled copy.
+TEST(KdlChainTest, ThreeLinkPlanarChainInAbsoluteCoordinatesIsThePlanarArm) {
+  const std::vector<double> l{1.0, 0.8, 0.6}, m{1.0, 2.0, 0.5};
+  ArmParameters ap;
+  ap.link_lengths_m = l;
+  ap.masses_kg = m;
+  ap.gravity_m_per_s2 = 9.81;
+  const PlanarArm arm(ap);
+  ChainDescription d;
+  d.base_link = "base";
+  for (int i = 0; i < 3; ++i) {
+    ChainJoint j;
+    j.name = 'j' + std::to_string(i + 1);
+    j.type = ChainJointType::continuous;
+    j.origin_xyz_m = {0.0, i == 0 ? 0.0 : l[i - 1], 0.0};
+    j.axis = {0.0, 0.0, -1.0};
+    j.child.name = 'l' + std::to_string(i + 1);
+    j.child.mass_kg = m[i];
+    j.child.com_xyz_m = {0.0, l[i], 0.0};
+    d.joints.push_back(j);
+  }
+  d.tool_offset_m = {0.0, l[2], 0.0};
+  d.gravity_m_per_s2 = {0.0, -9.81, 0.0};
+  const KdlChain k = KdlChain(d, JointCoordinates::absolute).scaled(1.25);
+  const PlanarArm arm_s = arm.scaled(1.25, 1.0, CoriolisModel::christoffel);
+  std::mt19937_64 rng(property_seed() + 26);
+  MaxDiff md;
+  for (int it = 0; it < property_count(200); ++it) {
+    const Vec q = random_vec(rng, 3, -3.0, 3.0), dq = random_vec(rng, 3, -4.0, 4.0), w = random_vec(rng, 3, -4.0, 4.0);
+    const Evaluated e = evaluate(k, q, dq, w);
+    const Mat C = arm_s.coriolis_matrix(q, dq);
+    md.add("M", max_abs(e.M - arm_s.mass_matrix(q)));
+    md.add("G", max_abs(e.G - arm_s.gravity(q)));
+    md.add("c", max_abs(e.c - C * dq));
+    md.add("Cw", max_abs(e.cw - C * w));
+    md.add("p", max_abs(e.p.head<2>() - arm_s.end_effector(q)));
+    md.add("J", max_abs(e.J.topRows<2>() - arm_s.jacobian(q)));
+    md.add("Jdq", max_abs(e.a.head<2>() - arm_s.jacobian_dot_times_dq(q, dq)));
+    md.add("U", std::abs(k.potential_energy(q) - arm_s.potential_energy(q)));
+  }
+  md.print("3-link planar (absolute, mass x1.25) vs PlanarArm:");
   for (const auto& [what, v] : md.d) EXPECT_LE(v, kExact) << what;
 }
 
@@ -380,6 +466,15 @@ TEST(KdlChainTest, SpatialRrrElbowArmMatchesItsClosedForm) {
   }
   md.print("RRR elbow vs closed form:");
   for (const auto& [what, v] : md.d) EXPECT_LE(v, what == "Jdq_fd" ? kFd : kExact) << what;
+}
+
+TEST(KdlChainTest, AbsoluteCoordinatesNeedAPlanarChain) {
+  const Rrr rrr;
+  const std::string msg = input_error_of([&] { KdlChain(rrr.description(), JointCoordinates::absolute); });
+  EXPECT_NE(msg.find("robot.coordinates: absolute: needs a planar chain"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("joint 'shoulder'"), std::string::npos) << msg;
+  EXPECT_NE(input_error_of([&] { KdlChain(rrr.description()).with_coordinates(JointCoordinates::absolute); }).find("planar"),
+            std::string::npos);
 }
 
 // ---------------------------------------------------------------------------

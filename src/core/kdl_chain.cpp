@@ -1,7 +1,8 @@
 /// @file kdl_chain.cpp
 /// KdlChain: a ChainDescription mapped to a KDL::Chain (plus one fixed "tool"
 /// segment), evaluated by KDL's recursive solvers through per-thread solver
-/// bundles; validation of descriptions (design/general-robots.md sections 2.3-2.5 and 5).
+/// bundles; the absolute-coordinate map of planar chains; validation of
+/// descriptions (design/general-robots.md sections 2.3-2.5 and 5).
 
 #include "switchtune/core/kdl_chain.hpp"
 
@@ -38,6 +39,8 @@ std::string_view to_string(ChainJointType t) {
   }
   return "?";
 }
+
+std::string_view to_string(JointCoordinates c) { return c == JointCoordinates::absolute ? "absolute" : "relative"; }
 
 namespace {
 
@@ -382,9 +385,12 @@ std::shared_ptr<const KdlChainData> make_data(const ChainDescription& desc) {
 
 }  // namespace
 
-KdlChain::KdlChain(const ChainDescription& d) : KdlChain(make_data(d), 1.0) {}
+KdlChain::KdlChain(const ChainDescription& d, JointCoordinates c) : KdlChain(make_data(d), JointCoordinates::relative, 1.0) {
+  if (c == JointCoordinates::absolute) *this = with_coordinates(c);
+}
 
-KdlChain::KdlChain(std::shared_ptr<const KdlChainData> d, double mass_scale) : d_(std::move(d)), mass_scale_(mass_scale) {}
+KdlChain::KdlChain(std::shared_ptr<const KdlChainData> d, JointCoordinates c, double mass_scale)
+    : d_(std::move(d)), coordinates_(c), mass_scale_(mass_scale) {}
 
 int KdlChain::dof() const { return d_->n; }
 const ChainDescription& KdlChain::description() const { return d_->description; }
@@ -395,27 +401,50 @@ const std::optional<JointRange>& KdlChain::joint_limits() const { return d_->lim
 KdlChain KdlChain::scaled(double mass_scale) const {
   if (!(std::isfinite(mass_scale) && mass_scale > 0.0))
     throw InputError("controller.model_mass_scale: " + num(mass_scale) + ": must be finite and > 0");
-  return KdlChain(d_, mass_scale_ * mass_scale);
+  return KdlChain(d_, coordinates_, mass_scale_ * mass_scale);
+}
+
+KdlChain KdlChain::with_coordinates(JointCoordinates c) const {
+  if (c == JointCoordinates::absolute && !d_->planar)
+    throw InputError(with_source(d_->description.source,
+                                 "robot.coordinates: absolute: needs a planar chain (all joints revolute about parallel axes); here " +
+                                     d_->not_planar_why));
+  return KdlChain(d_, c, mass_scale_);
 }
 
 namespace {
 
-// A joint vector into KDL's array.
-void to_relative(const Vec& x, int n, KDL::JntArray& out) {
+// The caller's coordinates -> KDL's relative ones: x_rel = D x (D = T^-1: differences).
+void to_relative(const Vec& x, int n, JointCoordinates c, KDL::JntArray& out) {
   if (x.size() != n) throw std::invalid_argument("KdlChain: a joint vector of size " + std::to_string(x.size()) + " for " + std::to_string(n) + " joints");
-  for (int i = 0; i < n; ++i) out(i) = x[i];
+  out(0) = x[0];
+  for (int i = 1; i < n; ++i) out(i) = c == JointCoordinates::absolute ? x[i] - x[i - 1] : x[i];
 }
 
-// A joint-space force from KDL's array, times the mass scale.
-void from_relative(const KDL::JntArray& f, int n, double s, Vec& y) {
+// A joint-space force from KDL's relative coordinates to the caller's, times
+// the mass scale: y = s D' f ((D' f)_i = f_i - f_{i+1}).
+void from_relative(const KDL::JntArray& f, int n, JointCoordinates c, double s, Vec& y) {
   y.resize(n);
-  for (int i = 0; i < n; ++i) y[i] = f(i);
+  for (int i = 0; i < n; ++i) y[i] = (c == JointCoordinates::absolute && i + 1 < n) ? f(i) - f(i + 1) : f(i);
   y *= s;
 }
 
-void mass_from_relative(const Eigen::MatrixXd& m_rel, double s, Mat& M) {
+// M in the caller's coordinates: s D' M D (columns, then rows, each minus its successor).
+void mass_from_relative(const Eigen::MatrixXd& m_rel, int n, JointCoordinates c, double s, Mat& M) {
   M = m_rel;
+  if (c == JointCoordinates::absolute) {
+    for (int j = 0; j + 1 < n; ++j) M.col(j) -= M.col(j + 1);
+    for (int i = 0; i + 1 < n; ++i) M.row(i) -= M.row(i + 1);
+  }
   M *= s;
+}
+
+// Columns of a Jacobian: J D (column j minus column j + 1, in increasing j so
+// that column j + 1 is still the original).
+template <class J>
+void columns_from_relative(J& jac, int n, JointCoordinates c) {
+  if (c != JointCoordinates::absolute) return;
+  for (int j = 0; j + 1 < n; ++j) jac.col(j) -= jac.col(j + 1);
 }
 
 }  // namespace
@@ -423,32 +452,32 @@ void mass_from_relative(const Eigen::MatrixXd& m_rel, double s, Mat& M) {
 void KdlChain::mass_matrix(const Vec& q, Mat& M) const {
   Bundle& b = bundle_for(*d_);
   const int n = d_->n;
-  to_relative(q, n, b.qv.q);
+  to_relative(q, n, coordinates_, b.qv.q);
   check(b.dyn.JntToMass(b.qv.q, b.M), b.dyn, "ChainDynParam::JntToMass");
-  mass_from_relative(b.M.data, mass_scale_, M);
+  mass_from_relative(b.M.data, n, coordinates_, mass_scale_, M);
 }
 
 void KdlChain::gravity(const Vec& q, Vec& G) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
   check(b.dyn.JntToGravity(b.qv.q, b.out), b.dyn, "ChainDynParam::JntToGravity");
-  from_relative(b.out, d_->n, mass_scale_, G);
+  from_relative(b.out, d_->n, coordinates_, mass_scale_, G);
 }
 
 void KdlChain::coriolis_vector(const Vec& q, const Vec& v, Vec& c) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
-  to_relative(v, d_->n, b.qv.qdot);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
+  to_relative(v, d_->n, coordinates_, b.qv.qdot);
   check(b.dyn.JntToCoriolis(b.qv.q, b.qv.qdot, b.out), b.dyn, "ChainDynParam::JntToCoriolis");
-  from_relative(b.out, d_->n, mass_scale_, c);
+  from_relative(b.out, d_->n, coordinates_, mass_scale_, c);
 }
 
 void KdlChain::bias(const Vec& q, const Vec& v, Vec& h) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
-  to_relative(v, d_->n, b.qv.qdot);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
+  to_relative(v, d_->n, coordinates_, b.qv.qdot);
   check(b.rne.CartToJnt(b.qv.q, b.qv.qdot, b.zero, b.fext, b.out), b.rne, "ChainIdSolver_RNE::CartToJnt");
-  from_relative(b.out, d_->n, mass_scale_, h);
+  from_relative(b.out, d_->n, coordinates_, mass_scale_, h);
 }
 
 void KdlChain::coriolis_times(const Vec& q, const Vec& dq, const Vec& w, Vec& out) const {
@@ -457,14 +486,14 @@ void KdlChain::coriolis_times(const Vec& q, const Vec& dq, const Vec& w, Vec& ou
 
 void KdlChain::tool_point(const Vec& q, Eigen::Vector3d& p) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
   check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
   p = eig(b.F.p);
 }
 
 void KdlChain::pose(const Vec& q, Eigen::Isometry3d& T) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
   check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
   T.setIdentity();
   for (int i = 0; i < 3; ++i)
@@ -474,30 +503,32 @@ void KdlChain::pose(const Vec& q, Eigen::Isometry3d& T) const {
 
 void KdlChain::tool_jacobian(const Vec& q, Jac3& J) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
   check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
   J = b.J.data.topRows<3>();
+  columns_from_relative(J, d_->n, coordinates_);
 }
 
 void KdlChain::jacobian6(const Vec& q, Jac6& J) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
   check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
   J = b.J.data;
+  columns_from_relative(J, d_->n, coordinates_);
 }
 
 void KdlChain::tool_jdot_qdot(const Vec& q, const Vec& dq, Eigen::Vector3d& a) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
-  to_relative(dq, d_->n, b.qv.qdot);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
+  to_relative(dq, d_->n, coordinates_, b.qv.qdot);
   check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
   a = eig(b.tw.vel);
 }
 
 void KdlChain::jdot_qdot6(const Vec& q, const Vec& dq, Vec6& a) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
-  to_relative(dq, d_->n, b.qv.qdot);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
+  to_relative(dq, d_->n, coordinates_, b.qv.qdot);
   check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
   a << eig(b.tw.vel), eig(b.tw.rot);
 }
@@ -510,7 +541,7 @@ double KdlChain::kinetic_energy(const Vec& q, const Vec& dq) const {
 
 double KdlChain::potential_energy(const Vec& q) const {
   Bundle& b = bundle_for(*d_);
-  to_relative(q, d_->n, b.qv.q);
+  to_relative(q, d_->n, coordinates_, b.qv.q);
   KDL::Frame acc = KDL::Frame::Identity();
   double u = 0.0;
   unsigned j = 0;
@@ -526,16 +557,17 @@ double KdlChain::potential_energy(const Vec& q) const {
 void KdlChain::terms(const Vec& q, const Vec& dq, KdlTerms& t) const {
   Bundle& b = bundle_for(*d_);
   const int n = d_->n;
-  to_relative(q, n, b.qv.q);
-  to_relative(dq, n, b.qv.qdot);
+  to_relative(q, n, coordinates_, b.qv.q);
+  to_relative(dq, n, coordinates_, b.qv.qdot);
   check(b.dyn.JntToMass(b.qv.q, b.M), b.dyn, "ChainDynParam::JntToMass");
   check(b.rne.CartToJnt(b.qv.q, b.qv.qdot, b.zero, b.fext, b.out), b.rne, "ChainIdSolver_RNE::CartToJnt");
   check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
   check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
   check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
-  mass_from_relative(b.M.data, mass_scale_, t.M);
-  from_relative(b.out, n, mass_scale_, t.h);
+  mass_from_relative(b.M.data, n, coordinates_, mass_scale_, t.M);
+  from_relative(b.out, n, coordinates_, mass_scale_, t.h);
   t.J = b.J.data.topRows<3>();
+  columns_from_relative(t.J, n, coordinates_);
   t.jdq = eig(b.tw.vel);
   t.p = eig(b.F.p);
 }

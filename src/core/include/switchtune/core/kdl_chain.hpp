@@ -86,6 +86,12 @@ struct ChainDescription {
 /// mass). Otherwise `why` says "inertia (ixx .., ..): ..." (the caller names the link).
 bool inertia_is_physical(const ChainLink& l, std::string* why);
 
+/// Joint coordinates of a KdlChain. `absolute` is the paper's convention for a
+/// planar chain: q_abs = T q_rel with T lower-triangular ones (each angle from
+/// the base's zero direction, not from the previous link).
+enum class JointCoordinates { relative, absolute };
+std::string_view to_string(JointCoordinates c);
+
 /// 3 x n Jacobian of the tool point, 6 x n of the tool frame (linear rows first, then angular).
 using Jac3 = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxJoints>;
 using Jac6 = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxJoints>;
@@ -100,7 +106,7 @@ struct KdlTerms {
   Eigen::Vector3d p;   ///< tool point
 };
 
-/// Position limits per joint.
+/// Position limits per joint, in the chain's relative joint coordinates.
 struct JointRange {
   Vec lower, upper;
 };
@@ -110,20 +116,25 @@ struct KdlChainData;  // kdl_chain.cpp: the KDL::Chain, gravity, limits, planari
 /// Immutable robot model from a ChainDescription. Cheap to copy (shared data).
 /// Thread-safe: every const method may run on any number of threads at once.
 /// After the first call on a thread, no method allocates (except
-/// description() users copying strings). Joint coordinates are the URDF's
-/// (each joint relative to its parent link).
+/// description() users copying strings).
+///
+/// In absolute coordinates (planar chains only), with D = T^-1 (q_rel = D q_abs):
+///   M_abs = D' M D,  c_abs = D' c,  G_abs = D' G,  J_abs = J D,  Jdot dq unchanged,
+/// and a torque tau_abs acts as tau_rel = T' tau_abs.
 class KdlChain {
  public:
-  /// @throws InputError (prefixed with `d.source`) if `d` is not valid or if M
-  /// is singular at a generic configuration.
-  explicit KdlChain(const ChainDescription& d);
+  /// @throws InputError (prefixed with `d.source`) if `d` is not valid, if M is
+  /// singular at a generic configuration, or if `c` is absolute and the chain
+  /// is not planar ("robot.coordinates: absolute: ...").
+  explicit KdlChain(const ChainDescription& d, JointCoordinates c = JointCoordinates::relative);
 
   int dof() const;
+  JointCoordinates coordinates() const { return coordinates_; }
   double mass_scale() const { return mass_scale_; }
   const ChainDescription& description() const;
   /// All moving joints revolute with parallel axes of the same sense, and the
   /// joint origins and the tool point in one plane normal to them (at q = 0):
-  /// the tool moves in that plane.
+  /// the tool moves in that plane. Only then can the coordinates be absolute.
   bool planar() const;
   /// The common joint axis of a planar chain, in the base frame (unit); zero if not planar.
   const Eigen::Vector3d& planar_axis() const;
@@ -154,7 +165,8 @@ class KdlChain {
   /// -sum_i m_i g . c_i(q) over the links' centres of mass [J] (0 with every link at the base origin).
   double potential_energy(const Vec& q) const;
   /// Position limits of the joints that have them (URDF <limit>; -inf/+inf for
-  /// the others); none if no joint has limits.
+  /// the others), in relative joint coordinates also when coordinates() is
+  /// absolute; none if no joint has limits.
   const std::optional<JointRange>& joint_limits() const;
   /// M, h, J, Jdot dq and p together (same values as the separate calls).
   void terms(const Vec& q, const Vec& dq, KdlTerms& t) const;
@@ -163,10 +175,13 @@ class KdlChain {
   /// (controller-model mismatch: all masses and inertias scaled; exact, nothing
   /// rebuilt). @throws InputError if `mass_scale` is not finite and > 0.
   KdlChain scaled(double mass_scale) const;
+  /// The same chain in other coordinates. @throws InputError as the constructor.
+  KdlChain with_coordinates(JointCoordinates c) const;
 
  private:
-  KdlChain(std::shared_ptr<const KdlChainData> d, double mass_scale);
+  KdlChain(std::shared_ptr<const KdlChainData> d, JointCoordinates c, double mass_scale);
   std::shared_ptr<const KdlChainData> d_;
+  JointCoordinates coordinates_ = JointCoordinates::relative;
   double mass_scale_ = 1.0;
 };
 
