@@ -332,6 +332,8 @@ const std::vector<TunerBadCase> kTunerBad{
     {"bad_require", {"--require", "stable"}, "^error: --require: stable: the only requirement is 'verified'$"},
     {"missing_scenario", {"/nonexistent/s.yaml"}, "^error: /nonexistent/s\\.yaml: cannot open the scenario file"},
     {"resume_missing", {"--resume", "/nonexistent/dir"}, "^error: --resume: /nonexistent/dir: no summary.json"},
+    {"seed_beyond_2_64", {"--seed", "99999999999999999999"}, "^error: --seed: 99999999999999999999: out of range \\[0, 18446744073709551615\\]$"},
+    {"seed_negative", {"--seed", "-3"}, "^error: --seed: -3: must be >= 0$"},
 };
 
 void PrintTo(const TunerBadCase& c, std::ostream* os) { *os << c.name; }

@@ -123,6 +123,9 @@ TEST_P(VerifierBadInputTest, ExitCode2ClearMessageNoOutput) {
 
 const VerifierBadCase kVerifierBad[] = {
     {"falsify_unbounded", {"--falsify", "2000000000"}, nullptr, "^error: --falsify: 2000000000: at most 1000000 simulations"},
+    {"seed_negative", {"--seed", "-1"}, nullptr, "^error: --seed: -1: must be >= 0\n$"},  // wrapped to 2^64 - 1 before
+    {"seed_beyond_2_64", {"--seed", "18446744073709551616"}, nullptr, "^error: --seed: 18446744073709551616: out of range \\[0, 18446744073709551615\\]\n$"},
+    {"mismatch_without_falsify", {"--mismatch", "0.1"}, nullptr, "^error: --mismatch: only with --falsify"},
     {"missing_gains_file", {"--gains", "{tmp}/nope.yaml"}, nullptr, "^error: .*nope\\.yaml: cannot open the gains file"},
     {"garbled_gains_file", {"--gains", "{tmp}/g.yaml"}, "controller: [gamma: 1\n", "^error: .*g\\.yaml: line [0-9]+, column [0-9]+: malformed YAML"},
     {"gains_unknown_field", {"--gains", "{tmp}/g.yaml"}, "controller:\n  gama: 3\n", "^error: .*g\\.yaml: controller\\.gama: unknown field"},

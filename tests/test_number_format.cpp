@@ -12,10 +12,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "switchtune/io/integer_text.hpp"
 #include "switchtune/io/output.hpp"
 
 namespace {
@@ -198,3 +200,42 @@ TEST(NumberFormatTest, NumberTextIsTheOneFormatter) {
   EXPECT_EQ(switchtune::number_text(L::quiet_NaN(), 6), "nan");
   EXPECT_EQ(switchtune::number_text(-L::infinity(), 6), "-inf");
 }
+
+// Integers read strictly (io/integer_text.hpp): every value of the type reads
+// back from its decimal text; one past either end is out of range, never
+// wrapped or clamped; anything but a whole decimal is refused.
+namespace {
+
+template <class T>
+void integers_round_trip(std::mt19937_64& rng) {
+  using L = std::numeric_limits<T>;
+  std::vector<T> values{L::min(), L::max(), T(0), T(1), static_cast<T>(L::max() - 1)};
+  for (int k = 0; k < 2000; ++k) values.push_back(static_cast<T>(rng()));
+  for (const T v : values) {
+    T back{};
+    EXPECT_EQ(switchtune::parse_integer(std::to_string(v), back), std::nullopt) << v;
+    EXPECT_EQ(back, v);
+  }
+}
+
+TEST(IntegerTextTest, EveryValueReadsBackAndNothingWrapsOrClamps) {
+  std::mt19937_64 rng(64);
+  integers_round_trip<std::uint64_t>(rng);
+  integers_round_trip<std::int64_t>(rng);
+  integers_round_trip<int>(rng);
+  std::uint64_t u = 7;
+  EXPECT_EQ(switchtune::parse_integer("18446744073709551616", u), "out of range [0, 18446744073709551615]");
+  EXPECT_EQ(switchtune::parse_integer("-1", u), "must be >= 0");
+  EXPECT_EQ(u, 7u) << "a refused text leaves the value";
+  EXPECT_EQ(switchtune::parse_integer("-0", u), std::nullopt);
+  EXPECT_EQ(u, 0u);
+  EXPECT_EQ(switchtune::parse_integer("+12", u), std::nullopt);
+  EXPECT_EQ(u, 12u);
+  int i = 0;
+  EXPECT_EQ(switchtune::parse_integer("2147483648", i), "out of range [-2147483648, 2147483647]");
+  EXPECT_EQ(switchtune::parse_integer("-2147483649", i), "out of range [-2147483648, 2147483647]");
+  for (const char* bad : {"", "+", "++1", "1e3", "1.0", " 1", "1 ", "0x10", "12abc", "-", "--1", "-x"})
+    EXPECT_EQ(switchtune::parse_integer(bad, u), "expected an integer") << "'" << bad << "'";
+}
+
+}  // namespace

@@ -249,7 +249,6 @@ std::string sensors_label(const Scenario& sc) {
 
 TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop) {
   if (!req.require.empty() && req.require != "verified") throw InputError("--require: " + req.require + ": the only requirement is 'verified'");
-  if (req.seed < 0) throw InputError("--seed: " + std::to_string(req.seed) + ": must be >= 0");
   const Budget budget = budget_of(req);
   TunerSetup setup;
   setup.settings = load_settings(req);
@@ -265,7 +264,7 @@ TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop
   base.moea_population = req.moea_population;
   base.max_evals = budget.max_evals;
   base.time_limit_s = req.time_limit;
-  base.seed = static_cast<std::uint64_t>(req.seed);
+  base.seed = req.seed;
   base.threads = req.threads;
   base.phases = req.phases;
   base.grid_n = budget.grid_n;

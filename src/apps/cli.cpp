@@ -6,6 +6,7 @@
 #include <new>
 #include <sstream>
 
+#include "switchtune/io/integer_text.hpp"
 #include "switchtune/io/strings.hpp"
 
 namespace switchtune {
@@ -34,6 +35,11 @@ namespace switchtune::cli {
 int fail(ExitCode c, const std::string& message) {
   std::cerr << "error: " << printable(message) << "\n";
   return code(c);
+}
+
+std::optional<int> parse_seed(const std::string& flag, const std::string& text, std::uint64_t& out) {
+  if (const auto why = parse_integer(text, out)) return fail(ExitCode::bad_input, flag + ": " + text + ": " + *why);
+  return std::nullopt;
 }
 
 std::optional<int> parse(CLI::App& app, int argc, char** argv) {

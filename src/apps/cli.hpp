@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -45,6 +46,11 @@ constexpr int signal_code(int signal) { return 128 + signal; }
 /// Prints "error: MESSAGE" on stderr, MESSAGE made printable (control
 /// characters escaped: a value from a file cannot drive the terminal); @returns code(c).
 int fail(ExitCode c, const std::string& message);
+
+/// A seed given on the command line as `text` (option `flag`): a decimal
+/// integer in [0, 2^64 - 1], nothing wrapped or clamped. @returns bad_input
+/// with "FLAG: TEXT: why" printed, or nullopt with `out` set.
+std::optional<int> parse_seed(const std::string& flag, const std::string& text, std::uint64_t& out);
 
 /// Parses the command line. @returns the exit code if the program should stop
 /// here (--help: ok, a parse error: bad_input, with CLI11's message), or

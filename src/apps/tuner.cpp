@@ -77,7 +77,7 @@ void add_options(CLI::App& app, TunerRequest& r) {
   app.add_option("--local-algorithm", r.local_alg, "Local NLopt algorithm: LN_BOBYQA | LN_SBPLX | LN_COBYLA");
   app.add_option("--moea", r.moea, "Multi-objective stage (pagmo2) for the Pareto front: nsga2 | moead | nspso | none");
   app.add_option("--moea-population", r.moea_population, "Population of the multi-objective stage (NSGA-II: a multiple of 4)");
-  app.add_option("--seed", r.seed, "Seed (same seed, same files at any --threads)");
+  app.add_option("--seed", r.seed_text, "Seed in [0, 2^64 - 1] (same seed, same files at any --threads)");
   app.add_option("--threads", r.threads, "Worker threads (0 = all cores)");
   app.add_option("--phases", r.phases, "Reference phase offsets averaged per evaluation (docs/evaluation.md)");
   app.add_option("--grid", r.grid_n, "gamma-epsilon grid size per axis (default 20; 10 with --paper-study)");
@@ -180,6 +180,7 @@ int run_main(int argc, char** argv) {
   TunerRequest req;
   add_options(app, req);
   if (auto rc = cli::parse(app, argc, argv)) return *rc;
+  if (auto rc = cli::parse_seed("--seed", req.seed_text, req.seed)) return *rc;
   req.given_tune = app.count("--tune") > 0, req.given_max_evals = app.count("--max-evals") > 0, req.given_grid = app.count("--grid") > 0,
   req.given_sweep = app.count("--sweep") > 0, req.given_max_track = app.count("--max-track") > 0,
   req.given_max_torque = app.count("--max-torque") > 0, req.given_out = app.count("--out") > 0;

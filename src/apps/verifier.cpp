@@ -85,7 +85,8 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
   app.add_option("--gains", o.gains_path, "Gains YAML (controller: {type, gamma, epsilon, kd, eta, mb}, source: ...)");
   app.add_option("--set", o.sets, "Override a scenario field (after the gains file): --set controller.gamma=20");
   app.add_option("--trajectories", vo.trajectories, "Perturbed trajectories besides the nominal one")->default_val(32);
-  app.add_option("--seed", vo.seed, "Seed of the initial-state draws and of the falsification")->default_val(1);
+  std::string seed = "1";
+  app.add_option("--seed", seed, "Seed of the initial-state draws and of the falsification, in [0, 2^64 - 1]")->default_val("1");
   app.add_option("--falsify", o.falsify_evals, "Run an NLopt falsification with this many simulations");
   app.add_option("--mismatch", o.fo.mismatch, "Falsification: plant mass mismatch within +/- this fraction")->default_val(0.0);
   app.add_option("--tol", vo.tol_abs, "Absolute tolerance on V [J]")->default_val(1e-6);
@@ -98,6 +99,9 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
   app.add_flag("--brief", o.brief, "Print only the nominal trajectory's table (report.json has all)");
   app.add_flag("--quiet", o.quiet, "Print only the verdict line");
   if (auto rc = cli::parse(app, argc, argv)) return rc;
+  if (auto rc = cli::parse_seed("--seed", seed, vo.seed)) return rc;
+  if (app.count("--mismatch") && o.falsify_evals == 0)
+    return cli::fail(ExitCode::bad_input, "--mismatch: only with --falsify (it sets the falsification's plant mass mismatch)");
   if (!bound.empty()) vo.bound = bound;
   o.fo.evaluations = o.falsify_evals;
   o.fo.seed = vo.seed;

@@ -2,6 +2,7 @@
 
 #include "switchtune/core/gains.hpp"
 #include "switchtune/io/digest.hpp"
+#include "switchtune/io/integer_text.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -78,18 +79,15 @@ class Reader {
   template <class T>
   T integer(const YAML::Node& n, const std::string& field) const {
     if (!n.IsScalar()) fail(field, n, "expected an integer");
-    long long v = 0;
-    try {
-      v = n.as<long long>();
-    } catch (const YAML::Exception&) {
-      fail(field, n, "expected an integer");
+    // Decimal, whole, in T's range: no wrap (-1 is not 2^64 - 1), no clamp.
+    T v{};
+    if (const auto why = parse_integer(n.Scalar(), v)) {
+      using L = std::numeric_limits<T>;
+      if (why->starts_with("out of range"))
+        fail(field, n, "out of the range of the integer type [" + std::to_string(L::min()) + ", " + std::to_string(L::max()) + "]");
+      fail(field, n, *why);
     }
-    using L = std::numeric_limits<T>;
-    if (v < 0 && !L::is_signed) fail(field, n, "must be >= 0");
-    if ((L::is_signed && v < static_cast<long long>(L::min())) ||
-        (v > 0 && static_cast<unsigned long long>(v) > static_cast<unsigned long long>(L::max())))
-      fail(field, n, "out of the range of the integer type [" + std::to_string(L::min()) + ", " + std::to_string(L::max()) + "]");
-    return static_cast<T>(v);
+    return v;
   }
   std::string text(const YAML::Node& n, const std::string& field) const {
     if (!n.IsScalar()) fail(field, n, "expected a string");

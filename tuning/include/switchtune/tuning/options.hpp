@@ -6,6 +6,7 @@
 /// for --resume). The messages name the option a value came from: this is
 /// the model of the `tuner` command line, which the program fills with CLI11.
 
+#include <cstdint>
 #include <atomic>
 #include <cstddef>
 #include <string>
@@ -25,7 +26,8 @@ struct TunerRequest {
   double max_torque = 0.0;  ///< --max-torque: bound on max |tau_i| [N m]
   double time_limit = 0.0;  ///< --time-limit: wall time of the whole run [s] (0 = none)
   long max_evals = 600;
-  long long seed = 1;
+  std::uint64_t seed = 1;
+  std::string seed_text = "1";  ///< --seed as given (the program reads it into seed)
   int threads = 0, phases = 1, grid_n = 20, sweep_n = 15, moea_population = 32;
   bool paper_study = false, quick = false, no_plots = false;
   /// Which options were given (a default that --paper-study or --quick changes, or an optional bound).

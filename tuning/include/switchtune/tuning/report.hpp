@@ -5,6 +5,7 @@
 /// scenario files, and the printed table. No search here, no verifier: the
 /// program runs those and hands the results in.
 
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <optional>
@@ -50,7 +51,7 @@ struct ReportInputs {
   std::string version;                   ///< the tuner's version
   std::string objective, chatter_metric;  ///< as given on the command line
   ObjectiveSpec spec;
-  long long seed = 1;
+  std::uint64_t seed = 1;
   int phases = 1, threads = 0;
   std::string resume_key;  ///< JSON text (resume_key_json)
   bool interrupted = false;
