@@ -315,10 +315,17 @@ struct TunerBadCase {
 
 const std::vector<TunerBadCase> kTunerBad{
     {"unknown_parameter", {"--tune", "gama,epsilon"}, "^error: --tune: gama: unknown parameter \\(did you mean 'gamma'\\?\\)"},
+    // Issue 22: these ran silently (tune nothing; search a space of invalid gains; default weights).
+    {"tune_empty", {"--tune", ""}, "^error: --tune: '': names no parameter; name some of gamma, epsilon, kd, eta, mb"},
+    {"tune_only_commas", {"--tune", ",,,"}, "^error: --tune: ',,,': names no parameter"},
+    {"bounds_beyond_gain_range", {"--bounds", "kd=1e10:1e12"}, "^error: --bounds: kd=1e10:1e12: 1e\\+10: must be in \\[-1e9, 1e9\\] \\(the gain's range\\)"},
+    {"bounds_nan", {"--bounds", "gamma=nan:100"}, "^error: --bounds: gamma=nan:100: the bounds must be finite numbers"},
+    {"bounds_breaking_the_rule", {"--bounds", "eta=0:5"}, "^error: --bounds: eta=0:5: 0: must be > 0 \\(the gain's range\\)"},
+    {"weights_only_comma", {"--weights", ","}, "^error: --weights: ',': names no weight"},
     {"unknown_fixed_parameter", {"--fix", "kdd=3"}, "^error: --fix: kdd: unknown parameter \\(did you mean 'kd'\\?\\)"},
     {"inverted_bounds", {"--bounds", "gamma=100:1"}, "^error: --bounds: gamma=100:1: inverted range: lower > upper$"},
     {"empty_bounds", {"--bounds", "gamma=5:5"}, "^error: --bounds: gamma=5:5: empty range \\(to fix a parameter use --fix gamma=VALUE\\)$"},
-    {"log_bound_not_positive", {"--bounds", "gamma=0:10"}, "^error: --bounds/--fix: gamma: bounds \\[0, 10\\]: log scaling needs lower > 0$"},
+    {"log_bound_not_positive", {"--bounds", "kd=-5:10"}, "^error: --bounds/--fix: kd: bounds \\[-5, 10\\]: log scaling needs lower > 0$"},  // gamma=0 is now refused by gamma's own rule (bounds_breaking_the_rule)
     {"fixed_outside_bound", {"--tune", "gamma", "--bounds", "epsilon=0.001:0.01", "--fix", "epsilon=0.5"},
      "^error: --fix: epsilon=0\\.5: outside the bounds \\[0\\.001, 0\\.01\\] of epsilon"},
     {"unknown_algorithm", {"--algorithm", "GN_FOO"}, "^error: --algorithm: GN_FOO: unknown global algorithm; choose one of GN_DIRECT_L, GN_CRS2_LM, GN_ISRES$"},

@@ -123,6 +123,13 @@ void apply_bounds(const TunerRequest& req, ParameterSpace& space) {
     from("--bounds", [&] { (void)space.spec(b.substr(0, eq)); });
     const double lo = parse_double("--bounds " + b.substr(0, eq), b.substr(eq + 1, colon - eq - 1)),
                  hi = parse_double("--bounds " + b.substr(0, eq), b.substr(colon + 1));
+    if (!std::isfinite(lo) || !std::isfinite(hi)) throw InputError("--bounds: " + b + ": the bounds must be finite numbers");
+    // Within the gain's documented range (the table's rule): a space no gain
+    // of which can be simulated is bad input, not a search of invalid points.
+    if (const auto gp = gain_parameter(b.substr(0, eq), space.joints()))
+      for (const double v : {lo, hi})
+        if (const std::string_view rule = violated_rule(*gp->field, v); !rule.empty())
+          throw InputError("--bounds: " + b + ": " + num(v) + ": " + std::string(rule) + " (the gain's range)");
     if (!(lo < hi))
       throw InputError("--bounds: " + b + ": " + (lo == hi ? "empty range (to fix a parameter use --fix " + b.substr(0, eq) + "=VALUE)"
                                                              : std::string("inverted range: lower > upper")));
@@ -149,6 +156,9 @@ void apply_fixes(const TunerRequest& req, ParameterSpace& space) {
 /// The parameter space: --tune (the rest fixed at the scenario's gains `ref`), --bounds, --fix.
 ParameterSpace space_of(const TunerRequest& req, const Gains& ref) {
   std::vector<std::string> tune = split_list(req.paper_study && !req.given_tune ? std::string("gamma,epsilon") : req.tune_list, ',');
+  if (req.given_tune && tune.empty())
+    throw InputError("--tune: '" + req.tune_list + "': names no parameter; name some of gamma, epsilon, kd, eta, mb (or mb1, mb2, ...), "
+                     "or leave --tune out for the default");
   bool per_joint = false;
   for (const auto& t : tune)
     if (t.rfind("mb", 0) == 0 && t != "mb") per_joint = true;
@@ -170,6 +180,8 @@ ObjectiveSpec objective_of(const TunerRequest& req) {
   if (!from_string(req.objective, spec.kind, &choices)) throw InputError("--objective: " + req.objective + ": choose one of " + choices);
   if (!from_string(req.chatter_metric, spec.chatter, &why)) throw InputError("--chatter-metric: " + req.chatter_metric + ": " + why);
   if (!req.weights.empty()) {
+    if (split_list(req.weights, ',').empty())
+      throw InputError("--weights: '" + req.weights + "': names no weight; expected track=W,chatter=W");
     for (const auto& w : split_list(req.weights, ',')) {
       const auto eq = w.find('=');
       const std::string k = eq == std::string::npos ? w : w.substr(0, eq);
