@@ -86,6 +86,21 @@ void expect_same_as_arm(const RobotModel& robot, const PlanarArm& arm, const Vec
   EXPECT_TRUE(same_bits(robot.tool_point(q), arm.end_effector(q))) << "p";
   EXPECT_TRUE(same_bits(robot.tool_jacobian(q), arm.jacobian(q))) << "J";
   EXPECT_TRUE(same_bits(robot.tool_jdot_qdot(q, dq), arm.jacobian_dot_times_dq(q, dq))) << "Jdot dq";
+  // The task-space outputs are d = task_dim() = 2 long (TaskVec, TaskJac), and
+  // their 2-D views (what the guide and the fixed-size 2-D arithmetic use)
+  // are the PlanarArm's Vec2 and Jac.
+  EXPECT_EQ(robot.tool_point(q).size(), robot.task_dim());
+  EXPECT_EQ(robot.tool_jacobian(q).rows(), robot.task_dim());
+  EXPECT_EQ(robot.tool_jacobian(q).cols(), robot.dof());
+  EXPECT_EQ(robot.tool_jdot_qdot(q, dq).size(), robot.task_dim());
+  EXPECT_TRUE(same_bits(planar_point(robot.tool_point(q)), arm.end_effector(q))) << "planar p";
+  EXPECT_TRUE(same_bits(planar_point(robot.tool_jdot_qdot(q, dq)), arm.jacobian_dot_times_dq(q, dq))) << "planar Jdot dq";
+  const Jac j2 = planar_jacobian(robot.tool_jacobian(q));
+  EXPECT_TRUE(same_bits(j2, arm.jacobian(q))) << "planar J";
+  EXPECT_TRUE(same_bits(Vec2(j2 * dq), Vec2(arm.jacobian(q) * dq))) << "J dq";
+  EXPECT_TRUE(same_bits((j2 * dq).norm(), (arm.jacobian(q) * dq).norm())) << "|J dq|";
+  const Vec2 nrm(w[0], dq[0]);
+  EXPECT_TRUE(same_bits(Vec(nrm.transpose() * j2), Vec(nrm.transpose() * arm.jacobian(q)))) << "n' J";
   EXPECT_TRUE(same_bits(robot.kinetic_energy(q, dq), arm.kinetic_energy(q, dq))) << "T";
   EXPECT_TRUE(same_bits(robot.potential_energy(q), arm.potential_energy(q))) << "U";
   const RobotTerms t = robot.terms(q, dq);
@@ -93,6 +108,9 @@ void expect_same_as_arm(const RobotModel& robot, const PlanarArm& arm, const Vec
   EXPECT_TRUE(same_bits(t.M, a.M) && same_bits(t.h, a.h) && same_bits(t.J, a.J) && same_bits(t.jdq, a.jdq) &&
               same_bits(t.p, a.p))
       << "terms";
+  EXPECT_TRUE(same_bits(planar_jacobian(t.J), a.J) && same_bits(planar_point(t.jdq), a.jdq) &&
+              same_bits(planar_point(t.p), a.p))
+      << "planar terms";
   double reach = 0.0;
   for (double l : arm.parameters().link_lengths_m) reach += l;
   EXPECT_TRUE(same_bits(robot.reach_m(), reach)) << "reach";
@@ -115,6 +133,21 @@ TEST(RobotModelTest, PlanarArmMethodsBitForBit) {
           if (testing::Test::HasFailure()) return;
         }
       }
+}
+
+// TaskVec and TaskJac live on the stack (fixed capacity 3, 3 x kMaxJoints),
+// and the 2-D views refuse anything that is not 2-D.
+TEST(RobotModelTest, TaskSpaceTypesHaveFixedCapacityAndPlanarViewsNeedTwoRows) {
+  static_assert(TaskVec::MaxSizeAtCompileTime == 3 && TaskVec::SizeAtCompileTime == Eigen::Dynamic);
+  static_assert(TaskJac::MaxRowsAtCompileTime == 3 && TaskJac::MaxColsAtCompileTime == kMaxJoints);
+  TaskVec p3(3);
+  p3 << 1.0, 2.0, 3.0;
+  EXPECT_THROW((void)planar_point(p3), std::logic_error);
+  EXPECT_THROW((void)planar_jacobian(TaskJac::Zero(3, 2)), std::logic_error);
+  EXPECT_THROW((void)planar_jacobian(TaskJac::Zero(1, 2)), std::logic_error);
+  TaskVec p2(2);
+  p2 << -0.0, 5e-324;
+  EXPECT_TRUE(same_bits(planar_point(p2), p2));
 }
 
 TEST(RobotModelTest, ScaledIsTheScaledPlanarArm) {

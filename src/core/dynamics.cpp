@@ -8,7 +8,9 @@
 namespace switchtune {
 
 ConstraintMat constraint_rows(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q) {
-  const Jac jac = robot.tool_jacobian(q);
+  // The guide is 2-D: its normals meet the planar robot's 2 x n Jacobian (Jac,
+  // the fixed-size product the paper's outputs were computed with).
+  const Jac jac = planar_jacobian(robot.tool_jacobian(q));
   const int m = guide.rows(mode);
   ConstraintMat a(m, robot.dof());
   for (int r = 0; r < m; ++r) a.row(r) = guide.row_normal(mode, r).transpose() * jac;
@@ -73,12 +75,15 @@ ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guid
   const double wb = guide.parameters().baumgarte_rate_per_s;
   const RobotTerms t = robot.terms(q, dq);
   const Vec rhs1 = tau - t.h;
+  // The 2-D guide's rows in the fixed-size 2-D types (exact copies of the terms).
+  const Jac jac = planar_jacobian(t.J);
+  const Vec2 jdq = planar_point(t.jdq), p = planar_point(t.p);
   ConstraintMat a(m, robot.dof());
   ConstraintVec rhs2(m);
   for (int r = 0; r < m; ++r) {
     const Vec2& nr = guide.row_normal(mode, r);
-    a.row(r) = nr.transpose() * t.J;
-    rhs2[r] = -nr.dot(t.jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * guide.row_phi(mode, r, t.p);
+    a.row(r) = nr.transpose() * jac;
+    rhs2[r] = -nr.dot(jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * guide.row_phi(mode, r, p);
   }
   ConstrainedAcceleration out;
   if (robot.dof() == 2 && m == 1) {
@@ -143,7 +148,7 @@ void guards(const RobotModel& robot, const Guide& guide, const Mode& mode, const
             double g[kGuardCount]) {
   const int k = mode.segment;
   if (!mode.corner) {
-    const Vec2 p = robot.tool_point(q);
+    const Vec2 p = planar_point(robot.tool_point(q));
     const double u = guide.arc(k, p);
     g[0] = (k + 1 < guide.segment_count()) ? guide.length(k) - u : 1.0;
     g[1] = (k > 0) ? u : 1.0;

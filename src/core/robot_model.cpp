@@ -54,16 +54,16 @@ Mat RobotModel::coriolis_matrix(const Vec& q, const Vec& dq) const {
   return std::visit(Overloaded{[&](const PlanarArm& a) { return a.coriolis_matrix(q, dq); }}, impl_);
 }
 
-Vec2 RobotModel::tool_point(const Vec& q) const {
-  return std::visit(Overloaded{[&](const PlanarArm& a) { return a.end_effector(q); }}, impl_);
+TaskVec RobotModel::tool_point(const Vec& q) const {
+  return std::visit(Overloaded{[&](const PlanarArm& a) { return TaskVec(a.end_effector(q)); }}, impl_);
 }
 
-Jac RobotModel::tool_jacobian(const Vec& q) const {
-  return std::visit(Overloaded{[&](const PlanarArm& a) { return a.jacobian(q); }}, impl_);
+TaskJac RobotModel::tool_jacobian(const Vec& q) const {
+  return std::visit(Overloaded{[&](const PlanarArm& a) { return TaskJac(a.jacobian(q)); }}, impl_);
 }
 
-Vec2 RobotModel::tool_jdot_qdot(const Vec& q, const Vec& dq) const {
-  return std::visit(Overloaded{[&](const PlanarArm& a) { return a.jacobian_dot_times_dq(q, dq); }}, impl_);
+TaskVec RobotModel::tool_jdot_qdot(const Vec& q, const Vec& dq) const {
+  return std::visit(Overloaded{[&](const PlanarArm& a) { return TaskVec(a.jacobian_dot_times_dq(q, dq)); }}, impl_);
 }
 
 double RobotModel::kinetic_energy(const Vec& q, const Vec& dq) const {
@@ -75,7 +75,11 @@ double RobotModel::potential_energy(const Vec& q) const {
 }
 
 RobotTerms RobotModel::terms(const Vec& q, const Vec& dq) const {
-  return std::visit(Overloaded{[&](const PlanarArm& a) { return a.terms(q, dq); }}, impl_);
+  return std::visit(Overloaded{[&](const PlanarArm& a) {
+                      ArmTerms t = a.terms(q, dq);
+                      return RobotTerms{std::move(t.M), std::move(t.h), TaskJac(t.J), TaskVec(t.jdq), TaskVec(t.p)};
+                    }},
+                    impl_);
 }
 
 RobotModel RobotModel::scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const {

@@ -160,10 +160,22 @@ double max_abs_phi(const Guide& guide, const Mode& mode, const Vec2& p) {
   return m;
 }
 
-// sigma_min(J)^2 relative to the arm's size: small near a kinematic singularity.
-double singularity_measure(const Jac& j, double reach4) {
-  const Eigen::Matrix2d jjt = j * j.transpose();
-  return jjt.determinant() / reach4;
+// det(J J') relative to the arm's size, reach_2d = reach^(2d): small near a
+// kinematic singularity (d = 2: sigma_min(J)^2 sigma_max(J)^2 / reach^4). The
+// 2-D case in the fixed-size types the paper's outputs were computed with.
+double singularity_measure(const TaskJac& j, double reach_2d) {
+  if (j.rows() == 2) {
+    const Jac j2 = planar_jacobian(j);
+    const Eigen::Matrix2d jjt = j2 * j2.transpose();
+    return jjt.determinant() / reach_2d;
+  }
+  const Eigen::Matrix3d jjt = j * j.transpose();
+  return jjt.determinant() / reach_2d;
+}
+// |J dq|, the tool point's speed; 2-D in the fixed-size types (as above).
+double tool_speed(const TaskJac& j, const Vec& dq) {
+  if (j.rows() == 2) return (planar_jacobian(j) * dq).norm();
+  return (j * dq).norm();
 }
 constexpr double kSingularThreshold = 1e-10;
 // Relative outward speed below which an impact at a corner holds the end effector there.
@@ -181,7 +193,7 @@ class ClosedLoop {
     gamma_ = sys.law.parameters().gamma;
     eps_ = sys.law.parameters().epsilon;
     t3_ = sys.law.parameters().type == ControllerType::robust_adaptive;
-    reach4_ = std::pow(robot_.reach_m(), 4);
+    reach_2d_ = std::pow(robot_.reach_m(), 2 * robot_.task_dim());
     ref_events_ = sampled_reference_events(sys.reference, opt);
     sampled_ref_ = ws.sampled_reference(sys.reference, rate_, K_);
   }
@@ -225,7 +237,7 @@ class ClosedLoop {
   Vec f_sample_;  ///< [dq; ddq] at the last sample, with its tau and mode
   FlowIntegrator* integ_ = nullptr;
   long steps0_ = 0;
-  double gamma_ = 0.0, eps_ = 0.0, reach4_ = 1.0;
+  double gamma_ = 0.0, eps_ = 0.0, reach_2d_ = 1.0;
   bool t3_ = false;
   std::vector<ReferenceEvent> ref_events_;
   std::size_t ref_idx_ = 0;
@@ -248,7 +260,7 @@ void ClosedLoop::start(const InitialState& init) {
       (init.mode.corner && init.mode.segment + 1 >= guide_.segment_count()))
     throw InputError("initial.sigma: " + std::to_string(init.mode.sigma()) + ": no such contact mode");
   // The initial state must be consistent with the active constraint(s).
-  const Vec2 p0 = robot_.tool_point(q0);
+  const Vec2 p0 = planar_point(robot_.tool_point(q0));
   const double phi0 = max_abs_phi(guide_, init.mode, p0);
   if (phi0 > 1e-6) {
     std::ostringstream s;
@@ -257,7 +269,7 @@ void ClosedLoop::start(const InitialState& init) {
     throw InputError(s.str());
   }
   const double v0 = (constraint_rows(robot_, guide_, init.mode, q0) * dq0).cwiseAbs().maxCoeff();
-  const double speed = (robot_.tool_jacobian(q0) * dq0).norm();
+  const double speed = tool_speed(robot_.tool_jacobian(q0), dq0);
   if (v0 > 1e-6 + 1e-9 * speed) {
     std::ostringstream s;
     s << "initial.dq_rad_per_s: " << vec_str(dq0) << ": moves the end effector off the constraint of sigma = "
@@ -362,8 +374,10 @@ bool ClosedLoop::on_root(const AdvanceResult& r) {
   Vec dqp = impact(robot_, guide_, to, qe, dqe, guide_.parameters().restitution);
   // Outward direction on the new segment, away from the vertex.
   const Vec2 out_dir = (which == 0) ? guide_.tangent(target) : Vec2(-guide_.tangent(target));
-  const double v_out = out_dir.dot(robot_.tool_jacobian(qe) * dqp);
-  const double v_in = (robot_.tool_jacobian(qe) * dqe).norm();
+  // The 2-D guide's tangent against the planar robot's tool velocity (Jac, fixed size).
+  const Jac je = planar_jacobian(robot_.tool_jacobian(qe));
+  const double v_out = out_dir.dot(je * dqp);
+  const double v_in = tool_speed(robot_.tool_jacobian(qe), dqe);
   // A round-off-sized outward speed (a head-on approach leaves exactly 0 in
   // exact arithmetic) must not decide the mode: below 1e-9 of the approach
   // speed it counts as none.
@@ -411,7 +425,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
     fail(SimulationStatus::nan_state, tk, "torque is NaN/Inf at t = " + std::to_string(tk) + " s, q = " + vec_str(q));
     return false;
   }
-  if (singularity_measure(robot_.tool_jacobian(q), reach4_) < kSingularThreshold) {
+  if (singularity_measure(robot_.tool_jacobian(q), reach_2d_) < kSingularThreshold) {
     fail(SimulationStatus::singular_configuration, tk,
          "singular configuration reached at t = " + std::to_string(tk) + " s, q = " + vec_str(q) + " rad");
     return false;
@@ -443,7 +457,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   smp.tau = out.tau;
   smp.f = ca.f;
   for (int r = 0; r < ca.lambda.size(); ++r) smp.lambda[r] = ca.lambda[r];
-  smp.p = robot_.tool_point(q);
+  smp.p = planar_point(robot_.tool_point(q));
   smp.pd = ref.p;
   smp.phi = max_abs_phi(guide_, mode_, smp.p);
   if (sink_) sink_->on_sample(smp);

@@ -23,7 +23,7 @@ bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double
   if (!arm) throw InputError("robot: initial states on the guide need a planar arm (closed-form inverse kinematics)");
   Vec q;
   if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
-  const Eigen::Matrix2d j2 = sys.plant.tool_jacobian(q);
+  const Eigen::Matrix2d j2 = planar_jacobian(sys.plant.tool_jacobian(q));
   const Vec dq = j2.inverse() * (v * t);  // tangent to the constraint
   out.q_rad = to_std(q);
   out.dq_rad_per_s = to_std(dq);

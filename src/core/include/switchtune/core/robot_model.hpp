@@ -16,8 +16,15 @@
 namespace switchtune {
 
 /// M, h = C(q, dq) dq + G, J, Jdot dq and the tool point at one state (the
-/// integrators' right-hand side).
-using RobotTerms = ArmTerms;
+/// integrators' right-hand side). J has task_dim() rows, jdq and p task_dim()
+/// entries.
+struct RobotTerms {
+  Mat M;        ///< mass matrix
+  Vec h;        ///< C(q, dq) dq + G(q)
+  TaskJac J;    ///< tool-point Jacobian, d x n
+  TaskVec jdq;  ///< Jdot dq of the tool point
+  TaskVec p;    ///< tool point [m]
+};
 
 /// Immutable robot model, a value: copying it copies the robot (SystemModel,
 /// Reference and ControlLaw each hold one).
@@ -56,12 +63,13 @@ class RobotModel {
   /// The matrix C(q, dq): PlanarArm's closed form, else column j = C(q, dq) e_j.
   Mat coriolis_matrix(const Vec& q, const Vec& dq) const;
 
-  /// Tool point p(q) [m] (PlanarArm: the end effector).
-  Vec2 tool_point(const Vec& q) const;
-  /// dp/dq, d x n.
-  Jac tool_jacobian(const Vec& q) const;
-  /// Jdot(q, dq) dq of the tool point.
-  Vec2 tool_jdot_qdot(const Vec& q, const Vec& dq) const;
+  /// Tool point p(q) [m], task_dim() entries (PlanarArm: the end effector,
+  /// the same numbers as PlanarArm::end_effector).
+  TaskVec tool_point(const Vec& q) const;
+  /// dp/dq, task_dim() x n.
+  TaskJac tool_jacobian(const Vec& q) const;
+  /// Jdot(q, dq) dq of the tool point, task_dim() entries.
+  TaskVec tool_jdot_qdot(const Vec& q, const Vec& dq) const;
 
   /// 1/2 dq' M dq [J].
   double kinetic_energy(const Vec& q, const Vec& dq) const;

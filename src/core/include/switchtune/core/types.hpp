@@ -22,6 +22,28 @@ using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints,
 using Vec2 = Eigen::Vector2d;
 /// Jacobian of the planar end-effector position: 2 x n.
 using Jac = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxJoints>;
+/// Largest dimension d of the task space (the tool point): 2 for a planar
+/// robot, 3 for a spatial one.
+inline constexpr int kMaxTaskDim = 3;
+/// A task-space point, velocity or acceleration: d entries, d = 2 or 3.
+using TaskVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTaskDim, 1>;
+/// Jacobian of the tool point: d x n.
+using TaskJac = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTaskDim, kMaxJoints>;
+
+/// A 2-D task-space point as a Vec2 (an exact copy), for the planar guide and
+/// the fixed-size 2-D arithmetic the paper's outputs are computed with.
+/// @throws std::logic_error if p is not 2-D.
+inline Vec2 planar_point(const TaskVec& p) {
+  if (p.size() != 2) throw std::logic_error("planar_point: a " + std::to_string(p.size()) + "-D task-space point");
+  return Vec2(p[0], p[1]);
+}
+/// A 2 x n task Jacobian as a Jac (an exact copy), as planar_point.
+/// @throws std::logic_error if j does not have 2 rows.
+inline Jac planar_jacobian(const TaskJac& j) {
+  if (j.rows() != 2) throw std::logic_error("planar_jacobian: a " + std::to_string(j.rows()) + "-row task Jacobian");
+  return Jac(j);
+}
+
 /// Active constraint rows A = D_sigma J: m x n, m <= kMaxConstraints.
 using ConstraintMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxJoints>;
 using ConstraintVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxConstraints, 1>;
