@@ -134,6 +134,11 @@ TEST(CliTest, OutputFilesHaveDocumentedColumnsAndSummary) {
   for (const char* c : {"t", "sigma", "q1", "q2", "dq1", "dq2", "qd1", "qd2", "e1", "e2", "s1", "s2", "se1", "se2", "Bhat1",
                         "Bhat2", "tau1", "tau2", "f1", "f2", "lambda", "x", "y", "xd", "yd", "V"})
     EXPECT_NE(std::find(cols.begin(), cols.end(), c), cols.end()) << "trace.csv has no column " << c;
+  // A planar robot's task-space columns are x, y (xd, yd) in this place, and no z.
+  const std::string task_tail = ",sem1,sem2,lambda,lambda2,x,y,xd,yd,phi,V";
+  ASSERT_GE(trace[0].size(), task_tail.size());
+  EXPECT_EQ(trace[0].substr(trace[0].size() - task_tail.size()), task_tail) << trace[0];
+  for (const char* c : {"z", "zd"}) EXPECT_EQ(std::find(cols.begin(), cols.end(), c), cols.end()) << c;
   EXPECT_EQ(trace.size(), 1u + 8334u) << "one row per control sample, t = 0 .. 8.333 s";
   for (std::size_t i = 1; i < trace.size(); ++i)
     ASSERT_EQ(split(trace[i], ',').size(), cols.size()) << "row " << i;
@@ -161,6 +166,11 @@ TEST(CliTest, OutputFilesHaveDocumentedColumnsAndSummary) {
                         "tau_max", "f_max"}) {
     ASSERT_TRUE(m.contains(k)) << "metrics." << k;
     EXPECT_TRUE(m[k].is_array()) << k;
+    EXPECT_EQ(m[k].size(), 2u) << k;
+  }
+  // The end-effector metrics: one value per axis of the planar task space (x, y).
+  for (const char* k : {"ee_rms", "ee_max", "ee_rms_settled"}) {
+    ASSERT_TRUE(m.contains(k)) << "metrics." << k;
     EXPECT_EQ(m[k].size(), 2u) << k;
   }
   ASSERT_TRUE(m.contains("constraint_residual_max"));

@@ -390,3 +390,32 @@ TEST(PhaseTest, CombinedSwitchSampleDistanceIsTheSmallestOverAllPhases) {
 }
 
 }  // namespace
+
+namespace switchtune {
+namespace {
+// The end-effector metrics have one value per task-space axis: 2 (x, y) for
+// a planar trace, 3 (x, y, z) for a spatial one, each from that axis of p - pd.
+TEST(MetricEndEffectorTest, OneValuePerTaskSpaceAxis) {
+  for (int d : {2, 3}) {
+    SCOPED_TRACE(testing::Message() << "d = " << d);
+    Trace tr = switchtune_test::torque_trace(1.0, [](long, double) { return 1.0; });
+    tr.d = d;
+    for (std::size_t k = 0; k < tr.samples.size(); ++k) {
+      Sample& s = tr.samples[k];
+      s.p = TaskVec::Zero(d);
+      s.pd = TaskVec::Zero(d);
+      for (int a = 0; a < d; ++a) s.p[a] = (a + 1) * 1e-3 * (k % 2 ? 1.0 : -1.0);
+    }
+    const Metrics m = compute_metrics(tr, 10.0, 0.01, MetricsOptions{}, 1000.0);
+    ASSERT_EQ(m.ee_rms.size(), static_cast<std::size_t>(d));
+    ASSERT_EQ(m.ee_max.size(), static_cast<std::size_t>(d));
+    ASSERT_EQ(m.ee_rms_settled.size(), static_cast<std::size_t>(d));
+    for (int a = 0; a < d; ++a) {
+      // |p_a - pd_a| = (a + 1) 1e-3 at every sample: the rms is that up to the round-off of 1001 summed squares.
+      EXPECT_NEAR(m.ee_rms[a], (a + 1) * 1e-3, 1e-12 * (a + 1) * 1e-3) << a;
+      EXPECT_EQ(m.ee_max[a], (a + 1) * 1e-3) << a;
+    }
+  }
+}
+}  // namespace
+}  // namespace switchtune

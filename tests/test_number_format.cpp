@@ -171,6 +171,35 @@ TEST(NumberFormatTest, TraceCsvRoundTripsEveryCell) {
   EXPECT_EQ(k, written.size());
 }
 
+// The task-space columns of trace.csv: x, y, xd, yd for a planar trace (d = 2,
+// the paper's columns, unchanged), and x, y, z, xd, yd, zd when d = 3, each
+// holding the sample's p and pd entry by entry.
+TEST(NumberFormatTest, TraceCsvTaskColumnsAreXYPlanarAndXYZSpatial) {
+  for (int d : {2, 3}) {
+    SCOPED_TRACE(testing::Message() << "d = " << d);
+    switchtune::Trace tr;
+    tr.n = 1;
+    tr.d = d;
+    switchtune::Sample s;
+    s.q = s.dq = s.qd = s.dqd = s.ddqd = s.e = s.s = s.se = s.bhat = s.tau = s.f = s.qm = s.dqm = s.se_meas =
+        switchtune::Vec::Zero(1);
+    s.p.resize(d);
+    s.pd.resize(d);
+    for (int a = 0; a < d; ++a) s.p[a] = 1.5 + a, s.pd[a] = -0.25 - a;
+    s.phi = 7.0, s.V = 8.0;
+    tr.samples.push_back(s);
+    const std::string csv = switchtune::trace_csv(tr);
+    const std::string header = csv.substr(0, csv.find('\n'));
+    const std::string row = csv.substr(csv.find('\n') + 1);
+    const std::string tail = d == 2 ? ",lambda,lambda2,x,y,xd,yd,phi,V" : ",lambda,lambda2,x,y,z,xd,yd,zd,phi,V";
+    ASSERT_GE(header.size(), tail.size());
+    EXPECT_EQ(header.substr(header.size() - tail.size()), tail) << header;
+    const std::string values = d == 2 ? ",0,0,1.5,2.5,-0.25,-1.25,7,8\n" : ",0,0,1.5,2.5,3.5,-0.25,-1.25,-2.25,7,8\n";
+    ASSERT_GE(row.size(), values.size());
+    EXPECT_EQ(row.substr(row.size() - values.size()), values) << row;
+  }
+}
+
 // number_text: the same text as append_number, and with a given number of
 // significant digits printf's %.*g but the non-finite spellings of the rest.
 TEST(NumberFormatTest, NumberTextIsTheOneFormatter) {

@@ -123,7 +123,7 @@ Evaluation Evaluator::evaluate(const Gains& gains, const EvaluationOptions& opti
     const SystemModel sys = system_with(gains, phase);
     std::vector<double> starts;
     for (const ReferenceEvent& re : sampled_reference_events(sys.reference, sim)) starts.push_back(re.t);
-    MetricsAccumulator acc(sys.plant.dof(), gains.gamma, gains.epsilon, sim.control_rate_hz, met_, std::move(starts));
+    MetricsAccumulator acc(sys.plant.dof(), sys.plant.task_dim(), gains.gamma, gains.epsilon, sim.control_rate_hz, met_, std::move(starts));
     EvaluationSink sink(acc, options.residuals);
     SimulationResult res = simulate(sys, sim, init_, ws, &sink, options.keep_trace && j == 0);
     ev.stats.steps += res.stats.steps;

@@ -98,9 +98,9 @@ Vec run_bound(const Trace& trace) {
   return b;
 }
 
-MetricsAccumulator::MetricsAccumulator(int n, double gamma, double epsilon, double control_rate_hz,
+MetricsAccumulator::MetricsAccumulator(int n, int task_dim, double gamma, double epsilon, double control_rate_hz,
                                        const MetricsOptions& opt, std::vector<double> window_starts)
-    : n_(n), gamma_(gamma), eps_(epsilon), rate_(control_rate_hz), opt_(opt), starts_(std::move(window_starts)),
+    : n_(n), d_(task_dim), gamma_(gamma), eps_(epsilon), rate_(control_rate_hz), opt_(opt), starts_(std::move(window_starts)),
       min_dist_(std::numeric_limits<double>::quiet_NaN()) {
   starts_.push_back(0.0);
   std::sort(starts_.begin(), starts_.end());
@@ -129,8 +129,9 @@ void MetricsAccumulator::add_sample(const Sample& s) {
   if (K_ == 0) t_first_ = s.t;
   t_last_ = s.t;
   ++K_;
-  const Vec2 ee = s.p - s.pd;
-  for (int a = 0; a < 2; ++a) {
+  // Entry by entry (exact whatever the vector type): the per-axis sums of the planar case are those of Vec2.
+  const TaskVec ee = s.p - s.pd;
+  for (int a = 0; a < d_; ++a) {
     ee2_[a] += ee[a] * ee[a];
     eemax_[a] = std::max(eemax_[a], std::abs(ee[a]));
     if (set) ee2s_[a] += ee[a] * ee[a];
@@ -223,9 +224,9 @@ Metrics MetricsAccumulator::finish() const {
   m.ub_t_enter.assign(n, -1.0);
   m.ub_excess.assign(n, std::nan(""));
   m.ub_excess_t.assign(n, -1.0);
-  m.ee_rms.assign(2, 0.0);
-  m.ee_max.assign(2, 0.0);
-  m.ee_rms_settled.assign(2, 0.0);
+  m.ee_rms.assign(d_, 0.0);
+  m.ee_max.assign(d_, 0.0);
+  m.ee_rms_settled.assign(d_, 0.0);
   m.switch_count = switches_;
   m.reference_event_count = ref_events_;
   m.min_switch_sample_distance_s = min_dist_;
@@ -239,7 +240,7 @@ Metrics MetricsAccumulator::finish() const {
   const double dK = static_cast<double>(K_), dS = std::max<double>(1.0, static_cast<double>(nset_));
   const double t_set = static_cast<double>(pairs_set_) * ts, t_ev = static_cast<double>(pairs_ev_) * ts;
   auto per_s = [](double sum, double t) { return t > 0.0 ? sum / t : 0.0; };
-  for (int a = 0; a < 2; ++a) {
+  for (int a = 0; a < d_; ++a) {
     m.ee_rms[a] = std::sqrt(ee2_[a] / dK);
     m.ee_max[a] = eemax_[a];
     m.ee_rms_settled[a] = std::sqrt(ee2s_[a] / dS);
@@ -282,7 +283,7 @@ Metrics compute_metrics(const Trace& tr, double gamma, double eps, const Metrics
   double rate = control_rate_hz;
   if (!(rate > 0.0) && tr.samples.size() > 1)
     rate = static_cast<double>(tr.samples.size() - 1) / (tr.samples.back().t - tr.samples.front().t);
-  MetricsAccumulator acc(tr.n, gamma, eps, rate, opt, std::move(starts));
+  MetricsAccumulator acc(tr.n, tr.d, gamma, eps, rate, opt, std::move(starts));
   // In time order, as the simulator streams them: an event between two
   // samples (t_k < t_e <= t_k+1) comes before sample k+1.
   std::vector<const Event*> events;

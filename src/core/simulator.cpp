@@ -85,13 +85,18 @@ FlowIntegrator& SimulationWorkspace::integrator(const IntegratorOptions& opt, in
   return *integ_;
 }
 
-SampledReference::SampledReference(int joints, std::size_t samples)
-    : n_(joints), samples_(samples), stride_(3 * static_cast<std::size_t>(joints) + 3), data_(samples * stride_) {}
+SampledReference::SampledReference(int joints, int task_dim, std::size_t samples)
+    : n_(joints),
+      d_(task_dim),
+      samples_(samples),
+      stride_(3 * static_cast<std::size_t>(joints) + static_cast<std::size_t>(task_dim) + 1),
+      data_(samples * stride_) {}
 
 void SampledReference::set(std::size_t k, const JointReference& r) {
   double* d = data_.data() + k * stride_;
   for (int i = 0; i < n_; ++i) d[i] = r.q[i], d[n_ + i] = r.dq[i], d[2 * n_ + i] = r.ddq[i];
-  d[3 * n_] = r.p.x(), d[3 * n_ + 1] = r.p.y(), d[3 * n_ + 2] = static_cast<double>(r.leg);
+  for (int a = 0; a < d_; ++a) d[3 * n_ + a] = r.p[a];
+  d[3 * n_ + d_] = static_cast<double>(r.leg);
 }
 
 JointReference SampledReference::at(std::size_t k) const {
@@ -100,8 +105,8 @@ JointReference SampledReference::at(std::size_t k) const {
   r.q = Eigen::Map<const Eigen::VectorXd>(d, n_);
   r.dq = Eigen::Map<const Eigen::VectorXd>(d + n_, n_);
   r.ddq = Eigen::Map<const Eigen::VectorXd>(d + 2 * n_, n_);
-  r.p = Vec2(d[3 * n_], d[3 * n_ + 1]);
-  r.leg = static_cast<int>(d[3 * n_ + 2]);
+  r.p = Eigen::Map<const TaskVec>(d + 3 * n_, d_);
+  r.leg = static_cast<int>(d[3 * n_ + d_]);
   return r;
 }
 
@@ -116,7 +121,7 @@ const SampledReference* SimulationWorkspace::sampled_reference(const Reference& 
   }
   // The same instants as ClosedLoop::sample_step: t_k = k / rate.
   const JointReference first = ref.joint(0.0);
-  SampledReference joint(static_cast<int>(first.q.size()), static_cast<std::size_t>(n));
+  SampledReference joint(static_cast<int>(first.q.size()), static_cast<int>(first.p.size()), static_cast<std::size_t>(n));
   joint.set(0, first);
   for (long k = 1; k < n; ++k) joint.set(static_cast<std::size_t>(k), ref.joint(static_cast<double>(k) / rate_hz));
   refs_.push_back(CachedReference{ref, rate_hz, last_sample, std::move(joint)});
@@ -457,9 +462,9 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   smp.tau = out.tau;
   smp.f = ca.f;
   for (int r = 0; r < ca.lambda.size(); ++r) smp.lambda[r] = ca.lambda[r];
-  smp.p = planar_point(robot_.tool_point(q));
+  smp.p = robot_.tool_point(q);
   smp.pd = ref.p;
-  smp.phi = max_abs_phi(guide_, mode_, smp.p);
+  smp.phi = max_abs_phi(guide_, mode_, planar_point(smp.p));
   if (sink_) sink_->on_sample(smp);
   return true;
 }
@@ -545,6 +550,7 @@ SimulationResult simulate(const SystemModel& sys, const SimulationOptions& opt, 
   if (!opt.IsValid(&why)) throw InputError(why);
   SimulationResult res;
   res.trace.n = sys.plant.dof();
+  res.trace.d = sys.plant.task_dim();
   if (record_trace) res.trace.samples.reserve(opt.last_sample() + 1);
   ClosedLoop loop(sys, opt, ws, res, sink, record_trace ? &res.trace : nullptr);
   loop.start(init);

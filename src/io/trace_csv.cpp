@@ -70,7 +70,8 @@ namespace {
 // Rows [b, e) of trace.csv after `head`.
 std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::size_t e) {
   const int n = tr.n;
-  CsvOut os(std::move(head), 2 + 14 * static_cast<std::size_t>(n) + 8, e - b);
+  const int d = tr.d;
+  CsvOut os(std::move(head), 2 + 14 * static_cast<std::size_t>(n) + 4 + 2 * static_cast<std::size_t>(d), e - b);
   for (std::size_t k = b; k < e; ++k) {
     const Sample& s = tr.samples[k];
     os.num(s.t);
@@ -96,7 +97,13 @@ std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::si
         if (to >= 0) text[to][i][0] = b, text[to][i][1] = os.mark();
       }
     }
-    for (double x : {s.lambda[0], s.lambda[1], s.p.x(), s.p.y(), s.pd.x(), s.pd.y(), s.phi, s.V}) os.sep_num(x);
+    // lambda, lambda2, the tool point (x, y[, z]), the desired one (xd, yd[, zd]), phi, V.
+    os.sep_num(s.lambda[0]);
+    os.sep_num(s.lambda[1]);
+    for (int a = 0; a < d; ++a) os.sep_num(s.p[a]);
+    for (int a = 0; a < d; ++a) os.sep_num(s.pd[a]);
+    os.sep_num(s.phi);
+    os.sep_num(s.V);
     os.end_row();
   }
   return os.take();
@@ -106,11 +113,12 @@ std::string trace_rows(std::string head, const Trace& tr, std::size_t b, std::si
 std::size_t trace_csv_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
 namespace {
-std::string trace_header(int n) {
+// The task-space columns are x, y (xd, yd) for a planar robot; z (zd) only when d = 3.
+std::string trace_header(int n, int d) {
   std::string header = "t,sigma";
   const char* names[] = {"q", "dq", "qd", "dqd", "ddqd", "e", "s", "se", "Bhat", "tau", "f", "qm", "dqm", "sem"};
   for (const char* nm : names) cols(header, nm, n);
-  header += ",lambda,lambda2,x,y,xd,yd,phi,V\n";
+  header += d == 3 ? ",lambda,lambda2,x,y,z,xd,yd,zd,phi,V\n" : ",lambda,lambda2,x,y,xd,yd,phi,V\n";
   return header;
 }
 }  // namespace
@@ -125,7 +133,7 @@ void stream_trace_csv(const Trace& tr, const std::function<void(std::string_view
   // handed back for reuse once written (its pages are already mapped).
   auto piece = [&tr, rows, chunk_rows](std::size_t c, std::string buf) {
     buf.clear();
-    if (c == 0) buf = trace_header(tr.n);
+    if (c == 0) buf = trace_header(tr.n, tr.d);
     return trace_rows(std::move(buf), tr, std::min(rows, c * chunk_rows), std::min(rows, (c + 1) * chunk_rows));
   };
   std::vector<std::string> spare;

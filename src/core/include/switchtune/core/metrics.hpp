@@ -41,7 +41,7 @@ struct MetricsOptions {
 struct Metrics {
   // Tracking (true joint error q~ [rad]; end-effector error [m]), whole run and settled windows.
   std::vector<double> e_rms, e_max, e_rms_settled, e_max_settled;
-  std::vector<double> ee_rms, ee_max, ee_rms_settled;  ///< per axis (x, y)
+  std::vector<double> ee_rms, ee_max, ee_rms_settled;  ///< per task-space axis (x, y; z for a spatial robot)
   // Chattering on the settled window.
   std::vector<double> tv_tau;          ///< sum |tau_k+1 - tau_k| over settled sample pairs / settled time [N m/s]
   /// Share of tau's power above hf_cutoff_hz over the settled stretches, in [0, 1]: each stretch detrended
@@ -182,7 +182,8 @@ class MetricsAccumulator {
  public:
   /// @param window_starts reference vertex times [s] (t = 0 is always added);
   /// @param control_rate_hz sample rate, for the event-to-sample distance.
-  MetricsAccumulator(int n, double gamma, double epsilon, double control_rate_hz, const MetricsOptions& opt,
+  /// @param n joints; @param task_dim axes of the end-effector metrics (2 or 3).
+  MetricsAccumulator(int n, int task_dim, double gamma, double epsilon, double control_rate_hz, const MetricsOptions& opt,
                      std::vector<double> window_starts);
   /// Samples and events in time order: an event at t_k < t <= t_k+1 before sample k+1.
   void add_sample(const Sample& s);
@@ -192,7 +193,7 @@ class MetricsAccumulator {
   bool settled(double t) const;
 
  private:
-  int n_;
+  int n_, d_;
   double gamma_, eps_, rate_;
   MetricsOptions opt_;
   std::vector<double> starts_;   // sorted window starts
@@ -208,7 +209,7 @@ class MetricsAccumulator {
   std::vector<std::size_t> ub_count_, ub_ok_;
   bool event_since_sample_ = false;
   void ultimate_bound(int i, double t, double e, double de, double s_abs);
-  double ee2_[2] = {0, 0}, ee2s_[2] = {0, 0}, eemax_[2] = {0, 0};
+  double ee2_[kMaxTaskDim] = {}, ee2s_[kMaxTaskDim] = {}, eemax_[kMaxTaskDim] = {};
   double phi_max_ = 0.0;
   int switches_ = 0, ref_events_ = 0;
   double min_dist_;

@@ -38,7 +38,7 @@ struct TaskReference {
 /// Joint-space reference at one instant.
 struct JointReference {
   Vec q, dq, ddq;  ///< qd [rad], dqd [rad/s], ddqd [rad/s^2]
-  Vec2 p = Vec2::Zero();  ///< the task-space point it is the image of [m]
+  TaskVec p = TaskVec::Zero(2);  ///< the task-space point it is the image of [m]
   int leg = 0;
 };
 

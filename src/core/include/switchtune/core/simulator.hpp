@@ -82,20 +82,20 @@ class SampleSink {
 };
 
 /// The joint reference at the sample instants of a run, packed: per sample
-/// q, dq, ddq (n each), the task-space point (2) and the leg, 3n + 3 doubles
+/// q, dq, ddq (n each), the task-space point (d) and the leg, 3n + d + 1 doubles
 /// (72 bytes for 2 joints instead of JointReference's 240 with its
 /// fixed-capacity vectors), so that the caches of two threads' workspaces
 /// fit the processor's caches. at(k) gives back the JointReference bit for bit.
 class SampledReference {
  public:
-  SampledReference(int joints, std::size_t samples);
+  SampledReference(int joints, int task_dim, std::size_t samples);
   void set(std::size_t k, const JointReference& r);
   JointReference at(std::size_t k) const;
   std::size_t size() const { return samples_; }
   int joints() const { return n_; }
 
  private:
-  int n_;
+  int n_, d_;
   std::size_t samples_, stride_;
   std::vector<double> data_;
 };

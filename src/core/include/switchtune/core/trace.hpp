@@ -25,7 +25,7 @@ struct Sample {
   Vec tau;              ///< tau_k held over [t_k, t_k+1) [N m]
   Vec f;                ///< f_sigma = J' D' lambda at t_k with tau_k [N m]
   double lambda[2] = {0.0, 0.0};  ///< multipliers of the active rows [N]
-  Vec2 p, pd;           ///< end effector actual and desired [m]
+  TaskVec p, pd;        ///< tool point actual and desired, Trace::d entries each [m]
   double phi = 0.0;     ///< largest |phi| of the active constraints [m]
   /// Lyapunov function of SPEC section 6 [J]: 0 from the simulator, set after
   /// the run by fill_lyapunov (lyapunov_function.hpp), once the bound B is known.
@@ -50,6 +50,7 @@ struct Event {
 
 struct Trace {
   int n = 0;  ///< number of joints
+  int d = 2;  ///< task-space dimension: entries of each sample's p and pd (2 planar, 3 spatial)
   /// One per control sample; a long trace is mapped in huge pages (large_block.hpp).
   std::vector<Sample, LargeBlockAllocator<Sample>> samples;
   std::vector<Event> events;
