@@ -233,6 +233,43 @@ TEST(CliTest, TwoRunsGiveByteIdenticalResults) {
   EXPECT_EQ(ja.dump(), jb.dump());
 }
 
+// The paper's arm from its URDF through KDL, in absolute coordinates, with the
+// numerical IK (data/scenarios/paper-urdf.yaml), against the analytic paper
+// run: trace.csv's joint angles agree to 1e-9 rad in both integrator modes
+// (issue 19), and the switches happen at the same samples.
+TEST(CliTest, PaperOnItsUrdfAgreesWithTheAnalyticRunTo1e9Rad) {
+  TempDir tmp;
+  for (const char* mode : {"fast", "accurate"}) {
+    SCOPED_TRACE(mode);
+    const fs::path a = tmp / (std::string("analytic-") + mode), u = tmp / (std::string("urdf-") + mode);
+    const std::string set = std::string("simulation.integrator=") + mode;
+    ASSERT_EQ(run_simulate(tmp, {kSourceDir + "/data/scenarios/paper.yaml", "--set", set, "--out", a.string(), "--quiet"}).rc, 0);
+    const CliResult r = run_simulate(tmp, {kSourceDir + "/data/scenarios/paper-urdf.yaml", "--set", set, "--out", u.string(), "--quiet"});
+    ASSERT_EQ(r.rc, 0) << r.err;
+    std::istringstream ta(read_text(a / "trace.csv")), tu(read_text(u / "trace.csv"));
+    std::string la, lu;
+    ASSERT_TRUE(std::getline(ta, la) && std::getline(tu, lu));
+    ASSERT_EQ(la, lu) << "the same columns";
+    const std::vector<std::string> cols = split(la, ',');
+    const auto col = [&](const char* name) { return std::find(cols.begin(), cols.end(), name) - cols.begin(); };
+    const std::size_t iq1 = col("q1"), iq2 = col("q2"), isig = col("sigma");
+    ASSERT_LT(iq2, cols.size());
+    double worst = 0.0;
+    std::size_t rows = 0;
+    while (std::getline(ta, la)) {
+      ASSERT_TRUE(std::getline(tu, lu)) << "row " << rows;
+      const auto ra = split(la, ','), ru = split(lu, ',');
+      EXPECT_EQ(ra[isig], ru[isig]) << "row " << rows;
+      for (std::size_t i : {iq1, iq2}) worst = std::max(worst, std::abs(std::stod(ra[i]) - std::stod(ru[i])));
+      ++rows;
+    }
+    EXPECT_FALSE(std::getline(tu, lu)) << "the URDF trace is longer";
+    EXPECT_GT(rows, 8000u);
+    EXPECT_LE(worst, 1e-9) << "largest |q_urdf - q_analytic| over " << rows << " rows";
+    RecordProperty(std::string("worst_q_difference_") + mode, std::to_string(worst));
+  }
+}
+
 TEST(CliTest, ScenarioFileArgumentIsUsedAndNamedInResults) {
   TempDir tmp;
   const std::string path = kSourceDir + "/data/scenarios/paper-smoothed.yaml";

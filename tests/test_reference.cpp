@@ -8,11 +8,14 @@
 #include <algorithm>
 #include <cmath>
 #include <regex>
+#include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "switchtune/core/arm.hpp"
 #include "switchtune/core/reference.hpp"
+#include "switchtune/core/robot_model.hpp"
 #include "switchtune/core/types.hpp"
 #include "test_support.hpp"
 
@@ -265,11 +268,139 @@ TEST(ReferenceTest, InvalidParametersRejected) {
   p = {};
   p.waypoints_m = {Vec2(0.3, 1.2)};
   EXPECT_FALSE(p.IsValid(&why));
-  // Closed-form IK needs a 2-link arm.
+  // Waypoints of mixed or wrong dimension.
+  p = {};
+  p.waypoints_m = {Vec2(0.3, 1.2), TaskVec(Eigen::Vector3d(0.5, 1.2, 0.0))};
+  EXPECT_FALSE(p.IsValid(&why));
+  EXPECT_NE(why.find("waypoints_m[1]"), std::string::npos) << why;
+  p = {};
+  p.waypoints_m = {TaskVec(Eigen::Vector3d(0.3, 1.2, 0.0)), TaskVec(Eigen::Vector3d(0.5, 1.2, 0.0))};
+  EXPECT_TRUE(p.IsValid(&why)) << why;
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(p, arm); }), std::regex("waypoints_m\\[0\\].*3 coordinates.*2-D")));
+  // The closed form takes no numerical-IK fields.
+  p = {};
+  p.q_seed_rad = {0.0, 1.0};
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(p, arm); }), std::regex("q_seed_rad.*closed form")));
+}
+
+// ---------------------------------------------------------------------------
+// NumericIk: the joint map of every robot but the 2-link planar arm
+// ---------------------------------------------------------------------------
+
+ArmParameters three_links() {
   ArmParameters a3;
   a3.link_lengths_m = {1.0, 0.5, 0.5};
   a3.masses_kg = {1.0, 1.0, 1.0};
-  EXPECT_THROW(Reference(ReferenceParameters{}, PlanarArm(a3)), InputError);
+  return a3;
+}
+
+TEST(NumericIkTest, EqualsTheClosedFormOnThePaperArm) {
+  // Same robot, same points: the numerical IK (started near the branch) and
+  // the closed form agree to round-off, and so do dq, ddq from J^-1.
+  const PlanarArm arm;
+  const NumericIk ik(RobotModel(arm), ReferenceParameters{});
+  EXPECT_EQ(ik.task_rows(), 2);
+  EXPECT_TRUE(ik.posture_joints().empty());
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst_q = 0.0, worst_dq = 0.0, worst_ddq = 0.0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Vec2 p(0.6 * u(rng), 1.3 + 0.4 * u(rng));
+    Vec q_cf;
+    ASSERT_TRUE(Reference::inverse_kinematics(arm, p, ElbowBranch::positive, q_cf));
+    Vec q = q_cf + 0.05 * Vec(Vec2(u(rng), u(rng)));  // a warm start nearby
+    const double res = ik.solve(TaskVec(p), q);
+    ASSERT_LE(res, NumericIk::kTolerance) << "p = " << p.transpose();
+    worst_q = std::max(worst_q, (q - q_cf).cwiseAbs().maxCoeff());
+    const Vec2 v(u(rng), u(rng)), a(u(rng), u(rng));
+    Vec dq, ddq;
+    ik.rates(q_cf, TaskVec(v), TaskVec(a), dq, ddq);
+    const Eigen::Matrix2d j = arm.jacobian(q_cf);
+    const Vec dq_cf = Vec(j.inverse() * v);
+    const Vec ddq_cf = Vec(j.inverse() * (a - arm.jacobian_dot_times_dq(q_cf, dq_cf)));
+    worst_dq = std::max(worst_dq, (dq - dq_cf).cwiseAbs().maxCoeff());
+    worst_ddq = std::max(worst_ddq, (ddq - ddq_cf).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LE(worst_q, 1e-12);
+  EXPECT_LE(worst_dq, 1e-12);
+  EXPECT_LE(worst_ddq, 1e-11);
+}
+
+TEST(NumericIkTest, RedundantPlanarArmFollowsThePathWithItsPostureJointHeld) {
+  // A 3-link planar arm on the paper's path: one posture row, chosen
+  // automatically; FK(qd) is on the path to 1e-10 m, the posture joint stays
+  // at its seed, and dq, ddq are the derivatives of qd (central differences).
+  ReferenceParameters rp;
+  rp.waypoints_m = {Vec2(0.3, 1.2), Vec2(0.5, 1.2), Vec2(0.5, 1.5), Vec2(0.5, 1.2), Vec2(0.3, 1.2)};
+  rp.q_seed_rad = {-0.3, 0.6, 1.2};
+  const RobotModel robot{PlanarArm(three_links())};
+  const Reference ref(rp, robot);
+  ASSERT_TRUE(ref.numeric());
+  const NumericIk ik(robot, rp);
+  ASSERT_EQ(ik.posture_joints().size(), 1u);
+  const int pj = ik.posture_joints()[0];
+  double worst_p = 0.0, worst_dq = 0.0, worst_ddq = 0.0;
+  const double h = 1e-5;
+  for (int k = 1; k < 400; ++k) {
+    const double t = k * ref.cycle_duration_s() / 400.0 + 1e-4;  // off the vertices
+    const JointReference jr = ref.joint(t);
+    worst_p = std::max(worst_p, (robot.tool_point(jr.q) - ref.task(t).p).norm());
+    EXPECT_DOUBLE_EQ(jr.q[pj], rp.q_seed_rad[pj]);
+    const JointReference a = ref.joint(t - h), b = ref.joint(t + h);
+    worst_dq = std::max(worst_dq, ((b.q - a.q) / (2 * h) - jr.dq).cwiseAbs().maxCoeff());
+    worst_ddq = std::max(worst_ddq, ((b.dq - a.dq) / (2 * h) - jr.ddq).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LE(worst_p, 1e-10);
+  EXPECT_LE(worst_dq, 1e-6);
+  EXPECT_LE(worst_ddq, 1e-4);
+}
+
+TEST(NumericIkTest, JointReferenceDoesNotDependOnCallOrderOrThread) {
+  ReferenceParameters rp;
+  rp.q_seed_rad = {-0.3, 0.6, 1.2};
+  const Reference ref(rp, RobotModel(PlanarArm(three_links())));
+  std::vector<double> ts;
+  for (int k = 0; k < 200; ++k) ts.push_back(k * 0.0417);
+  std::vector<Vec> forward, backward(ts.size()), threaded(ts.size());
+  for (double t : ts) forward.push_back(ref.joint(t).q);
+  for (std::size_t i = ts.size(); i-- > 0;) backward[i] = ref.joint(ts[i]).q;
+  std::thread th([&] {
+    for (std::size_t i = 0; i < ts.size(); i += 3) threaded[i] = ref.joint(ts[i]).q;
+  });
+  th.join();
+  for (std::size_t i = 0; i < ts.size(); ++i) {
+    EXPECT_TRUE(forward[i] == backward[i]) << "t = " << ts[i];
+    if (i % 3 == 0) {
+      EXPECT_TRUE(forward[i] == threaded[i]) << "t = " << ts[i];
+    }
+  }
+}
+
+TEST(NumericIkTest, PathChecksNameTheWaypointOrLegAndTheValue) {
+  const RobotModel robot{PlanarArm(three_links())};
+  ReferenceParameters rp;
+  rp.q_seed_rad = {-0.3, 0.6, 1.2};
+  rp.waypoints_m = {Vec2(0.3, 1.2), Vec2(0.5, 1.2), Vec2(2.5, 1.0), Vec2(0.3, 1.2)};  // |(2.5, 1)| > 2 = reach
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(rp, robot); }),
+                                std::regex("waypoints_m: leg 1 at \\(.*unreachable.*residual")));
+  rp.waypoints_m = {Vec2(0.3, 1.2), Vec2(0.5, 1.2)};
+  rp.q_seed_rad = {0.0, 0.0};
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(rp, robot); }), std::regex("q_seed_rad: 2 entries.*3 joints")));
+  rp.q_seed_rad = {-0.3, 0.6, 1.2};
+  rp.posture_joints = {3};
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(rp, robot); }), std::regex("posture_joints\\[0\\]: 3")));
+  rp.posture_joints = {0, 1};
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(rp, robot); }), std::regex("posture_joints: 2 joints given.*1 beyond")));
+  rp.posture_joints = {};
+  rp.orientation_rpy_rad = {0.0, 0.0, 0.0};
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(rp, robot); }), std::regex("orientation_rpy_rad: .*n >= 6")));
+  // Through the singularity of the stretched arm: holding joint 1 at 0 and
+  // joints 2, 3 aligned, the point (0, 2) of the path is reached only stretched.
+  rp.orientation_rpy_rad = {};
+  rp.posture_joints = {0};
+  rp.q_seed_rad = {0.0, 0.3, 0.3};
+  rp.waypoints_m = {Vec2(0.2, 1.9), Vec2(0.0, 2.0)};
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)Reference(rp, robot); }), std::regex("singular configuration|unreachable")));
 }
 
 }  // namespace

@@ -145,30 +145,71 @@ TEST(ScenarioFieldTableTest, DocsTablesAreTheGeneratedOnes) {
   }
 }
 
-TEST(ScenarioFieldTableTest, ToYamlWritesExactlyTheTablesFields) {
-  const YAML::Node y = to_yaml(load_default_scenario());
-  std::set<std::string> written, table;
+/// Keys to_yaml wrote ("section.field").
+std::set<std::string> written_keys(const YAML::Node& y) {
+  std::set<std::string> written;
   for (const auto& sec : y) {
     const std::string s = sec.first.Scalar();
     if (!sec.second.IsMap()) written.insert(s);
     else
       for (const auto& k : sec.second) written.insert(s + "." + k.first.Scalar());
   }
+  return written;
+}
+
+/// The paper scenario on the URDF arm, every optional field set (parsed, not built:
+/// orientation and posture do not fit this arm).
+Scenario urdf_scenario_with_every_field() {
+  return load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/paper-urdf.yaml",
+                            {"reference.posture_joints=[1]", "reference.orientation_rpy_rad=[0, 0, 0]"});
+}
+
+// The fields a scenario omits at their defaults: the URDF fields without a
+// URDF, the analytic arm's with one, the numerical-IK fields when empty (so
+// that the paper scenarios' YAML and hash stay what they were).
+const std::set<std::string> kOmittedWithoutUrdf = {"robot.urdf",        "robot.base_link",
+                                                   "robot.tip_link",    "robot.tool_offset_m",
+                                                   "robot.coordinates", "robot.gravity_vector_m_per_s2",
+                                                   "robot.urdf_fnv1a",  "reference.q_seed_rad",
+                                                   "reference.orientation_rpy_rad", "reference.posture_joints"};
+const std::set<std::string> kOmittedWithUrdf = {"robot.link_lengths_m", "robot.masses_kg", "robot.gravity_m_per_s2",
+                                                "robot.coriolis"};
+
+TEST(ScenarioFieldTableTest, ToYamlWritesExactlyTheTablesFields) {
+  std::set<std::string> table;
   for (const auto& f : scenario_fields()) table.insert(f.key.empty() ? f.section : f.section + "." + f.key);
-  EXPECT_EQ(written, table);
   EXPECT_EQ(table.size(), scenario_fields().size()) << "a field is listed twice";
+  for (const auto& [sc, omitted] : {std::pair{load_default_scenario(), kOmittedWithoutUrdf},
+                                    std::pair{urdf_scenario_with_every_field(), kOmittedWithUrdf}}) {
+    SCOPED_TRACE(sc.source);
+    std::set<std::string> want;
+    std::set_difference(table.begin(), table.end(), omitted.begin(), omitted.end(), std::inserter(want, want.end()));
+    EXPECT_EQ(written_keys(to_yaml(sc)), want);
+  }
 }
 
 TEST(ScenarioFieldTableTest, EveryFieldIsReadFromItsKeyAndEveryNearMissGetsADidYouMean) {
-  const Scenario dflt = load_default_scenario();
-  const YAML::Node dumped = to_yaml(dflt);
+  const YAML::Node plain = to_yaml(load_default_scenario()), urdf = to_yaml(urdf_scenario_with_every_field());
   for (const auto& f : scenario_fields()) {
     if (f.key.empty()) continue;
     const std::string full = f.section + "." + f.key;
-    // The default value written back under its own key parses (read and write agree on the key and the type).
-    YAML::Node one;
-    one[f.section][f.key] = dumped[f.section][f.key];
-    EXPECT_NO_THROW((void)parse_scenario(YAML::Dump(one), "one.yaml")) << full;
+    // The value written back under its own key parses (read and write agree on
+    // the key and the type): from the paper scenario, or the URDF one for the
+    // URDF fields (written with the others it needs).
+    const bool plain_has = static_cast<bool>(plain[f.section][f.key]);
+    const bool urdf_has = static_cast<bool>(urdf[f.section][f.key]);
+    EXPECT_TRUE(plain_has || urdf_has) << full;
+    if (plain_has) {
+      YAML::Node one;
+      one[f.section][f.key] = plain[f.section][f.key];
+      EXPECT_NO_THROW((void)parse_scenario(YAML::Dump(one), "one.yaml")) << full;
+    } else if (urdf_has) {
+      YAML::Node one;
+      one["robot"] = urdf["robot"];
+      one["reference"] = urdf["reference"];
+      one[f.section][f.key] = urdf[f.section][f.key];
+      EXPECT_NO_THROW((void)parse_scenario(YAML::Dump(one), "one.yaml")) << full;
+    }
     // A typo one letter off is rejected with the right suggestion.
     YAML::Node typo;
     typo[f.section][f.key + "x"] = 1;
@@ -213,6 +254,74 @@ TEST(MessageTest, TrueSourceOfAListElementAnEmptyFieldAndALongValue) {
   };
   EXPECT_EQ(bad_value(80), "b.yaml: controller.gamma: " + std::string(80, 'y') + ": expected a number");
   EXPECT_EQ(bad_value(81), "b.yaml: controller.gamma: " + std::string(77, 'y') + "... (81 characters): expected a number");
+}
+
+
+// ---------------------------------------------------------------------------
+// robot.urdf: a robot from a URDF file (issue 19)
+// ---------------------------------------------------------------------------
+
+const std::string kScenarioDir = std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios";
+std::string paper_urdf_yaml() { return read_text(kScenarioDir + "/paper-urdf.yaml"); }
+
+TEST(UrdfScenarioTest, LoadsTheChainRelativeToTheScenarioAndWritesItsResolvedPathAndHash) {
+  const Scenario sc = load_scenario_file(kScenarioDir + "/paper-urdf.yaml");
+  ASSERT_TRUE(sc.urdf.chain.has_value());
+  EXPECT_EQ(sc.joints(), 2);
+  EXPECT_EQ(sc.urdf.chain->coordinates(), JointCoordinates::absolute);
+  EXPECT_TRUE(std::filesystem::path(sc.urdf.path).is_absolute()) << sc.urdf.path;
+  EXPECT_EQ(std::filesystem::canonical(sc.urdf.path),
+            std::filesystem::canonical(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/robots/paper_2link.urdf"));
+  EXPECT_EQ(sc.urdf.fnv1a, fnv1a_hex(read_text(sc.urdf.path)));
+  // Written back and read again from anywhere: the same scenario (a tuned_scenario file).
+  const Scenario again = parse_scenario(scenario_yaml(sc), "/tmp/elsewhere/tuned_scenario.yaml");
+  EXPECT_EQ(scenario_hash(again), scenario_hash(sc));
+  EXPECT_EQ(again.urdf.path, sc.urdf.path);
+  // The paper scenarios' YAML does not change: no URDF field is written without a URDF.
+  const std::string plain = scenario_yaml(load_default_scenario());
+  EXPECT_EQ(plain.find("urdf"), std::string::npos);
+  EXPECT_EQ(plain.find("q_seed_rad"), std::string::npos);
+}
+
+TEST(UrdfScenarioTest, BadUrdfFieldsNameTheFieldAndTheValue) {
+  const std::string base = paper_urdf_yaml();
+  const std::string src = kScenarioDir + "/bad.yaml";  // relative URDF paths resolve from data/scenarios
+  const struct {
+    const char *from, *to, *re;
+  } cases[] = {
+      {"  base_link: base\n", "", "bad\\.yaml: robot\\.base_link: required with robot\\.urdf"},
+      {"  tip_link: link2\n", "  tip_link: nowhere\n", "bad\\.yaml: robot\\.urdf: .*nowhere"},
+      {"  urdf: ../robots/paper_2link.urdf\n", "  urdf: ../robots/missing.urdf\n", "bad\\.yaml: robot\\.urdf: .*missing\\.urdf"},
+      {"  coordinates: absolute\n", "  coordinates: polar\n", "bad\\.yaml: robot\\.coordinates: polar: unknown value"},
+      {"  tool_offset_m: [0.0, 1.0, 0.0]\n", "  tool_offset_m: [0.0, 1.0]\n", "bad\\.yaml: robot\\.tool_offset_m: .*expected \\[x, y, z\\]"},
+      {"  tool_offset_m: [0.0, 1.0, 0.0]\n", "  tool_offset_m: [0.0, 1e300, 0.0]\n", "bad\\.yaml: robot\\.tool_offset_m\\[1\\]: 1e\\+?300: must be finite"},
+      {"  gravity_vector_m_per_s2: [0.0, -9.8, 0.0]\n", "  gravity_vector_m_per_s2: [0.0, -9.8, .nan]\n",
+       "bad\\.yaml: robot\\.gravity_vector_m_per_s2\\[2\\]: nan: must be finite"},
+      {"  coordinates: absolute\n", "  coordinates: absolute\n  link_lengths_m: [1, 1]\n",
+       "bad\\.yaml: robot\\.link_lengths_m: .*not with robot\\.urdf"},
+      {"  coordinates: absolute\n", "  coordinates: absolute\n  masses_kg: 2\n", "bad\\.yaml: robot\\.masses_kg: 2: not with robot\\.urdf"},
+      {"  coordinates: absolute\n", "  coordinates: absolute\n  urdf_fnv1a: 0123456789abcdef\n",
+       "bad\\.yaml: robot\\.urdf_fnv1a: 0123456789abcdef: .* has FNV-1a [0-9a-f]{16}: the URDF changed since this scenario was written"},
+      {"  q_seed_rad: [-0.66, 1.15]\n", "  q_seed_rad: [-0.66, 1.15, 0]\n", "reference\\.q_seed_rad: 3 entries for a robot with 2 joints"},
+      {"  q_seed_rad: [-0.66, 1.15]\n", "  q_seed_rad: [-0.66, 1.15]\n  orientation_rpy_rad: [0, 0, 0]\n",
+       "reference\\.orientation_rpy_rad: the tool orientation is held only"},
+      {"  speed_m_per_s: 0.24\n", "  speed_m_per_s: 0.24\n  elbow: negative\n",
+       "reference\\.elbow: negative: .*q_seed_rad"},
+      {"[0.5, 1.5], [0.5, 1.2]", "[0.5, 2.5], [0.5, 1.2]", "reference\\.waypoints_m: leg 1 at \\(.*unreachable"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.to);
+    const std::string text = replaced(base, c.from, c.to);
+    ASSERT_FALSE(text.empty()) << "no '" << c.from << "' in paper-urdf.yaml";
+    const std::string msg = input_error_of([&] { (void)build_system(parse_scenario(text, src)); });
+    EXPECT_TRUE(std::regex_search(msg, std::regex(c.re))) << msg;
+  }
+  // The controller model of a URDF robot can be mass-scaled, not length-scaled.
+  EXPECT_NO_THROW((void)build_system(parse_scenario(base, src, {"controller.model_mass_scale=1.2"})));
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)build_system(parse_scenario(base, src, {"controller.model_length_scale=1.1"})); }),
+                                std::regex("controller\\.model_length_scale: 1\\.1: must be 1 for a URDF robot")));
+  EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)build_system(parse_scenario(base, src, {"controller.model_coriolis=paper_eq61"})); }),
+                                std::regex("controller\\.model_coriolis: paper_eq61: a URDF robot has the Christoffel C only")));
 }
 
 }  // namespace

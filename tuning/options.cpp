@@ -292,7 +292,7 @@ TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop
   const nlohmann::json resume_key = resume_key_of(req, base.space, setup.settings);
   if (!req.resume_dir.empty())
     base.resume = std::make_shared<const std::vector<EvalRecord>>(
-        resumed_records(req.resume_dir, resume_key, static_cast<int>(sc0.robot.link_lengths_m.size())));
+        resumed_records(req.resume_dir, resume_key, sc0.joints()));
   setup.resume_key = resume_key.dump();
   return setup;
 }

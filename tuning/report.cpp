@@ -399,7 +399,7 @@ nlohmann::json timing_json(const std::vector<TuningSetting>& settings, const Rep
 }  // namespace
 
 void stream_evaluations_csv(const std::vector<TuningSetting>& settings, const std::function<void(std::string_view)>& put) {
-  const int joints = static_cast<int>(settings[0].scenario.robot.link_lengths_m.size());
+  const int joints = settings[0].scenario.joints();
   std::vector<std::pair<const RecordStore*, std::size_t>> rows;
   for (const TuningSetting& s : settings)
     for (std::size_t i = 0; i < s.run.records.size(); ++i) rows.emplace_back(&s.run.records, i);
@@ -407,7 +407,7 @@ void stream_evaluations_csv(const std::vector<TuningSetting>& settings, const st
 }
 
 TuningReport tuning_report(const std::vector<TuningSetting>& settings, const ReportInputs& in) {
-  const int joints = static_cast<int>(settings[0].scenario.robot.link_lengths_m.size());
+  const int joints = settings[0].scenario.joints();
   nlohmann::json summary = summary_head(in);
   nlohmann::json sets_j = nlohmann::json::array();
   StudyRows rows;

@@ -129,8 +129,8 @@ std::optional<int> load_inputs(Options& o, Scenario& sc, std::string& gains_sour
     std::string why;
     if (!o.vo.IsValid(&why)) throw InputError(why);
     if (o.falsify_evals != 0 && !o.fo.IsValid(&why)) throw InputError(why);
-    if (o.vo.bound && o.vo.bound->size() != sc.robot.link_lengths_m.size())
-      throw InputError("--bound: needs " + std::to_string(sc.robot.link_lengths_m.size()) + " entries (one per joint)");
+    if (o.vo.bound && o.vo.bound->size() != static_cast<std::size_t>(sc.joints()))
+      throw InputError("--bound: needs " + std::to_string(static_cast<std::size_t>(sc.joints())) + " entries (one per joint)");
   } catch (const InputError& e) {
     return cli::fail(ExitCode::bad_input, e.what());
   }

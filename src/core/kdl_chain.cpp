@@ -27,6 +27,7 @@
 #include <stdexcept>
 
 #include "switchtune/core/arm.hpp"  // kMaxMass_kg, kMaxLinkLength_m, kMaxGravity_m_per_s2
+#include "switchtune/core/robot_model.hpp"  // coriolis_times_by_polarization
 
 namespace switchtune {
 
@@ -159,6 +160,7 @@ struct KdlChainData {
   bool planar = false;
   Eigen::Vector3d planar_axis = Eigen::Vector3d::Zero();
   std::string not_planar_why;  // why planar is false
+  double reach_m = 0.0;        // sum of the distances between consecutive joint origins and the tool point at q = 0
 };
 
 namespace {
@@ -243,6 +245,26 @@ void find_planarity(KdlChainData& d, KDL::Chain chain /* a copy: pose() writes J
   d.planar_axis = axis0;
 }
 
+// An upper bound of the tool point's distance from the first moving joint:
+// the polygon through the moving joints' origins and the tool point at q = 0
+// (rotations keep its sides' lengths), plus each prismatic joint's travel.
+double chain_reach(const ChainDescription& desc, KDL::Chain chain /* a copy, as find_planarity */) {
+  KDL::Frame acc = KDL::Frame::Identity();
+  std::vector<Eigen::Vector3d> points;
+  for (unsigned i = 0; i < chain.getNrOfSegments(); ++i) {
+    const KDL::Segment& s = chain.getSegment(i);
+    if (s.getJoint().getType() != KDL::Joint::Fixed) points.push_back(eig(acc * s.getJoint().JointOrigin()));
+    acc = acc * s.pose(0.0);
+  }
+  points.push_back(eig(acc.p));
+  double reach = 0.0;
+  for (std::size_t k = 1; k < points.size(); ++k) reach += (points[k] - points[k - 1]).norm();
+  for (const ChainJoint& j : desc.joints)
+    if (j.type == ChainJointType::prismatic && j.limits)
+      reach += std::max(std::abs(j.limits->lower), std::abs(j.limits->upper));
+  return reach;
+}
+
 void check(int rc, const KDL::SolverI& solver, const char* what) {
   // E_NOERROR is 0; anything else (E_SIZE_MISMATCH, E_NOT_UP_TO_DATE) is a
   // programming error here, never bad input: the sizes are fixed at construction.
@@ -308,24 +330,6 @@ Bundle& bundle_for(const KdlChainData& d) {
   return *s;
 }
 
-// C(q, dq) w from the quadratic form c(q, .) alone (SPEC section 8):
-// c(q, v) = B(v, v) with B symmetric bilinear (Christoffel symbols of the first
-// kind), C(q, dq) w = B(dq, w) = 1/4 [c(dq + w) - c(dq - w)]. With unit
-// vectors and the norms outside, the two evaluations are of equal size and
-// nothing cancels when |w| << |dq| or the other way round.
-template <class CoriolisVector>
-void polarized_coriolis(const Vec& dq, const Vec& w, CoriolisVector&& c, Vec& out) {
-  const double a = dq.norm(), b = w.norm();
-  out.setZero(dq.size());
-  if (a == 0.0 || b == 0.0) return;
-  const Vec u = dq / a + w / b;
-  const Vec v = dq / a - w / b;
-  Vec cu, cv;
-  c(u, cu);
-  c(v, cv);
-  out = (0.25 * a * b) * (cu - cv);
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -360,6 +364,7 @@ std::shared_ptr<const KdlChainData> make_data(const ChainDescription& desc) {
   }
   if (any_limit) d->limits = r;
   find_planarity(*d, d->chain);
+  d->reach_m = chain_reach(desc, d->chain);
 
   // M positive definite at a generic configuration (all joints at different
   // values), as ArmParameters::IsValid: else some joint moves no mass.
@@ -397,6 +402,8 @@ const ChainDescription& KdlChain::description() const { return d_->description; 
 bool KdlChain::planar() const { return d_->planar; }
 const Eigen::Vector3d& KdlChain::planar_axis() const { return d_->planar_axis; }
 const std::optional<JointRange>& KdlChain::joint_limits() const { return d_->limits; }
+double KdlChain::reach_m() const { return d_->reach_m; }
+bool KdlChain::same_chain(const KdlChain& o) const { return d_ == o.d_ && coordinates_ == o.coordinates_; }
 
 KdlChain KdlChain::scaled(double mass_scale) const {
   if (!(std::isfinite(mass_scale) && mass_scale > 0.0))
@@ -481,7 +488,16 @@ void KdlChain::bias(const Vec& q, const Vec& v, Vec& h) const {
 }
 
 void KdlChain::coriolis_times(const Vec& q, const Vec& dq, const Vec& w, Vec& out) const {
-  polarized_coriolis(dq, w, [&](const Vec& v, Vec& c) { coriolis_vector(q, v, c); }, out);
+  // core's polarization (robot_model.hpp) over this chain's c(q, v).
+  struct Products {
+    const KdlChain& chain;
+    Vec coriolis_vector(const Vec& q, const Vec& v) const {
+      Vec c;
+      chain.coriolis_vector(q, v, c);
+      return c;
+    }
+  };
+  out = coriolis_times_by_polarization(Products{*this}, q, dq, w);
 }
 
 void KdlChain::tool_point(const Vec& q, Eigen::Vector3d& p) const {

@@ -1,6 +1,7 @@
 #include "switchtune/io/initial_condition.hpp"
 
 #include <Eigen/LU>
+#include <Eigen/QR>
 
 #include "switchtune/core/reference.hpp"
 
@@ -18,13 +19,23 @@ bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double
   const Vec2 t = sys.guide.tangent(seg);
   // The reference start projected onto the segment, so that the draws are on the constraint.
   const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
-  // The closed-form IK of the 2-link planar arm (the only robot a Reference takes).
-  const PlanarArm* arm = sys.plant.planar_arm();
-  if (!arm) throw InputError("robot: initial states on the guide need a planar arm (closed-form inverse kinematics)");
-  Vec q;
-  if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
-  const Eigen::Matrix2d j2 = planar_jacobian(sys.plant.tool_jacobian(q));
-  const Vec dq = j2.inverse() * (v * t);  // tangent to the constraint
+  Vec q, dq;
+  if (const PlanarArm* arm = sys.plant.planar_arm(); arm && !sys.reference.numeric()) {
+    // The closed-form IK of the 2-link planar arm.
+    if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
+    const Eigen::Matrix2d j2 = planar_jacobian(sys.plant.tool_jacobian(q));
+    dq = j2.inverse() * (v * t);  // tangent to the constraint
+  } else {
+    // Numerical IK warm-started from the reference's first leg; the
+    // least-norm joint velocity that moves the tool along the tangent.
+    try {
+      q = sys.reference.joint_position(TaskVec(base + du * t), 0);
+    } catch (const InputError&) {
+      return false;
+    }
+    const TaskJac j = sys.plant.tool_jacobian(q);
+    dq = j.completeOrthogonalDecomposition().solve(TaskVec(v * t));
+  }
   out.q_rad = to_std(q);
   out.dq_rad_per_s = to_std(dq);
   out.bhat0.resize(n);

@@ -3,6 +3,8 @@
 #include "switchtune/core/gains.hpp"
 #include "switchtune/io/digest.hpp"
 #include "switchtune/io/integer_text.hpp"
+#include "switchtune/io/number_format.hpp"
+#include "switchtune/io/urdf.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -104,6 +106,18 @@ class Reader {
     if (n.IsScalar()) return std::vector<double>(joints, number(n, field));
     return numbers(n, field);
   }
+  /// Points of 2 or 3 coordinates (Reference checks they agree with the robot).
+  std::vector<TaskVec> task_points(const YAML::Node& n, const std::string& field) const {
+    if (!n.IsSequence()) fail(field, n, "expected a list of [x, y] or [x, y, z] points");
+    std::vector<TaskVec> pts;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const std::string f = field + "[" + std::to_string(i) + "]";
+      const std::vector<double> xs = numbers(n[i], f);
+      if (xs.size() != 2 && xs.size() != 3) fail(f, n[i], "expected a point [x, y] or [x, y, z]");
+      pts.emplace_back(Eigen::Map<const Eigen::VectorXd>(xs.data(), static_cast<Eigen::Index>(xs.size())));
+    }
+    return pts;
+  }
   std::vector<Vec2> points(const YAML::Node& n, const std::string& field) const {
     if (!n.IsSequence()) fail(field, n, "expected a list of [x, y] points");
     std::vector<Vec2> pts;
@@ -133,6 +147,12 @@ class Reader {
     else if constexpr (std::is_integral_v<T>) dst = integer<T>(n, field);
     else if constexpr (std::is_same_v<T, std::vector<double>>) dst = numbers(n, field);
     else if constexpr (std::is_same_v<T, std::vector<Vec2>>) dst = points(n, field);
+    else if constexpr (std::is_same_v<T, std::vector<TaskVec>>) dst = task_points(n, field);
+    else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      if (!n.IsSequence()) fail(field, n, "expected a list of integers");
+      dst.clear();
+      for (std::size_t i = 0; i < n.size(); ++i) dst.push_back(integer<int>(n[i], field + "[" + std::to_string(i) + "]"));
+    }
     else static_assert(sizeof(T) == 0, "no reader for this field type");
   }
 
@@ -194,6 +214,20 @@ YAML::Node emit(const std::vector<Vec2>& v) {
   n.SetStyle(YAML::EmitterStyle::Flow);
   return n;
 }
+YAML::Node emit(const std::vector<TaskVec>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (const auto& p : v) n.push_back(seq(std::vector<double>(p.data(), p.data() + p.size())));
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+YAML::Node emit(const std::vector<int>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (int x : v) n.push_back(x);
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+/// Not written (to_yaml skips it): a field at a default that keeps older files' hashes.
+YAML::Node omitted() { return YAML::Node(YAML::NodeType::Undefined); }
 YAML::Node emit(const std::optional<std::vector<double>>& v) {
   return v ? seq(*v) : YAML::Node(YAML::NodeType::Null);
 }
@@ -213,6 +247,7 @@ std::string choices_md() {
 struct ParseState {
   std::size_t joints = 0;
   bool fast_step_given = false;
+  const Reader* reader = nullptr;  // for the absent() callbacks' messages
 };
 
 struct Field {
@@ -237,6 +272,51 @@ struct Field {
         },                                                                                                         \
         [](Scenario& sc, ParseState& st) { sc.member.assign(st.joints, dflt); },                                   \
         [](const Scenario& sc) { return emit(sc.member); }}
+
+/// Loads robot.urdf (if set) with the fields beside it into sc.urdf.chain and
+/// sets the joint count; idempotent. Every problem names its field.
+void load_urdf_robot(const Reader& rd, Scenario& sc, ParseState& st) {
+  UrdfRobot& u = sc.urdf;
+  if (u.path.empty() || u.chain) {
+    if (!u.path.empty()) st.joints = static_cast<std::size_t>(u.chain->dof());
+    return;
+  }
+  auto need = [&](const std::string& v, const char* key) {
+    if (v.empty()) throw InputError(rd.label(std::string("robot.") + key) + ": robot." + key + ": required with robot.urdf");
+  };
+  need(u.base_link, "base_link");
+  need(u.tip_link, "tip_link");
+  auto vec3 = [&](const std::vector<double>& v, const char* key, double limit) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (!std::isfinite(v[i]) || std::abs(v[i]) > limit)
+        throw InputError(rd.label(std::string("robot.") + key) + ": robot." + key + "[" + std::to_string(i) +
+                         "]: " + number_text(v[i]) + ": must be finite, |x| <= " + number_text(limit));
+    return Eigen::Vector3d(v[0], v[1], v[2]);
+  };
+  UrdfChainOptions o;
+  o.base_link = u.base_link;
+  o.tip_link = u.tip_link;
+  o.tool_offset_m = vec3(u.tool_offset_m, "tool_offset_m", 1000.0);
+  o.gravity_m_per_s2 = vec3(u.gravity_m_per_s2, "gravity_vector_m_per_s2", 1000.0);
+  const std::string label = rd.label("robot.urdf") + ": robot.urdf: ";
+  std::string text;
+  try {
+    text = read_input_file(u.path, "URDF file");
+  } catch (const InputError& e) {
+    throw InputError(label + e.what());
+  }
+  const std::string hash = fnv1a_hex(text);
+  if (!u.fnv1a.empty() && u.fnv1a != hash)
+    throw InputError(rd.label("robot.urdf_fnv1a") + ": robot.urdf_fnv1a: " + u.fnv1a + ": " + u.path +
+                     " has FNV-1a " + hash + ": the URDF changed since this scenario was written");
+  u.fnv1a = hash;
+  try {
+    u.chain = KdlChain(parse_urdf(text, u.path, o), u.coordinates);
+  } catch (const InputError& e) {
+    throw InputError(label + e.what());
+  }
+  st.joints = static_cast<std::size_t>(u.chain->dof());
+}
 
 /// A gain's valid range as the scenario docs write it (GainRule).
 std::string gain_range_md(const GainField& g) {
@@ -267,23 +347,108 @@ const std::vector<Field>& fields() {
                               "(it names the folder results/<name>/)");
             },
             nullptr, [](const Scenario& sc) { return emit(sc.name); }},
-      // robot
+      // robot: a URDF chain ...
+      Field{{"robot", "urdf", "string or `null`", "–", "`null`",
+             "a URDF file (≤ 4 MiB; only links, inertials and joints are read, no meshes); a relative path is relative "
+             "to the scenario file's folder (to the working folder when given by --set)",
+             "A serial robot from a URDF, evaluated with KDL (docs/robots.md). `null`: the paper's analytic planar arm "
+             "of `link_lengths_m` and `masses_kg`."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              if (n.IsNull()) return;
+              const std::string path = rd.text(n, f);
+              if (path.empty() || path.size() > 4096 || path.find('\0') != std::string::npos)
+                rd.fail(f, n, "must name a file (1-4096 characters)");
+              std::filesystem::path p(path);
+              const std::string from = rd.label(f);
+              if (p.is_relative() && from == sc.source && !sc.source.empty() && sc.source.front() != '<')
+                p = std::filesystem::path(sc.source).parent_path() / p;
+              std::error_code ec;
+              const auto abs = std::filesystem::absolute(p, ec);
+              sc.urdf.path = (ec ? p : abs.lexically_normal()).string();
+            },
+            nullptr, [](const Scenario& sc) { return sc.urdf.path.empty() ? omitted() : emit(sc.urdf.path); }},
+      Field{{"robot", "base_link", "string", "–", "`\"\"`", "with `urdf`: a link of the URDF", "The fixed base; its frame is the world frame."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { sc.urdf.base_link = rd.text(n, f); },
+            nullptr, [](const Scenario& sc) { return sc.urdf.path.empty() ? omitted() : emit(sc.urdf.base_link); }},
+      Field{{"robot", "tip_link", "string", "–", "`\"\"`", "with `urdf`: a link below `base_link`",
+             "The last link of the chain (the joints between the two are the robot's)."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { sc.urdf.tip_link = rd.text(n, f); },
+            nullptr, [](const Scenario& sc) { return sc.urdf.path.empty() ? omitted() : emit(sc.urdf.tip_link); }},
+      Field{{"robot", "tool_offset_m", "[x, y, z]", "m", "`[0, 0, 0]`", "with `urdf`: finite, each \\|·\\| ≤ 1000",
+             "The tool point in `tip_link`'s frame: the point that slides on the constraints."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              sc.urdf.tool_offset_m = rd.numbers(n, f);
+              if (sc.urdf.tool_offset_m.size() != 3) rd.fail(f, n, "expected [x, y, z]");
+            },
+            nullptr, [](const Scenario& sc) { return sc.urdf.path.empty() ? omitted() : emit(sc.urdf.tool_offset_m); }},
+      Field{{"robot", "coordinates", "`relative`\\|`absolute`", "–", "`relative`",
+             "with `urdf`; `absolute` only for a planar chain (revolute joints about parallel axes of one sense)",
+             "Joint coordinates of the whole run (state, controller, trace). `relative`: the URDF's joint angles. "
+             "`absolute`: each angle from the base's zero direction, q_abs,i = q_rel,1 + … + q_rel,i (the paper's "
+             "convention, SPEC §8)."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              const std::string v = rd.text(n, f);
+              if (v == "relative") sc.urdf.coordinates = JointCoordinates::relative;
+              else if (v == "absolute") sc.urdf.coordinates = JointCoordinates::absolute;
+              else rd.fail(f, n, "unknown value; choose one of relative | absolute");
+            },
+            nullptr,
+            [](const Scenario& sc) {
+              return sc.urdf.path.empty() ? omitted() : emit(std::string(to_string(sc.urdf.coordinates)));
+            }},
+      Field{{"robot", "gravity_vector_m_per_s2", "[gx, gy, gz]", "m/s²", "`[0, 0, -9.81]`",
+             "with `urdf`: each entry in [−1000, 1000]", "Gravity in `base_link`'s frame (a URDF has none)."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              sc.urdf.gravity_m_per_s2 = rd.numbers(n, f);
+              if (sc.urdf.gravity_m_per_s2.size() != 3) rd.fail(f, n, "expected [gx, gy, gz]");
+            },
+            nullptr, [](const Scenario& sc) { return sc.urdf.path.empty() ? omitted() : emit(sc.urdf.gravity_m_per_s2); }},
+      Field{{"robot", "urdf_fnv1a", "string", "–", "the file's", "with `urdf`: 16 hex digits",
+             "FNV-1a of the URDF text. Written with every scenario a tool writes back (tuned_scenario.yaml); when "
+             "given, the file must still have it (\"URDF changed since this scenario was written\")."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) { sc.urdf.fnv1a = rd.text(n, f); },
+            nullptr, [](const Scenario& sc) { return sc.urdf.path.empty() ? omitted() : emit(sc.urdf.fnv1a); }},
+      // ... or the analytic planar arm
       Field{{"robot", "link_lengths_m", "list", "m", "",
-             "1–8 entries, each in (0, 1000]. The reference's closed-form IK needs **exactly 2**.",
+             "1–8 entries, each in (0, 1000]. The reference's closed-form IK needs **exactly 2**. Not with `urdf`.",
              "Link lengths l_i. Their count fixes n."},
             [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
+              load_urdf_robot(rd, sc, st);
+              if (sc.urdf.chain) rd.fail(f, n, "not with robot.urdf (the URDF gives the links)");
               sc.robot.link_lengths_m = rd.numbers(n, f);
               st.joints = sc.robot.link_lengths_m.size();
             },
-            [](Scenario& sc, ParseState& st) { st.joints = sc.robot.link_lengths_m.size(); },
-            [](const Scenario& sc) { return emit(sc.robot.link_lengths_m); }},
-      ST_PER_JOINT("robot", "masses_kg", robot.masses_kg, 1.0, "kg", "1.0 per link",
-                   "n entries, each in [0, 1e6]; the tip mass (last entry) > 0, and M must be positive definite at a generic "
-                   "configuration (so not too many zero masses).",
-                   "Point mass at the tip of link i."),
-      ST_FIELD("robot", "gravity_m_per_s2", robot.gravity_m_per_s2, "number", "m/s²", "[−1000, 1000]", "g, acting along −y."),
-      ST_CHOICE("robot", "coriolis", robot.coriolis, "–",
-                "The plant's C. `paper_eq61` is eq. (61) as printed, with the wrong sign on (2,1), so it fails P2."),
+            [](Scenario& sc, ParseState& st) {
+              load_urdf_robot(*st.reader, sc, st);
+              if (!sc.urdf.chain) st.joints = sc.robot.link_lengths_m.size();
+            },
+            [](const Scenario& sc) { return sc.urdf.chain ? omitted() : emit(sc.robot.link_lengths_m); }},
+      Field{{"robot", "masses_kg", "number\\|list", "kg", "1.0 per link",
+             "n entries, each in [0, 1e6]; the tip mass (last entry) > 0, and M must be positive definite at a generic "
+             "configuration (so not too many zero masses). Not with `urdf`.",
+             "Point mass at the tip of link i."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState& st) {
+              if (sc.urdf.chain) rd.fail(f, n, "not with robot.urdf (the URDF gives the masses)");
+              sc.robot.masses_kg = rd.per_joint(n, f, st.joints);
+            },
+            [](Scenario& sc, ParseState& st) {
+              if (!sc.urdf.chain) sc.robot.masses_kg.assign(st.joints, 1.0);
+            },
+            [](const Scenario& sc) { return sc.urdf.chain ? omitted() : emit(sc.robot.masses_kg); }},
+      Field{{"robot", "gravity_m_per_s2", "number", "m/s²", "", "[−1000, 1000]. Not with `urdf` (see `gravity_vector_m_per_s2`).",
+             "g, acting along −y."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              if (sc.urdf.chain) rd.fail(f, n, "not with robot.urdf (use robot.gravity_vector_m_per_s2)");
+              rd.read(n, f, sc.robot.gravity_m_per_s2);
+            },
+            nullptr, [](const Scenario& sc) { return sc.urdf.chain ? omitted() : emit(sc.robot.gravity_m_per_s2); }},
+      Field{{"robot", "coriolis", choices_md<CoriolisModel>(), "–", "", "–. Not with `urdf` (Christoffel only).",
+             "The plant's C. `paper_eq61` is eq. (61) as printed, with the wrong sign on (2,1), so it fails P2."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              if (sc.urdf.chain) rd.fail(f, n, "not with robot.urdf (a URDF robot has the Christoffel C)");
+              rd.read(n, f, sc.robot.coriolis);
+            },
+            nullptr, [](const Scenario& sc) { return sc.urdf.chain ? omitted() : emit(sc.robot.coriolis); }},
       // environment
       ST_FIELD("environment", "vertices_m", environment.vertices_m, "point list", "m",
                "≥ 2 finite points. Consecutive points must differ (≥ 1e-9 m).",
@@ -297,8 +462,11 @@ const std::vector<Field>& fields() {
       // reference
       ST_CHOICE("reference", "kind", reference.kind, "–", "See below."),
       ST_FIELD("reference", "waypoints_m", reference.waypoints_m, "point list", "m",
-               "≥ 2 points, consecutive ones distinct (≥ 1e-9 m). Every waypoint within reach [\\|l1−l2\\|, l1+l2], and "
-               "every leg (sampled at 201 points) reachable with \\|sin(q1−q2)\\| ≥ 1e-3.",
+               "≥ 2 points, consecutive ones distinct (≥ 1e-9 m); [x, y] for a planar robot, [x, y, z] otherwise. 2-link "
+               "planar arm: every waypoint within reach [\\|l1−l2\\|, l1+l2], and every leg (sampled at 201 points) "
+               "reachable with \\|sin(q1−q2)\\| ≥ 1e-3. Any other robot: every sample reached by the numerical IK "
+               "(residual ≤ 1e-12 of the reach), within the joint limits, smallest singular value of the scaled "
+               "Jacobian ≥ 1e-3.",
                "Straight legs between waypoints. If the last equals the first, the path repeats. Otherwise the reference "
                "stops at the last waypoint."),
       ST_FIELD("reference", "speed_m_per_s", reference.speed_m_per_s, "number", "m/s", "> 0, finite",
@@ -311,6 +479,35 @@ const std::vector<Field>& fields() {
                "The reference runs this far ahead of the simulation clock: qd(t) is the path at t + offset. An offset in "
                "[0, 1/control_rate) moves the vertices off the sample grid; the evaluator's phase averaging uses it "
                "(docs/evaluation.md)."),
+      Field{{"reference", "q_seed_rad", "list", "rad", "`[]` = zeros",
+             "numerical IK only (not the 2-link planar arm); n entries, finite; within the joint limits",
+             "The configuration the inverse kinematics starts the path from: it picks the IK branch (elbow up or down, "
+             "wrist flip). The path is then followed by continuation (docs/robots.md)."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              sc.reference.q_seed_rad = rd.numbers(n, f);
+            },
+            nullptr, [](const Scenario& sc) { return sc.reference.q_seed_rad.empty() ? omitted() : emit(sc.reference.q_seed_rad); }},
+      Field{{"reference", "orientation_rpy_rad", "[roll, pitch, yaw]", "rad", "`[]` = the orientation at `q_seed_rad`",
+             "only for a URDF robot with n ≥ 6 on a 3-D path",
+             "The tool orientation held along the whole path (URDF convention R = Rz(yaw) Ry(pitch) Rx(roll), in "
+             "`base_link`'s frame)."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              sc.reference.orientation_rpy_rad = rd.numbers(n, f);
+            },
+            nullptr,
+            [](const Scenario& sc) {
+              return sc.reference.orientation_rpy_rad.empty() ? omitted() : emit(sc.reference.orientation_rpy_rad);
+            }},
+      Field{{"reference", "posture_joints", "list of integers", "–", "`[]` = automatic",
+             "numerical IK only; one distinct 0-based joint index per joint beyond the task's rows",
+             "Redundant arms (more joints than the path's rows: 2 or 3 for the tool point, + 3 for the orientation when "
+             "n ≥ 6): these joints are held at their `q_seed_rad` value, which makes the reference unique and periodic. "
+             "Automatic: the joints that keep the Jacobian best conditioned at the seed."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              rd.read(n, f, sc.reference.posture_joints);
+            },
+            nullptr,
+            [](const Scenario& sc) { return sc.reference.posture_joints.empty() ? omitted() : emit(sc.reference.posture_joints); }},
       // controller
       ST_CHOICE("controller", "type", controller.type, "–",
                 "`none`: τ = 0 (passive plant). `sliding_mode`: T1, which uses `mb` as the known bound B. `adaptive`: T2, "
@@ -492,6 +689,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
       if (fd.doc.key.empty() || !s || !s.IsMap()) return fd.doc.key.empty() ? s : YAML::Node(YAML::NodeType::Undefined);
       return YAML::Node(s[fd.doc.key]);
     }();
+    st.reader = &rd;
     if (n.IsDefined()) fd.read(rd, n, full, sc, st);
     else if (fd.absent) fd.absent(sc, st);
   }
@@ -508,7 +706,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
   // Validate every value-level rule now, so a bad file fails before anything runs.
   std::string why;
   try {
-    if (!sc.robot.IsValid(&why)) throw InputError(why);
+    if (!sc.urdf.chain && !sc.robot.IsValid(&why)) throw InputError(why);
     if (!sc.environment.IsValid(&why)) throw InputError(why);
     if (!sc.reference.IsValid(&why)) throw InputError(why);
     if (!sc.controller.IsValid(static_cast<int>(joints), &why)) throw InputError(why);
@@ -544,7 +742,7 @@ Scenario load_default_scenario(const std::vector<std::string>& overrides) {
 
 SystemModel build_system(const Scenario& sc) {
   try {
-    const RobotModel robot(PlanarArm(sc.robot));
+    const RobotModel robot = robot_model(sc);
     Guide guide(sc.environment);
     Reference ref(sc.reference, robot);
     ControlLaw law(sc.controller, robot);
@@ -565,9 +763,14 @@ std::string with_source(const Scenario& sc, const std::string& msg) {
   return source_of(sc, field) + ": " + msg;
 }
 
+RobotModel robot_model(const Scenario& sc) {
+  if (sc.urdf.chain) return RobotModel(*sc.urdf.chain);
+  return RobotModel(PlanarArm(sc.robot));
+}
+
 InitialState initial_state(const Scenario& sc) {
   InitialState is;
-  const int n = static_cast<int>(sc.robot.link_lengths_m.size());
+  const int n = sc.joints();
   if (sc.initial_q_rad) is.q = Vec(Eigen::Map<const Eigen::VectorXd>(sc.initial_q_rad->data(), n));
   is.dq = Eigen::Map<const Eigen::VectorXd>(sc.initial_dq_rad_per_s.data(), n);
   is.mode = Mode{sc.initial_sigma - 1, false};
@@ -591,8 +794,10 @@ std::string scenario_hash(const Scenario& sc) { return fnv1a_hex(YAML::Dump(to_y
 YAML::Node to_yaml(const Scenario& sc) {
   YAML::Node r;
   for (const Field& fd : fields()) {
-    if (fd.doc.key.empty()) r[fd.doc.section] = fd.write(sc);
-    else r[fd.doc.section][fd.doc.key] = fd.write(sc);
+    const YAML::Node v = fd.write(sc);
+    if (!v.IsDefined()) continue;  // omitted()
+    if (fd.doc.key.empty()) r[fd.doc.section] = v;
+    else r[fd.doc.section][fd.doc.key] = v;
   }
   return r;
 }

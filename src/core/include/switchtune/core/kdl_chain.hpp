@@ -168,6 +168,13 @@ class KdlChain {
   /// the others), in relative joint coordinates also when coordinates() is
   /// absolute; none if no joint has limits.
   const std::optional<JointRange>& joint_limits() const;
+  /// An upper bound of the tool point's distance from the first moving joint
+  /// [m]: the lengths of the polygon through the moving joints' origins and the
+  /// tool point, plus every prismatic joint's largest |limit|.
+  double reach_m() const;
+  /// Whether `o` is this chain (the same description, built once) in the same
+  /// coordinates: then its kinematics are the same (masses may be scaled).
+  bool same_chain(const KdlChain& o) const;
   /// M, h, J, Jdot dq and p together (same values as the separate calls).
   void terms(const Vec& q, const Vec& dq, KdlTerms& t) const;
 

@@ -3,14 +3,17 @@
 /// The robot as the rest of the core sees it (issue 19, docs/design/general-robots.md
 /// section 2): an immutable value over the implementations of a serial chain
 /// behind one interface (M, C, G, the tool point's kinematics, energies).
-/// Today the one implementation is PlanarArm. The planar chain's closed-form
-/// pieces (the 2-link IK, the paper's fixed-size kernels) stay reachable
-/// through planar_arm(), which is null for any other robot.
+/// The implementations: PlanarArm (the paper's point-mass chain, closed forms,
+/// the default) and KdlChain (any serial chain, e.g. from a URDF, evaluated
+/// with KDL). The planar chain's closed-form pieces (the 2-link IK, the
+/// paper's fixed-size kernels) stay reachable through planar_arm(), which is
+/// null for any other robot.
 
 #include <optional>
 #include <variant>
 
 #include "switchtune/core/arm.hpp"
+#include "switchtune/core/kdl_chain.hpp"
 #include "switchtune/core/types.hpp"
 
 namespace switchtune {
@@ -39,12 +42,17 @@ class RobotModel {
   /// Implicit: a PlanarArm is a robot model, so call sites and aggregates
   /// given a PlanarArm (SystemModel{arm, ...}) take it as one.
   RobotModel(PlanarArm arm) : impl_(std::move(arm)) {}
+  /// Implicit, as for PlanarArm. The task space: a chain that is planar
+  /// (KdlChain::planar) about the z axis moves its tool point in the x-y plane,
+  /// task_dim() = 2 (x, y); any other chain has task_dim() = 3 (x, y, z).
+  RobotModel(KdlChain chain) : impl_(std::move(chain)) {}
 
   /// Number of joints n.
   int dof() const;
   /// Dimension d of the tool point: 2 for a planar robot.
   int task_dim() const;
-  /// Whether the tool moves in the x-y plane (the planar guide applies).
+  /// Whether the tool moves in the x-y plane (the planar guide applies);
+  /// task_dim() == 2 exactly then.
   bool planar() const;
 
   Mat mass_matrix(const Vec& q) const;
@@ -84,14 +92,35 @@ class RobotModel {
   RobotModel scaled(double mass_scale, double length_scale, CoriolisModel coriolis) const;
 
   /// Size of the robot [m]: the longest distance of the tool point from the
-  /// first joint (PlanarArm: the sum of the link lengths).
+  /// first joint (PlanarArm: the sum of the link lengths; KdlChain: its reach_m()).
   double reach_m() const;
+
+  /// Whether the tool frame's orientation is part of the model (KdlChain):
+  /// tool_frame, tool_frame_jacobian and tool_frame_jdot_qdot exist.
+  bool has_tool_frame() const { return kdl_chain() != nullptr; }
+  /// The tool frame in the base frame (3-D even when task_dim() is 2).
+  /// @throws std::logic_error unless has_tool_frame().
+  Eigen::Isometry3d tool_frame(const Vec& q) const;
+  /// 6 x n: the tool point's velocity (rows 0-2) and the angular velocity (3-5).
+  /// @throws std::logic_error unless has_tool_frame().
+  Jac6 tool_frame_jacobian(const Vec& q) const;
+  /// Jdot dq of tool_frame_jacobian. @throws std::logic_error unless has_tool_frame().
+  Vec6 tool_frame_jdot_qdot(const Vec& q, const Vec& dq) const;
+  /// The joints' position limits in this model's coordinates, as a test:
+  /// the index of the first joint outside its range at q (and `value`, `lower`,
+  /// `upper` of it, in the chain's relative coordinates), or -1 (PlanarArm: no limits).
+  int joint_outside_limits(const Vec& q, double* value = nullptr, double* lower = nullptr, double* upper = nullptr) const;
+  /// Whether `o` has the same kinematics (tool point as a function of q):
+  /// PlanarArm: the same link lengths; KdlChain: the same chain and coordinates.
+  bool same_kinematics(const RobotModel& o) const;
 
   /// The planar chain, for its closed-form pieces; null for any other robot.
   const PlanarArm* planar_arm() const { return std::get_if<PlanarArm>(&impl_); }
+  /// The KDL chain; null for any other robot.
+  const KdlChain* kdl_chain() const { return std::get_if<KdlChain>(&impl_); }
 
  private:
-  std::variant<PlanarArm> impl_;
+  std::variant<PlanarArm, KdlChain> impl_;
 };
 
 /// C(q, dq) w from the velocity-product torque c(q, v) = C(q, v) v alone, by

@@ -17,10 +17,23 @@
 
 namespace switchtune {
 
+/// A robot from a URDF (robot.urdf and the fields beside it, docs/scenario.md):
+/// the serial chain base_link -> tip_link, evaluated with KDL.
+struct UrdfRobot {
+  std::string path;  ///< the URDF file, resolved; empty: the analytic planar arm of Scenario::robot
+  std::string base_link, tip_link;
+  std::vector<double> tool_offset_m{0.0, 0.0, 0.0};              ///< tool point in tip_link's frame [m]
+  JointCoordinates coordinates = JointCoordinates::relative;     ///< absolute: planar chains only
+  std::vector<double> gravity_m_per_s2{0.0, 0.0, -9.81};         ///< in base_link's frame [m/s^2]
+  std::string fnv1a;                                             ///< fnv1a_hex of the URDF text
+  std::optional<KdlChain> chain;                                 ///< loaded while parsing (set iff path is)
+};
+
 struct Scenario {
   std::string name = "paper";   ///< used for the default output folder results/<name>/
   std::string source = "<embedded paper.yaml>";  ///< where it was read from (for messages)
-  ArmParameters robot;
+  ArmParameters robot;          ///< the analytic planar arm (unused when urdf.path is set)
+  UrdfRobot urdf;
   GuideParameters environment;
   ReferenceParameters reference;
   ControllerParameters controller;
@@ -31,7 +44,12 @@ struct Scenario {
   SimulationOptions simulation;
   MetricsOptions metrics;
   std::vector<std::pair<std::string, std::string>> overridden_fields;  ///< (key, label) of overrides, for error messages
+  /// Number of joints n (of the URDF chain, or of the planar arm).
+  int joints() const { return urdf.chain ? urdf.chain->dof() : static_cast<int>(robot.link_lengths_m.size()); }
 };
+
+/// The scenario's robot: the URDF chain if robot.urdf is set, else the planar arm.
+RobotModel robot_model(const Scenario& sc);
 
 /// The YAML text of data/scenarios/paper.yaml, embedded at build time.
 const char* embedded_paper_scenario_yaml();
