@@ -1,5 +1,5 @@
-// The real arms of issue 19 (design commit 9): data/robots/ur5e.urdf, whose
-// numbers are those of docs/design/robot-parameters.md,
+// The real arms of issue 19 (design commits 9 and 10): data/robots/ur5e.urdf and
+// data/robots/panda.urdf, whose numbers are those of docs/design/robot-parameters.md,
 // loaded and evaluated by KdlChain. For each arm, on random states within its
 // joint limits (position; speeds within its velocity limits):
 //  * M symmetric positive definite, and not near singular;
@@ -7,7 +7,8 @@
 //    central differences of M along dq; and the misuse C(q, w) w (coriolis_vector)
 //    for C(q, dq) w fails it;
 //  * FK: the tool flange where the published DH product puts it (standard DH for
-//    the UR5e, robot-parameters.md section 1.1), the product written out here;
+//    the UR5e, robot-parameters.md section 1.1; Craig's for the Panda, section 2.1),
+//    the product written out here;
 //  * J, Jdot dq (point and 6-D) and G against finite differences of the tool
 //    point, the pose, J dq and the potential energy;
 // and the UR5e in DH link frames gives the M of the same arm written in the ROS
@@ -73,7 +74,8 @@ struct Arm {
   int dof;
 };
 const Arm kUr5e{"UR5e", "ur5e.urdf", "base", 6};
-const std::vector<Arm> kArms{kUr5e};
+const Arm kPanda{"Panda", "panda.urdf", "panda_link0", 7};
+const std::vector<Arm> kArms{kUr5e, kPanda};
 
 std::string robot_file(const Arm& a) { return std::string(SWITCHTUNE_SOURCE_DIR) + "/data/robots/" + a.file; }
 
@@ -127,10 +129,16 @@ TEST(RealArmTest, FilesLoadWithTheirPublishedLimits) {
     EXPECT_FALSE(k.planar());
     ASSERT_TRUE(k.joint_limits().has_value());
   }
-  // robot-parameters.md section 1.3 (degrees there).
+  // robot-parameters.md section 1.3 (degrees there) and section 2.2.
   const JointRange ur = *load(kUr5e).joint_limits();
   for (int i = 0; i < 6; ++i) EXPECT_EQ(ur.upper[i], i == 2 ? kPi : 2.0 * kPi) << i;
   EXPECT_EQ(ur.lower, -ur.upper);
+  const JointRange pa = *load(kPanda).joint_limits();
+  Vec lo(7), hi(7);
+  lo << -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973;
+  hi << 2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973;
+  EXPECT_EQ(pa.lower, lo);
+  EXPECT_EQ(pa.upper, hi);
 }
 
 // ---------------------------------------------------------------------------
@@ -139,8 +147,8 @@ TEST(RealArmTest, FilesLoadWithTheirPublishedLimits) {
 
 // The smallest eigenvalue is a wrist's inertia about its own axis (UR5e wrist 3:
 // izz 2.6e-4 kg m^2), the largest that of the whole arm about the base axis
-// (about 5 kg m^2): ratios 5e-5. The bound 1e-7 is over
-// two decades below that and fails for a wrist tensor 1e4 too small (kg cm^2
+// (about 5 kg m^2): ratios 5e-5 (UR5e) and 1e-3 (Panda). The bound 1e-7 is over
+// two decades below them and fails for a wrist tensor 1e4 too small (kg cm^2
 // written as kg m^2), which KdlChain's own check (M singular: lambda_min <=
 // 1e-9 max |M| at one configuration) lets through.
 TEST(RealArmTest, MassMatrixIsSymmetricPositiveDefinite) {
@@ -245,14 +253,25 @@ Eigen::Isometry3d ur5e_dh(const Vec& q) {
   return T;
 }
 
+// Panda, Craig's modified DH, robot-parameters.md section 2.1 (a, alpha of row i):
+// prod Rx(alpha_i) Tx(a_i) Rz(q_i) Tz(d_i), then the flange Tz(0.107).
+Eigen::Isometry3d panda_dh(const Vec& q) {
+  const double a[7] = {0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088};
+  const double d[7] = {0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0};
+  const double alpha[7] = {0.0, -kPi / 2.0, kPi / 2.0, kPi / 2.0, -kPi / 2.0, kPi / 2.0, kPi / 2.0};
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 7; ++i) T = T * rx(alpha[i]) * tx(a[i]) * rz(q[i]) * tz(d[i]);
+  return T * tz(0.107);
+}
+
 TEST(RealArmTest, FlangeIsWhereTheDhProductPutsIt) {
   struct Case {
     const Arm& arm;
     Eigen::Isometry3d (*dh)(const Vec&);
     Eigen::Vector3d at_zero;  // by hand from the tables
   };
-  // UR5e at q = 0: (a2 + a3, -(d4 + d6), d1 - d5).
-  const std::vector<Case> cases{{kUr5e, ur5e_dh, {-0.8172, -0.2329, 0.0628}}};
+  // UR5e at q = 0: (a2 + a3, -(d4 + d6), d1 - d5); Panda: (a4 + a5 + a7, 0, d1 + d3 + d5 - d_flange).
+  const std::vector<Case> cases{{kUr5e, ur5e_dh, {-0.8172, -0.2329, 0.0628}}, {kPanda, panda_dh, {0.088, 0.0, 0.926}}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.arm.name);
     const KdlChain k = load(c.arm);
