@@ -94,6 +94,29 @@ TEST(ScoreTest, AFailedRunIsInfeasibleAndKeepsItsMessageWhenScoredAgain) {
   EXPECT_EQ(r.reason, "simulation max_steps: step limit at t = 1.5 s");
 }
 
+TEST(RecordShapeTest, PerAxisColumnsFollowTheRobotsTaskAxes) {
+  // A 6-joint robot whose tool moves in 3-D: ee_* get _x, _y, _z columns and
+  // read back exactly; the planar shape keeps the paper's _x, _y.
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(1e-4, 2.0);
+  EvalRecord r = random_record(rng, 6);
+  for (std::vector<double>* v : {&r.metrics.ee_rms, &r.metrics.ee_max, &r.metrics.ee_rms_settled})
+    *v = {u(rng), u(rng), u(rng)};
+  const RecordShape spatial{6, 3};
+  const std::string csv = records_csv({r}, spatial);
+  const std::vector<std::string> head = split_csv_line(csv.substr(0, csv.find('\n')));
+  for (const char* c : {"ee_rms_x", "ee_rms_y", "ee_rms_z", "ee_max_z", "ee_rms_settled_z", "mb6", "e_rms_settled6"})
+    EXPECT_NE(std::find(head.begin(), head.end(), c), head.end()) << c;
+  const std::vector<EvalRecord> back = parse_records_csv(csv, "e.csv", spatial);
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].metrics.ee_rms, r.metrics.ee_rms);
+  EXPECT_EQ(records_csv(back, spatial), csv);
+  const std::string planar = records_csv({random_record(rng, 2)}, 2);
+  EXPECT_EQ(planar.substr(0, planar.find('\n')).find("_z"), std::string::npos);
+  // A 3-D file is not read as a planar one (the header names the difference).
+  EXPECT_THROW((void)parse_records_csv(csv, "e.csv", RecordShape{6, 2}), InputError);
+}
+
 // ----- rows of evaluations.csv -----
 
 class RecordRowTest : public testing::Test {

@@ -149,7 +149,8 @@ double value_at(const std::vector<double>& v, std::size_t i) { return i < v.size
 /// A metric's columns: name1..nameN (per joint), name_x, name_y (per axis), or
 /// name. Setting a vector's element makes room for the row's values (a
 /// missing one reads as NaN).
-void metric_columns(std::vector<Column>& c, const MetricField& f, int joints) {
+void metric_columns(std::vector<Column>& c, const MetricField& f, RecordShape shape) {
+  const int joints = shape.joints;
   const auto vector_columns = [&](std::size_t size, auto suffix) {
     for (std::size_t i = 0; i < size; ++i)
       c.push_back({std::string(f.name) + suffix(i), [m = f.vec, i](const EvalRecord& r) { return num(value_at(r.metrics.*m, i)); },
@@ -162,7 +163,8 @@ void metric_columns(std::vector<Column>& c, const MetricField& f, int joints) {
   switch (f.shape) {
     case MetricShape::per_joint:
       return vector_columns(static_cast<std::size_t>(joints), [](std::size_t i) { return std::to_string(i + 1); });
-    case MetricShape::per_axis: return vector_columns(2, [](std::size_t a) { return std::string(a ? "_y" : "_x"); });
+    case MetricShape::per_axis:
+      return vector_columns(static_cast<std::size_t>(shape.axes), [](std::size_t a) { return std::string(a == 0 ? "_x" : a == 1 ? "_y" : "_z"); });
     case MetricShape::real:
       c.push_back({std::string(f.name), [m = f.real](const EvalRecord& r) { return num(r.metrics.*m); },
                    [m = f.real](EvalRecord& r, const std::string& s, bool& ok) { r.metrics.*m = parse_num(s, ok); }});
@@ -179,7 +181,8 @@ void metric_columns(std::vector<Column>& c, const MetricField& f, int joints) {
   }
 }
 
-std::vector<Column> make_columns(int joints) {
+std::vector<Column> make_columns(RecordShape shape) {
+  const int joints = shape.joints;
   std::vector<Column> c;
   auto text = [&](std::string name, std::string EvalRecord::*m) {
     c.push_back({name, [m](const EvalRecord& r) { return csv_quote(r.*m); }, [m](EvalRecord& r, const std::string& s, bool&) { r.*m = s; }});
@@ -208,7 +211,7 @@ std::vector<Column> make_columns(int joints) {
           });
   }
   text("status", &EvalRecord::status);
-  for (const MetricField& f : kMetricFields) metric_columns(c, f, joints);
+  for (const MetricField& f : kMetricFields) metric_columns(c, f, shape);
   real("track", [](EvalRecord& r) -> double& { return r.track; });
   real("chatter", [](EvalRecord& r) -> double& { return r.chatter; });
   real("objective", [](EvalRecord& r) -> double& { return r.objective; });
@@ -241,14 +244,14 @@ std::vector<Column> make_columns(int joints) {
   return c;
 }
 
-/// The columns for `joints` joints, made once per joint count (the tuner's
-/// record store formats and parses a row per evaluation).
-const std::vector<Column>& columns(int joints) {
+/// The columns for a shape, made once per shape (the tuner's record store
+/// formats and parses a row per evaluation).
+const std::vector<Column>& columns(RecordShape shape) {
   static std::mutex m;
-  static std::map<int, std::unique_ptr<const std::vector<Column>>> made;
+  static std::map<RecordShape, std::unique_ptr<const std::vector<Column>>> made;
   const std::lock_guard<std::mutex> lock(m);
-  auto& c = made[joints];
-  if (!c) c = std::make_unique<const std::vector<Column>>(make_columns(joints));
+  auto& c = made[shape];
+  if (!c) c = std::make_unique<const std::vector<Column>>(make_columns(shape));
   return *c;
 }
 
@@ -314,20 +317,20 @@ void clear_metric_vectors(Metrics& m, std::uint32_t mask) {
     if (f.is_vector() && (mask & (1u << k++))) (m.*f.vec).clear();
 }
 
-std::string record_row(const EvalRecord& r, int joints) {
+std::string record_row(const EvalRecord& r, RecordShape shape) {
   std::string out;
-  append_row(out, columns(joints), r);
+  append_row(out, columns(shape), r);
   return out;
 }
 
-EvalRecord parse_record_row(const std::string& line, int joints, const std::string& where) {
-  return parse_fields(split_csv_line(line), columns(joints), joints, where);
+EvalRecord parse_record_row(const std::string& line, RecordShape shape, const std::string& where) {
+  return parse_fields(split_csv_line(line), columns(shape), shape.joints, where);
 }
 
-void stream_rows_csv(std::size_t count, int joints, const std::function<void(std::size_t, std::string&)>& row,
+void stream_rows_csv(std::size_t count, RecordShape shape, const std::function<void(std::size_t, std::string&)>& row,
                      const std::function<void(std::string_view)>& put, const std::vector<std::string>& extra_columns,
                      const std::vector<std::vector<std::string>>& extra_values, std::size_t rows_per_piece) {
-  const std::vector<Column>& cols = columns(joints);
+  const std::vector<Column>& cols = columns(shape);
   rows_per_piece = std::max<std::size_t>(rows_per_piece, 1);
   std::string out;
   out.reserve(std::min(count, rows_per_piece) * 900 + 1000);
@@ -347,18 +350,18 @@ void stream_rows_csv(std::size_t count, int joints, const std::function<void(std
   put(out);
 }
 
-std::string records_csv(const std::vector<EvalRecord>& records, int joints, const std::vector<std::string>& extra_columns,
+std::string records_csv(const std::vector<EvalRecord>& records, RecordShape shape, const std::vector<std::string>& extra_columns,
                         const std::vector<std::vector<std::string>>& extra_values) {
-  const std::vector<Column>& cols = columns(joints);
+  const std::vector<Column>& cols = columns(shape);
   std::string out;
   stream_rows_csv(
-      records.size(), joints, [&](std::size_t r, std::string& o) { append_row(o, cols, records[r]); },
+      records.size(), shape, [&](std::size_t r, std::string& o) { append_row(o, cols, records[r]); },
       [&out](std::string_view p) { out += p; }, extra_columns, extra_values, std::max<std::size_t>(records.size(), 1));
   return out;
 }
 
-std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints) {
-  const std::vector<Column>& cols = columns(joints);
+std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, RecordShape shape) {
+  const std::vector<Column>& cols = columns(shape);
   std::vector<EvalRecord> out;
   std::stringstream ss(text);
   std::string line;
@@ -371,7 +374,7 @@ std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::st
   for (int ln = 2; std::getline(ss, line); ++ln) {
     if (line.empty()) continue;
     const std::string where = source + ": line " + std::to_string(ln);
-    out.push_back(parse_fields(split_csv_line(line), cols, joints, where));
+    out.push_back(parse_fields(split_csv_line(line), cols, shape.joints, where));
     check_record(out.back(), where);
   }
   return out;

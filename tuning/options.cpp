@@ -211,7 +211,7 @@ nlohmann::json resume_key_of(const TunerRequest& req, const ParameterSpace& spac
 }
 
 /// --resume DIR: the records of DIR/evaluations.csv, if DIR/summary.json's resume key is `key`.
-std::vector<EvalRecord> resumed_records(const std::string& dir, const nlohmann::json& key, int joints) {
+std::vector<EvalRecord> resumed_records(const std::string& dir, const nlohmann::json& key, RecordShape shape) {
   // Untrusted files: regular files of bounded size, no symbolic links (a
   // results folder the tuner wrote has none), opened without blocking.
   std::error_code ec;
@@ -241,7 +241,7 @@ std::vector<EvalRecord> resumed_records(const std::string& dir, const nlohmann::
   if (!digest.is_string() || digest.get<std::string>() != fnv1a_hex(records_text))
     throw InputError("--resume: " + dir + "/evaluations.csv: changed since the tuner wrote it (FNV-1a " + fnv1a_hex(records_text) +
                      ", summary.json's evaluations_fnv1a " + digest.dump() + "); resume only from a results folder as the tuner left it");
-  std::vector<EvalRecord> records = parse_records_csv(records_text, dir + "/evaluations.csv", joints);
+  std::vector<EvalRecord> records = parse_records_csv(records_text, dir + "/evaluations.csv", shape);
   return records;
 }
 
@@ -282,6 +282,7 @@ TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop
   base.grid_n = budget.grid_n;
   base.sweep_n = budget.sweep_n;
   base.reference_gains = ref;
+  base.task_axes = robot_model(sc0).task_dim();
   base.stop = stop;
   std::string why;
   if (!base.IsValid(&why)) throw InputError(with_flag(why));
@@ -292,7 +293,7 @@ TunerSetup prepare_tuning(const TunerRequest& req, const std::atomic<bool>* stop
   const nlohmann::json resume_key = resume_key_of(req, base.space, setup.settings);
   if (!req.resume_dir.empty())
     base.resume = std::make_shared<const std::vector<EvalRecord>>(
-        resumed_records(req.resume_dir, resume_key, sc0.joints()));
+        resumed_records(req.resume_dir, resume_key, RecordShape{sc0.joints(), robot_model(sc0).task_dim()}));
   setup.resume_key = resume_key.dump();
   return setup;
 }

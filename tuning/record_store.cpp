@@ -27,11 +27,11 @@ RecordHead RecordHead::of(const EvalRecord& r) {
   return h;
 }
 
-RecordStore::RecordStore(std::string dir) : dir_(std::move(dir)) {}
+RecordStore::RecordStore(std::string dir, int axes) : dir_(std::move(dir)), axes_(axes) {}
 
 // A moved-from store is an empty store of the same folder.
 RecordStore::RecordStore(RecordStore&& o) noexcept
-    : dir_(o.dir_), fd_(std::exchange(o.fd_, -1)), joints_(std::exchange(o.joints_, -1)), end_(std::exchange(o.end_, 0)),
+    : dir_(o.dir_), fd_(std::exchange(o.fd_, -1)), joints_(std::exchange(o.joints_, -1)), axes_(o.axes_), end_(std::exchange(o.end_, 0)),
       heads_(std::move(o.heads_)), places_(std::move(o.places_)) {
   o.heads_.clear();
   o.places_.clear();
@@ -43,6 +43,7 @@ RecordStore& RecordStore::operator=(RecordStore&& o) noexcept {
     dir_ = o.dir_;
     fd_ = std::exchange(o.fd_, -1);
     joints_ = std::exchange(o.joints_, -1);
+    axes_ = o.axes_;
     end_ = std::exchange(o.end_, 0);
     heads_ = std::move(o.heads_);
     places_ = std::move(o.places_);
@@ -83,7 +84,7 @@ RecordStore::Place RecordStore::write_row(const EvalRecord& r) {
     throw std::invalid_argument("RecordStore: a record with " + std::to_string(r.gains.mb.size()) + " joints in a store of " +
                                 std::to_string(joints_));
   if (fd_ < 0) open_file();
-  const std::string text = record_row(r, joints_);
+  const std::string text = record_row(r, {joints_, axes_});
   if (text.size() > std::numeric_limits<std::uint32_t>::max()) throw RecordFileError("RecordStore: a record row of " + std::to_string(text.size()) + " bytes");
   std::size_t done = 0;
   while (done < text.size()) {
@@ -127,7 +128,7 @@ std::string RecordStore::row(std::size_t i) const {
 }
 
 EvalRecord RecordStore::operator[](std::size_t i) const {
-  EvalRecord r = parse_record_row(row(i), joints_, where() + ": the tuner's record file, record " + std::to_string(i));
+  EvalRecord r = parse_record_row(row(i), {joints_, axes_}, where() + ": the tuner's record file, record " + std::to_string(i));
   clear_metric_vectors(r.metrics, places_.at(i).empty);
   return r;
 }

@@ -399,15 +399,16 @@ nlohmann::json timing_json(const std::vector<TuningSetting>& settings, const Rep
 }  // namespace
 
 void stream_evaluations_csv(const std::vector<TuningSetting>& settings, const std::function<void(std::string_view)>& put) {
-  const int joints = settings[0].scenario.joints();
+  const RecordShape shape{settings[0].scenario.joints(), robot_model(settings[0].scenario).task_dim()};
   std::vector<std::pair<const RecordStore*, std::size_t>> rows;
   for (const TuningSetting& s : settings)
     for (std::size_t i = 0; i < s.run.records.size(); ++i) rows.emplace_back(&s.run.records, i);
-  stream_rows_csv(rows.size(), joints, [&](std::size_t k, std::string& out) { out += rows[k].first->row(rows[k].second); }, put);
+  stream_rows_csv(rows.size(), shape, [&](std::size_t k, std::string& out) { out += rows[k].first->row(rows[k].second); }, put);
 }
 
 TuningReport tuning_report(const std::vector<TuningSetting>& settings, const ReportInputs& in) {
   const int joints = settings[0].scenario.joints();
+  const RecordShape shape{joints, robot_model(settings[0].scenario).task_dim()};
   nlohmann::json summary = summary_head(in);
   nlohmann::json sets_j = nlohmann::json::array();
   StudyRows rows;
@@ -428,10 +429,10 @@ TuningReport tuning_report(const std::vector<TuningSetting>& settings, const Rep
   stream_evaluations_csv(settings, [&](std::string_view piece) { digest.add(piece); });
   summary["evaluations_fnv1a"] = digest.hex();
   // evaluations.csv is streamed (stream_rows_csv, from the record files) into the folder.
-  out.files = {{"pareto.csv", records_csv(rows.front, joints, {"knee", "recommended", "paper"}, rows.front_extra)},
-               {"sweep_gamma.csv", records_csv(rows.sweep_gamma, joints, {"curve_epsilon"}, rows.sweep_gamma_extra)},
-               {"sweep_epsilon.csv", records_csv(rows.sweep_epsilon, joints, {"curve_gamma"}, rows.sweep_epsilon_extra)},
-               {"grid_gamma_epsilon.csv", records_csv(rows.grid, joints)},
+  out.files = {{"pareto.csv", records_csv(rows.front, shape, {"knee", "recommended", "paper"}, rows.front_extra)},
+               {"sweep_gamma.csv", records_csv(rows.sweep_gamma, shape, {"curve_epsilon"}, rows.sweep_gamma_extra)},
+               {"sweep_epsilon.csv", records_csv(rows.sweep_epsilon, shape, {"curve_gamma"}, rows.sweep_epsilon_extra)},
+               {"grid_gamma_epsilon.csv", records_csv(rows.grid, shape)},
                {"summary.json", summary.dump(2) + "\n"}};
   out.files.insert(out.files.end(), setting_texts.begin(), setting_texts.end());
   for (const auto& [name, content] : setting_texts) out.gains_files.push_back(name);

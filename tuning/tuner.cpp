@@ -81,7 +81,7 @@ std::vector<double> gains_key(const Gains& g) {
 
 // ----- engine -----
 
-Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(opt), spec_(opt.objective), records_(opt.record_dir) {
+Engine::Engine(EvalFn fn, const TunerOptions& opt) : fn_(std::move(fn)), opt_(opt), spec_(opt.objective), records_(opt.record_dir, opt.task_axes) {
   t0_ = std::chrono::steady_clock::now();
   if (opt_.resume)
     for (const EvalRecord& r : *opt_.resume)

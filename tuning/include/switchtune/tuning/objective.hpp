@@ -77,11 +77,20 @@ struct EvalRecord {
 /// and status (and verdict, if the spec requires it).
 void score(const ObjectiveSpec& spec, EvalRecord& r);
 
+/// The sizes of a record's vectors: joints n (mb, per-joint metrics) and
+/// task-space axes d (per-axis metrics: columns _x, _y, and _z when d = 3).
+struct RecordShape {
+  int joints = 2;
+  int axes = 2;
+  RecordShape(int joints_, int axes_ = 2) : joints(joints_), axes(axes_) {}
+  auto operator<=>(const RecordShape&) const = default;
+};
+
 /// evaluations.csv (and the sweep/grid/pareto files): header, one row per
 /// record. Parameters by their scenario keys (gamma,epsilon,kd,eta,mb1..mbn),
 /// every metric per joint with a joint suffix as in trace.csv. Numbers are
 /// written shortest-round-trip, so reading them back gives the same doubles.
-std::string records_csv(const std::vector<EvalRecord>& records, int joints,
+std::string records_csv(const std::vector<EvalRecord>& records, RecordShape shape,
                         const std::vector<std::string>& extra_columns = {},
                         const std::vector<std::vector<std::string>>& extra_values = {});
 /// The same file from rows made elsewhere, handed to `put` in order in pieces
@@ -89,14 +98,14 @@ std::string records_csv(const std::vector<EvalRecord>& records, int joints,
 /// `row(i, out)` appends row i (no newline) to `out`, as record_row makes it.
 /// The tuner streams evaluations.csv this way from its record files, with no
 /// record and not the whole text in memory.
-void stream_rows_csv(std::size_t count, int joints, const std::function<void(std::size_t, std::string&)>& row,
+void stream_rows_csv(std::size_t count, RecordShape shape, const std::function<void(std::size_t, std::string&)>& row,
                      const std::function<void(std::string_view)>& put, const std::vector<std::string>& extra_columns = {},
                      const std::vector<std::vector<std::string>>& extra_values = {}, std::size_t rows_per_piece = 256);
 /// One record's row of evaluations.csv (no newline), and the record of a row
 /// (exact: parse_record_row(record_row(r)) formats back to the same row).
 /// @throws InputError starting with `where` on a malformed row.
-std::string record_row(const EvalRecord& r, int joints);
-EvalRecord parse_record_row(const std::string& line, int joints, const std::string& where);
+std::string record_row(const EvalRecord& r, RecordShape shape);
+EvalRecord parse_record_row(const std::string& line, RecordShape shape, const std::string& where);
 /// A row cannot tell an empty metric vector (a failed run has none) from one
 /// of NaNs: parse_record_row gives NaNs. Bit k of the mask says that the k-th
 /// metric vector of the columns is empty; clear_metric_vectors empties those
@@ -105,7 +114,7 @@ std::uint32_t empty_metric_vectors(const Metrics& m);
 void clear_metric_vectors(Metrics& m, std::uint32_t mask);
 /// Read records back (for --resume). @throws InputError naming the file,
 /// line and column on a malformed file.
-std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, int joints);
+std::vector<EvalRecord> parse_records_csv(const std::string& text, const std::string& source, RecordShape shape);
 
 /// Shortest round-trip decimal text of a double: io's number_text (number_format.hpp).
 std::string num(double v);

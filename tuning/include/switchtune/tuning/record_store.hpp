@@ -45,7 +45,8 @@ class RecordStore {
  public:
   /// @param dir the folder of the record file ("" = $TMPDIR, else /tmp), which
   /// must exist; the file is created there at the first push.
-  explicit RecordStore(std::string dir = "");
+  /// @param axes the task-space axes of the per-axis metrics (2 or 3).
+  explicit RecordStore(std::string dir = "", int axes = 2);
   RecordStore(RecordStore&& o) noexcept;
   RecordStore& operator=(RecordStore&& o) noexcept;
   RecordStore(const RecordStore&) = delete;
@@ -68,6 +69,7 @@ class RecordStore {
   /// Every record, read back (tests and small runs).
   std::vector<EvalRecord> all() const;
   int joints() const { return joints_; }
+  int axes() const { return axes_; }
 
   /// Records by value, in order (range-for).
   class iterator {
@@ -102,6 +104,7 @@ class RecordStore {
   std::string dir_;
   int fd_ = -1;
   int joints_ = -1;
+  int axes_ = 2;
   std::uint64_t end_ = 0;
   std::vector<RecordHead> heads_;
   std::vector<Place> places_;

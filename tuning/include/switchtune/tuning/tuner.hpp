@@ -68,6 +68,7 @@ struct TunerOptions {
   /// copied, by every copy of the options: the private engines' included).
   std::shared_ptr<const std::vector<EvalRecord>> resume;
   std::string record_dir;          ///< folder of the record file (RecordStore; "" = $TMPDIR, else /tmp)
+  int task_axes = 2;               ///< task-space axes of the robot (the per-axis metrics' columns)
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT) to stop cleanly
   std::function<void(const Progress&)> progress;
   /// Verdict of a gain set on the nominal trajectory of an in-process (fast) trace,
