@@ -7,27 +7,55 @@
 
 namespace switchtune {
 
-ConstraintMat constraint_rows(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q) {
-  // The guide is 2-D: its normals meet the planar robot's 2 x n Jacobian (Jac,
-  // the fixed-size product the paper's outputs were computed with).
-  const Jac jac = planar_jacobian(robot.tool_jacobian(q));
-  const int m = guide.rows(mode);
-  ConstraintMat a(m, robot.dof());
-  for (int r = 0; r < m; ++r) a.row(r) = guide.row_normal(mode, r).transpose() * jac;
+namespace {
+/// The active rows n_k' J of a mode, with the face normals and the tool
+/// Jacobian in the fixed-size types of the task dimension D (D = 2: Vec2 and
+/// Jac, the fixed-size product the paper's outputs were computed with).
+template <int D>
+ConstraintMat rows_of(const FaceChain& faces, const Mode& mode, const TaskJac& j, int n) {
+  const FixedTaskJac<D> jac = fixed_jacobian<D>(j);
+  const int m = faces.rows(mode);
+  ConstraintMat a(m, n);
+  for (int r = 0; r < m; ++r) a.row(r) = faces.face<D>(mode.segment + r).normal.transpose() * jac;
   return a;
+}
+}  // namespace
+
+ConstraintMat constraint_rows(const RobotModel& robot, const FaceChain& faces, const Mode& mode, const Vec& q) {
+  if (faces.rows(mode) == 0) return ConstraintMat(0, robot.dof());
+  if (faces.dim() == 2) return rows_of<2>(faces, mode, robot.tool_jacobian(q), robot.dof());
+  return rows_of<3>(faces, mode, robot.tool_jacobian(q), robot.dof());
 }
 
 namespace {
 /// The paper's case of constrained_dynamics written out for fixed sizes: a
-/// 2-link PlanarArm with Christoffel C, one active row (not a corner). Returns
-/// the arm in that case, else null.
-const PlanarArm* fixed_size_case(const RobotModel& robot, const Mode& mode) {
+/// 2-link PlanarArm with Christoffel C, one active row of a planar chain (not
+/// a corner, not free motion). Returns the arm in that case, else null.
+const PlanarArm* fixed_size_case(const RobotModel& robot, const FaceChain& faces, const Mode& mode) {
   const PlanarArm* arm = robot.planar_arm();
-  return (arm && arm->dof() == 2 && !mode.corner && arm->parameters().coriolis == CoriolisModel::christoffel) ? arm : nullptr;
+  return (arm && arm->dof() == 2 && faces.dim() == 2 && faces.rows(mode) == 1 &&
+          arm->parameters().coriolis == CoriolisModel::christoffel)
+             ? arm
+             : nullptr;
+}
+/// Rows A and right-hand sides -n' Jdot dq - 2 wb A dq - wb^2 phi of the
+/// active faces, in the fixed-size types of the task dimension D (exact
+/// copies of the terms).
+template <int D>
+void active_rows(const FaceChain& faces, const Mode& mode, const RobotTerms& t, const Vec& dq, double wb,
+                 ConstraintMat& a, ConstraintVec& rhs2) {
+  const FixedTaskJac<D> jac = fixed_jacobian<D>(t.J);
+  const FixedTaskVec<D> jdq = fixed_point<D>(t.jdq), p = fixed_point<D>(t.p);
+  for (int r = 0; r < a.rows(); ++r) {
+    const Face<D>& face = faces.face<D>(mode.segment + r);
+    const FixedTaskVec<D>& nr = face.normal;
+    a.row(r) = nr.transpose() * jac;
+    rhs2[r] = -nr.dot(jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * face.phi(p);
+  }
 }
 /// PlanarArm::terms and the m = 1 solve of constrained_dynamics for n = 2:
 /// ddq, the multiplier and the row a0 = (n' J)'.
-void constrained_dynamics_2(const PlanarArm& arm, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+void constrained_dynamics_2(const PlanarArm& arm, const FaceChain& guide, const Mode& mode, const double* q, const double* dq,
                           const double* tau, double* ddq, double& lam, Eigen::Vector2d& a0) {
   // PlanarArm::terms and the m = 1 branch of constrained_dynamics, written out for n = 2.
   const double l1 = arm.parameters().link_lengths_m[0], l2 = arm.parameters().link_lengths_m[1];
@@ -45,7 +73,7 @@ void constrained_dynamics_2(const PlanarArm& arm, const Guide& guide, const Mode
   jac << l1 * c1, l2 * c2, -l1 * s1, -l2 * s2;
   const Vec2 p(l1 * s1 + l2 * s2, l1 * c1 + l2 * c2);
   const Vec2 jdq(-(l1 * dq[0] * dq[0] * s1 + l2 * dq[1] * dq[1] * s2), -(l1 * dq[0] * dq[0] * c1 + l2 * dq[1] * dq[1] * c2));
-  const double wb = guide.parameters().baumgarte_rate_per_s;
+  const double wb = guide.baumgarte_rate_per_s();
   const Vec2& nr = guide.row_normal(mode, 0);
   a0 = jac.transpose() * nr;
   const Eigen::Vector2d dqv(dq[0], dq[1]);
@@ -59,9 +87,9 @@ void constrained_dynamics_2(const PlanarArm& arm, const Guide& guide, const Mode
 }
 }  // namespace
 
-ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q,
+ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q,
                                              const Vec& dq, const Vec& tau) {
-  if (const PlanarArm* arm = fixed_size_case(robot, mode); arm && q.size() == 2 && dq.size() == 2 && tau.size() == 2) {
+  if (const PlanarArm* arm = fixed_size_case(robot, guide, mode); arm && q.size() == 2 && dq.size() == 2 && tau.size() == 2) {
     ConstrainedAcceleration out;
     out.ddq.resize(2);
     double lam;
@@ -72,20 +100,24 @@ ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guid
     return out;
   }
   const int m = guide.rows(mode);
-  const double wb = guide.parameters().baumgarte_rate_per_s;
+  const double wb = guide.baumgarte_rate_per_s();
   const RobotTerms t = robot.terms(q, dq);
   const Vec rhs1 = tau - t.h;
-  // The 2-D guide's rows in the fixed-size 2-D types (exact copies of the terms).
-  const Jac jac = planar_jacobian(t.J);
-  const Vec2 jdq = planar_point(t.jdq), p = planar_point(t.p);
+  ConstrainedAcceleration out;
+  if (m == 0) {
+    // Free motion: no constraint, M ddq = tau - C dq - G.
+    out.ddq = Eigen::LLT<Mat>(t.M).solve(rhs1);
+    out.lambda = ConstraintVec(0);
+    out.f = Vec::Zero(robot.dof());
+    return out;
+  }
   ConstraintMat a(m, robot.dof());
   ConstraintVec rhs2(m);
-  for (int r = 0; r < m; ++r) {
-    const Vec2& nr = guide.row_normal(mode, r);
-    a.row(r) = nr.transpose() * jac;
-    rhs2[r] = -nr.dot(jdq) - 2.0 * wb * a.row(r).dot(dq) - wb * wb * guide.row_phi(mode, r, p);
+  if (guide.dim() == 2) {
+    active_rows<2>(guide, mode, t, dq, wb, a, rhs2);
+  } else {
+    active_rows<3>(guide, mode, t, dq, wb, a, rhs2);
   }
-  ConstrainedAcceleration out;
   if (robot.dof() == 2 && m == 1) {
     // Fixed-size fast path for the paper's arm (the tuner's hot loop).
     const Eigen::Matrix2d minv = Eigen::Matrix2d(t.M).inverse();
@@ -113,10 +145,10 @@ ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guid
   return out;
 }
 
-bool constrained_acceleration(const RobotModel& robot, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+bool constrained_acceleration(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const double* q, const double* dq,
                               const double* tau, double* ddq) {
   const int n = robot.dof();
-  if (const PlanarArm* arm = fixed_size_case(robot, mode)) {
+  if (const PlanarArm* arm = fixed_size_case(robot, guide, mode)) {
     double lam;
     Eigen::Vector2d a0;
     constrained_dynamics_2(*arm, guide, mode, q, dq, tau, ddq, lam, a0);
@@ -134,7 +166,8 @@ bool constrained_acceleration(const RobotModel& robot, const Guide& guide, const
   return finite;
 }
 
-Vec impact(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double e) {
+Vec impact(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q, const Vec& dq, double e) {
+  if (guide.rows(mode) == 0) return dq;  // free motion: nothing to hit
   const Mat mm = robot.mass_matrix(q);
   const ConstraintMat a = constraint_rows(robot, guide, mode, q);
   Eigen::LLT<Mat> llt(mm);
@@ -144,23 +177,50 @@ Vec impact(const RobotModel& robot, const Guide& guide, const Mode& mode, const 
   return dq - (1.0 + e) * minv_at * impulse;
 }
 
-void guards(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
+namespace {
+/// The edge guards of face k at the tool point p (1 where the face has no such edge).
+template <int D>
+void edge_guards(const Face<D>& face, const TaskVec& tool, double g[kGuardCount]) {
+  const FixedTaskVec<D> p = fixed_point<D>(tool);
+  g[0] = face.has_forward ? face.forward_guard(p) : 1.0;
+  g[1] = face.has_backward ? face.backward_guard(p) : 1.0;
+}
+/// The corner's release guards from the multipliers of its two rows.
+template <int D>
+void corner_guards(const FaceChain& faces, int k, const ConstraintVec& lambda, double g[kGuardCount]) {
+  const Face<D>& f0 = faces.face<D>(k);
+  const Face<D>& f1 = faces.face<D>(k + 1);
+  // Leave onto face k: release row 1 (face k+1), move along -t_k (away from
+  // the edge). kCornerReleaseForce keeps round-off-sized forces (Baumgarte
+  // terms of an arm at rest in the corner) from toggling the mode.
+  g[0] = lambda[1] * f1.normal.dot(-f0.tangent) + kCornerReleaseForce;
+  // Leave onto face k+1: release row 0 (face k), move away from the edge on
+  // face k+1 (its entry tangent; planar: +t_{k+1}).
+  g[1] = lambda[0] * f0.normal.dot(f1.entry_tangent) + kCornerReleaseForce;
+}
+}  // namespace
+
+void guards(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
             double g[kGuardCount]) {
   const int k = mode.segment;
+  if (guide.face_count() == 0) {  // free motion: no edge to cross
+    g[0] = g[1] = 1.0;
+    return;
+  }
   if (!mode.corner) {
-    const Vec2 p = planar_point(robot.tool_point(q));
-    const double u = guide.arc(k, p);
-    g[0] = (k + 1 < guide.segment_count()) ? guide.length(k) - u : 1.0;
-    g[1] = (k > 0) ? u : 1.0;
+    if (guide.dim() == 2) {
+      edge_guards<2>(guide.face<2>(k), robot.tool_point(q), g);
+    } else {
+      edge_guards<3>(guide.face<3>(k), robot.tool_point(q), g);
+    }
     return;
   }
   const ConstrainedAcceleration ca = constrained_dynamics(robot, guide, mode, q, dq, tau);
-  // Leave onto segment k: release row 1 (segment k+1), move along -t_k.
-  // kCornerReleaseForce keeps round-off-sized forces (Baumgarte terms of an arm
-  // at rest in the corner) from toggling the mode.
-  g[0] = ca.lambda[1] * guide.normal(k + 1).dot(-guide.tangent(k)) + kCornerReleaseForce;
-  // Leave onto segment k+1: release row 0 (segment k), move along +t_{k+1}.
-  g[1] = ca.lambda[0] * guide.normal(k).dot(guide.tangent(k + 1)) + kCornerReleaseForce;
+  if (guide.dim() == 2) {
+    corner_guards<2>(guide, k, ca.lambda, g);
+  } else {
+    corner_guards<3>(guide, k, ca.lambda, g);
+  }
 }
 
 }  // namespace switchtune

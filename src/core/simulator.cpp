@@ -159,10 +159,31 @@ std::string vec_str(const Vec& v) {
   return s.str();
 }
 
-double max_abs_phi(const Guide& guide, const Mode& mode, const Vec2& p) {
+template <int D>
+double max_abs_phi_d(const FaceChain& faces, const Mode& mode, const TaskVec& tool) {
+  const FixedTaskVec<D> p = fixed_point<D>(tool);
   double m = 0.0;
-  for (int r = 0; r < guide.rows(mode); ++r) m = std::max(m, std::abs(guide.row_phi(mode, r, p)));
+  for (int r = 0; r < faces.rows(mode); ++r) m = std::max(m, std::abs(faces.face<D>(mode.segment + r).phi(p)));
   return m;
+}
+// max |phi| over the active rows (0 in free motion), in the fixed-size types of the faces' dimension.
+double max_abs_phi(const FaceChain& faces, const Mode& mode, const TaskVec& p) {
+  if (faces.rows(mode) == 0) return 0.0;
+  return faces.dim() == 2 ? max_abs_phi_d<2>(faces, mode, p) : max_abs_phi_d<3>(faces, mode, p);
+}
+
+// The tool's speed along the direction a switch into face `target` leaves
+// the edge with (forward: the target's entry tangent; backward: -t_target),
+// in the fixed-size types of the faces' dimension.
+template <int D>
+double outward_speed_d(const FaceChain& faces, int target, bool forward, const TaskJac& j, const Vec& dq) {
+  const Face<D>& f = faces.face<D>(target);
+  const FixedTaskVec<D> out_dir = forward ? f.entry_tangent : FixedTaskVec<D>(-f.tangent);
+  const FixedTaskJac<D> je = fixed_jacobian<D>(j);
+  return out_dir.dot(je * dq);
+}
+double outward_speed(const FaceChain& faces, int target, bool forward, const TaskJac& j, const Vec& dq) {
+  return faces.dim() == 2 ? outward_speed_d<2>(faces, target, forward, j, dq) : outward_speed_d<3>(faces, target, forward, j, dq);
 }
 
 // det(J J') relative to the arm's size, reach_2d = reach^(2d): small near a
@@ -230,7 +251,7 @@ class ClosedLoop {
   const SystemModel& sys_;
   const SimulationOptions& opt_;
   const RobotModel& robot_;
-  const Guide& guide_;
+  const FaceChain& guide_;
   const int n_;
   const double rate_, ts_;
   const long K_;
@@ -261,19 +282,25 @@ void ClosedLoop::start(const InitialState& init) {
   const Vec dq0 = init.dq.size() ? init.dq : Vec(Vec::Zero(n_));
   if (q0.size() != n_ || dq0.size() != n_)
     throw InputError("initial: q_rad and dq_rad_per_s need " + std::to_string(n_) + " entries");
-  if (init.mode.segment < 0 || init.mode.segment >= guide_.segment_count() ||
-      (init.mode.corner && init.mode.segment + 1 >= guide_.segment_count()))
+  // Free motion has the one mode sigma = 1 (no face).
+  const int faces = std::max(guide_.face_count(), 1);
+  if (init.mode.segment < 0 || init.mode.segment >= faces || (init.mode.corner && init.mode.segment + 1 >= guide_.face_count()))
     throw InputError("initial.sigma: " + std::to_string(init.mode.sigma()) + ": no such contact mode");
+  if (guide_.face_count() > 0 && guide_.dim() != robot_.task_dim())
+    throw InputError("environment: faces in " + std::to_string(guide_.dim()) + "-D task space for a robot whose tool point is " +
+                     std::to_string(robot_.task_dim()) + "-D");
   // The initial state must be consistent with the active constraint(s).
-  const Vec2 p0 = planar_point(robot_.tool_point(q0));
+  const TaskVec p0 = robot_.tool_point(q0);
   const double phi0 = max_abs_phi(guide_, init.mode, p0);
   if (phi0 > 1e-6) {
     std::ostringstream s;
-    s << "initial.q_rad: " << vec_str(q0) << ": puts the end effector at (" << p0.x() << ", " << p0.y() << "), " << phi0
-      << " m off the constraint of sigma = " << init.mode.sigma() << " (at most 1e-6 m)";
+    s << "initial.q_rad: " << vec_str(q0) << ": puts the end effector at (";
+    for (int i = 0; i < p0.size(); ++i) s << (i ? ", " : "") << p0[i];
+    s << "), " << phi0 << " m off the constraint of sigma = " << init.mode.sigma() << " (at most 1e-6 m)";
     throw InputError(s.str());
   }
-  const double v0 = (constraint_rows(robot_, guide_, init.mode, q0) * dq0).cwiseAbs().maxCoeff();
+  const ConstraintMat a0 = constraint_rows(robot_, guide_, init.mode, q0);
+  const double v0 = a0.rows() ? (a0 * dq0).cwiseAbs().maxCoeff() : 0.0;
   const double speed = tool_speed(robot_.tool_jacobian(q0), dq0);
   if (v0 > 1e-6 + 1e-9 * speed) {
     std::ostringstream s;
@@ -376,12 +403,9 @@ bool ClosedLoop::on_root(const AdvanceResult& r) {
   const int k0 = mode_.segment;
   const int target = (which == 0) ? k0 + 1 : k0 - 1;
   Mode to{target, false};
-  Vec dqp = impact(robot_, guide_, to, qe, dqe, guide_.parameters().restitution);
-  // Outward direction on the new segment, away from the vertex.
-  const Vec2 out_dir = (which == 0) ? guide_.tangent(target) : Vec2(-guide_.tangent(target));
-  // The 2-D guide's tangent against the planar robot's tool velocity (Jac, fixed size).
-  const Jac je = planar_jacobian(robot_.tool_jacobian(qe));
-  const double v_out = out_dir.dot(je * dqp);
+  Vec dqp = impact(robot_, guide_, to, qe, dqe, guide_.restitution());
+  // Tool speed along the new face, away from the edge.
+  const double v_out = outward_speed(guide_, target, which == 0, robot_.tool_jacobian(qe), dqp);
   const double v_in = tool_speed(robot_.tool_jacobian(qe), dqe);
   // A round-off-sized outward speed (a head-on approach leaves exactly 0 in
   // exact arithmetic) must not decide the mode: below 1e-9 of the approach
@@ -464,7 +488,7 @@ bool ClosedLoop::sample_step(long k, ControlOutput& out) {
   for (int r = 0; r < ca.lambda.size(); ++r) smp.lambda[r] = ca.lambda[r];
   smp.p = robot_.tool_point(q);
   smp.pd = ref.p;
-  smp.phi = max_abs_phi(guide_, mode_, planar_point(smp.p));
+  smp.phi = max_abs_phi(guide_, mode_, smp.p);
   if (sink_) sink_->on_sample(smp);
   return true;
 }

@@ -8,19 +8,35 @@ namespace switchtune {
 
 namespace {
 std::vector<double> to_std(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+// The reference start p0 projected onto face `seg` (so that the draws are on
+// the constraint) and the face's tangent, in the fixed-size types of the
+// faces' dimension D.
+template <int D>
+void start_on_face(const FaceChain& faces, int seg, const TaskVec& p0v, TaskVec& base, TaskVec& t) {
+  const Face<D>& f = faces.face<D>(seg);
+  const FixedTaskVec<D> p0 = fixed_point<D>(p0v);
+  base = FixedTaskVec<D>(p0 - f.phi(p0) * f.normal);
+  t = f.tangent;
+}
 }  // namespace
 
 bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double du, double v,
                               const std::vector<double>& bhat_share, InitialCondition& out) {
   const int n = sys.plant.dof();
   const int seg = sc.initial_sigma - 1;
-  const Vec2 p0 = sys.reference.task(0.0).p;
-  const Vec2 t = sys.guide.tangent(seg);
-  // The reference start projected onto the segment, so that the draws are on the constraint.
-  const Vec2 base = p0 - sys.guide.phi(seg, p0) * sys.guide.normal(seg);
+  if (seg < 0 || seg >= sys.guide.face_count())
+    throw InputError("initial.sigma: " + std::to_string(sc.initial_sigma) + ": initial states are drawn on a face; there is no such face");
+  TaskVec base_d, t_d;
+  if (sys.guide.dim() == 2) {
+    start_on_face<2>(sys.guide, seg, sys.reference.task(0.0).p, base_d, t_d);
+  } else {
+    start_on_face<3>(sys.guide, seg, sys.reference.task(0.0).p, base_d, t_d);
+  }
   // The closed-form IK of the 2-link planar arm (the only robot a Reference takes).
   const PlanarArm* arm = sys.plant.planar_arm();
   if (!arm) throw InputError("robot: initial states on the guide need a planar arm (closed-form inverse kinematics)");
+  const Vec2 base = planar_point(base_d), t = planar_point(t_d);
   Vec q;
   if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
   const Eigen::Matrix2d j2 = planar_jacobian(sys.plant.tool_jacobian(q));

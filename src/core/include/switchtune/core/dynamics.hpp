@@ -16,11 +16,13 @@ struct ConstrainedAcceleration {
   Vec f;                  ///< f_sigma = J' D' lambda, the constraint torque [N m]
 };
 
-/// Active constraint rows A = D_sigma J(q), one per active segment normal.
-ConstraintMat constraint_rows(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q);
+/// Active constraint rows A = D_sigma J(q), one per active face normal (m x n,
+/// m = 0 in free motion).
+ConstraintMat constraint_rows(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q);
 
-/// Solves [M -A'; A 0][ddq; lambda] = [tau - C dq - G; -D Jdot dq - 2 wb A dq - wb^2 phi].
-ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q,
+/// Solves [M -A'; A 0][ddq; lambda] = [tau - C dq - G; -D Jdot dq - 2 wb A dq - wb^2 phi]
+/// (free motion: M ddq = tau - C dq - G, lambda empty, f = 0).
+ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q,
                                              const Vec& dq, const Vec& tau);
 
 /// The joint accelerations of constrained_dynamics only, on raw arrays of
@@ -28,11 +30,12 @@ ConstrainedAcceleration constrained_dynamics(const RobotModel& robot, const Guid
 /// fixed-size, allocation-free kernel for the paper's case (a 2-link PlanarArm,
 /// one active row, Christoffel C) and constrained_dynamics otherwise. Returns whether
 /// every ddq is finite.
-bool constrained_acceleration(const RobotModel& robot, const Guide& guide, const Mode& mode, const double* q, const double* dq,
+bool constrained_acceleration(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const double* q, const double* dq,
                               const double* tau, double* ddq);
 
-/// Impact map of a switch into `mode`: dq+ = dq- - (1+e) M^-1 A' (A M^-1 A')^-1 A dq-.
-Vec impact(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
+/// Impact map of a switch into `mode`: dq+ = dq- - (1+e) M^-1 A' (A M^-1 A')^-1 A dq-
+/// (dq- itself in free motion).
+Vec impact(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q, const Vec& dq, double restitution);
 
 /// A corner is left only once the released constraint pulls harder than this [N].
 inline constexpr double kCornerReleaseForce = 1e-6;
@@ -41,12 +44,14 @@ inline constexpr double kCornerReleaseForce = 1e-6;
 inline constexpr int kGuardCount = 2;
 
 /// Guard values; an event is a crossing from positive to negative.
-///  - on segment k: g[0] = L_k - arc (forward corner), g[1] = arc (backward corner);
+///  - on face k: g[0] = h_f - e_f . (p - o_k) (forward edge), g[1] = h_b - e_b . (p - o_k)
+///    (backward edge), 1 where the face has no such edge (planar: L_k - arc, arc);
+///  - in free motion: both 1;
 ///  - in a corner between k and k+1: g[0] = F . d_out for leaving onto k,
 ///    g[1] = F . d_out for leaving onto k+1, F the force of the released row
 ///    (negative when the constraint holds the end effector back from leaving),
 ///    plus kCornerReleaseForce.
-void guards(const RobotModel& robot, const Guide& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
+void guards(const RobotModel& robot, const FaceChain& guide, const Mode& mode, const Vec& q, const Vec& dq, const Vec& tau,
             double g[kGuardCount]);
 
 }  // namespace switchtune

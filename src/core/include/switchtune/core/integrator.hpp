@@ -19,10 +19,10 @@
 namespace switchtune {
 
 /// What the flow needs to evaluate its right-hand side: the (const) robot and
-/// guide, and the current mode and held torque.
+/// face chain, and the current mode and held torque.
 struct FlowContext {
   const RobotModel* robot = nullptr;
-  const Guide* guide = nullptr;
+  const FaceChain* guide = nullptr;
   Mode mode;
   Vec tau;
   long rhs_evals = 0;

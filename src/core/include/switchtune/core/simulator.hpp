@@ -66,7 +66,7 @@ struct SimulationResult {
 /// Everything a run needs. Immutable once built; `simulate` owns all state.
 struct SystemModel {
   RobotModel plant;
-  Guide guide;
+  FaceChain guide;  ///< the constraint faces (a planar guide, spatial planes or free motion)
   Reference reference;
   ControlLaw law;
   SensorModel sensors;

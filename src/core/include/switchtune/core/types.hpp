@@ -44,6 +44,36 @@ inline Jac planar_jacobian(const TaskJac& j) {
   return Jac(j);
 }
 
+/// A D-dimensional point or direction and a D x n Jacobian in fixed-size
+/// types (D = 2: Vec2 and Jac), for code written once for both task
+/// dimensions (the face chain's rows and guards).
+template <int D>
+using FixedTaskVec = Eigen::Matrix<double, D, 1>;
+template <int D>
+using FixedTaskJac = Eigen::Matrix<double, D, Eigen::Dynamic, 0, D, kMaxJoints>;
+/// An exact copy of p as a FixedTaskVec<D> (D = 2: planar_point).
+/// @throws std::logic_error if p does not have D entries.
+template <int D>
+FixedTaskVec<D> fixed_point(const TaskVec& p) {
+  if constexpr (D == 2) {
+    return planar_point(p);
+  } else {
+    if (p.size() != D) throw std::logic_error("fixed_point: a " + std::to_string(p.size()) + "-D task-space point");
+    return FixedTaskVec<D>(p);
+  }
+}
+/// An exact copy of j as a FixedTaskJac<D> (D = 2: planar_jacobian).
+/// @throws std::logic_error if j does not have D rows.
+template <int D>
+FixedTaskJac<D> fixed_jacobian(const TaskJac& j) {
+  if constexpr (D == 2) {
+    return planar_jacobian(j);
+  } else {
+    if (j.rows() != D) throw std::logic_error("fixed_jacobian: a " + std::to_string(j.rows()) + "-row task Jacobian");
+    return FixedTaskJac<D>(j);
+  }
+}
+
 /// Active constraint rows A = D_sigma J: m x n, m <= kMaxConstraints.
 using ConstraintMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxConstraints, kMaxJoints>;
 using ConstraintVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxConstraints, 1>;
