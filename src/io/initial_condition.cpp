@@ -1,6 +1,7 @@
 #include "switchtune/io/initial_condition.hpp"
 
 #include <Eigen/LU>
+#include <Eigen/QR>
 
 #include "switchtune/core/reference.hpp"
 
@@ -33,14 +34,34 @@ bool initial_condition_in_box(const Scenario& sc, const SystemModel& sys, double
   } else {
     start_on_face<3>(sys.guide, seg, sys.reference.task(0.0).p, base_d, t_d);
   }
-  // The closed-form IK of the 2-link planar arm (the only robot a Reference takes).
-  const PlanarArm* arm = sys.plant.planar_arm();
-  if (!arm) throw InputError("robot: initial states on the guide need a planar arm (closed-form inverse kinematics)");
-  const Vec2 base = planar_point(base_d), t = planar_point(t_d);
-  Vec q;
-  if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
-  const Eigen::Matrix2d j2 = planar_jacobian(sys.plant.tool_jacobian(q));
-  const Vec dq = j2.inverse() * (v * t);  // tangent to the constraint
+  Vec q, dq;
+  if (const PlanarArm* arm = sys.plant.planar_arm(); arm && !sys.reference.numeric()) {
+    // The closed-form IK of the 2-link planar arm.
+    const Vec2 base = planar_point(base_d), t = planar_point(t_d);
+    if (!Reference::inverse_kinematics(*arm, base + du * t, sc.reference.elbow, q)) return false;
+    const Eigen::Matrix2d j2 = planar_jacobian(sys.plant.tool_jacobian(q));
+    dq = j2.inverse() * (v * t);  // tangent to the constraint
+  } else {
+    // Numerical IK warm-started from the reference's first leg; the
+    // least-norm joint velocity that moves the tool along the tangent. The
+    // target and the velocity in the faces' dimension (2-D: in Vec2, as above).
+    TaskVec target, vel;
+    if (sys.guide.dim() == 2) {
+      const Vec2 base = planar_point(base_d), t = planar_point(t_d);
+      target = TaskVec(base + du * t);
+      vel = TaskVec(v * t);
+    } else {
+      target = base_d + du * t_d;
+      vel = v * t_d;
+    }
+    try {
+      q = sys.reference.joint_position(target, 0);
+    } catch (const InputError&) {
+      return false;
+    }
+    const TaskJac j = sys.plant.tool_jacobian(q);
+    dq = j.completeOrthogonalDecomposition().solve(vel);
+  }
   out.q_rad = to_std(q);
   out.dq_rad_per_s = to_std(dq);
   out.bhat0.resize(n);
