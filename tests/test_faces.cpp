@@ -2,7 +2,8 @@
 // planar builder bit for bit against the polyline guide's formulas, the
 // spatial builder on the table-wall example (phi, edge guards, their signs,
 // tangents), its refusals, and free motion (no face) through the dynamics and
-// a passive run.
+// a passive run; the spatial code paths of the dynamics and the simulator on
+// a spatial 3-joint chain (KdlChain) on the table and the wall.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -16,6 +17,9 @@
 #include "switchtune/core/arm.hpp"
 #include "switchtune/core/dynamics.hpp"
 #include "switchtune/core/guide.hpp"
+#include "switchtune/core/kdl_chain.hpp"
+#include "switchtune/core/reference.hpp"
+#include "switchtune/core/sensors.hpp"
 #include "switchtune/core/simulator.hpp"
 #include "switchtune/core/types.hpp"
 #include "switchtune/io/scenario.hpp"
@@ -334,6 +338,143 @@ TEST(FaceChainTest, RunRefusesFacesOfAnotherDimension) {
   sys.guide = table_wall(-1.0);
   EXPECT_EQ(input_error_of([&] { simulate(sys, sc.simulation, initial_state(sc)); }),
             "environment: faces in 3-D task space for a robot whose tool point is 2-D");
+}
+
+// ---------------------------------------------------------------------------
+// A spatial chain on the table and the wall (the d = 3 code paths)
+// ---------------------------------------------------------------------------
+
+// A 3-joint elbow arm (yaw about z, shoulder and elbow about y), as in
+// tests/test_kdl_chain.cpp but in natural frames.
+ChainDescription elbow_arm() {
+  ChainDescription d;
+  d.robot_name = "elbow";
+  d.base_link = "base";
+  auto joint = [](const char* name, const char* link, Vector3d origin, Vector3d axis, double m, Vector3d com,
+                  Vector3d inertia) {
+    ChainJoint j;
+    j.name = name;
+    j.origin_xyz_m = origin;
+    j.axis = axis;
+    j.child.name = link;
+    j.child.mass_kg = m;
+    j.child.com_xyz_m = com;
+    j.child.ixx = inertia.x(), j.child.iyy = inertia.y(), j.child.izz = inertia.z();
+    return j;
+  };
+  d.joints = {joint("yaw", "link1", Vector3d::Zero(), Vector3d::UnitZ(), 3.0, Vector3d(0, 0, 0.2), Vector3d(0.02, 0.025, 0.03)),
+              joint("shoulder", "link2", Vector3d(0, 0, 0.4), Vector3d::UnitY(), 2.0, Vector3d(0.22, 0, 0),
+                    Vector3d(0.004, 0.05, 0.048)),
+              joint("elbow", "link3", Vector3d(0.5, 0, 0), Vector3d::UnitY(), 1.5, Vector3d(0.18, 0, 0),
+                    Vector3d(0.003, 0.03, 0.029))};
+  d.tool_offset_m = {0.45, 0.0, 0.0};
+  d.gravity_m_per_s2 = {0.0, 0.0, -9.81};
+  return d;
+}
+
+struct SpatialCase {
+  RobotModel robot{KdlChain(elbow_arm())};
+  Vec q0 = V3(0.3, 0.6, 0.9);
+  Vector3d p0;
+  FaceChain faces = FaceChain::free_motion(3);
+  SpatialCase() {
+    const TaskVec p = robot.tool_point(q0);
+    p0 = Vector3d(p[0], p[1], p[2]);
+    // The table through the tool point, the wall 0.1 m ahead in +x (normal -x).
+    faces = FaceChain::from_planes({{Vector3d(0, 0, 1), p0.z()}, {Vector3d(-1, 0, 0), -(p0.x() + 0.1)}},
+                                   {p0, Vector3d(p0.x() + 0.1, p0.y(), p0.z() + 0.2)});
+  }
+};
+
+TEST(FaceChainTest, SpatialChainConstrainedDynamicsImpactAndGuards) {
+  const SpatialCase c;
+  const RobotModel& robot = c.robot;
+  ASSERT_EQ(robot.task_dim(), 3);
+  const Vec& q = c.q0;
+  const Vec dq = V3(0.4, -0.7, 0.5), tau = V3(1.0, -2.0, 0.5);
+  const TaskJac jac = robot.tool_jacobian(q);
+  // Rows: the table's is the z row of J, the wall's -(the x row).
+  const ConstraintMat a0 = constraint_rows(robot, c.faces, Mode{0, false}, q);
+  ASSERT_EQ(a0.rows(), 1);
+  ExpectVecNear(a0.row(0).transpose(), jac.row(2).transpose(), 1e-15, "table row");
+  const ConstraintMat ac = constraint_rows(robot, c.faces, Mode{0, true}, q);
+  ASSERT_EQ(ac.rows(), 2);
+  ExpectVecNear(ac.row(1).transpose(), -jac.row(0).transpose(), 1e-15, "wall row");
+  // Both equations of the constrained motion, on the table and in the corner.
+  const double wb = c.faces.baumgarte_rate_per_s();
+  const Mat mm = robot.mass_matrix(q);
+  const Vec h = robot.coriolis_vector(q, dq) + robot.gravity(q);
+  const TaskVec jdq = robot.tool_jdot_qdot(q, dq);
+  const double phi_wall = 0.1;  // the tool is 0.1 m before the wall
+  for (const Mode& mode : {Mode{0, false}, Mode{0, true}}) {
+    SCOPED_TRACE("sigma " + std::to_string(mode.sigma()));
+    const ConstraintMat a = constraint_rows(robot, c.faces, mode, q);
+    const ConstrainedAcceleration ca = constrained_dynamics(robot, c.faces, mode, q, dq, tau);
+    ExpectVecNear(mm * ca.ddq - a.transpose() * ca.lambda, tau - h, 1e-10, "M ddq - A' lambda = tau - h");
+    const double rhs_table = -jdq[2] - 2.0 * wb * a.row(0).dot(dq);  // phi = 0 on the table
+    EXPECT_NEAR(a.row(0).dot(ca.ddq), rhs_table, 1e-10);
+    if (mode.corner) {
+      const double rhs_wall = jdq[0] - 2.0 * wb * a.row(1).dot(dq) - wb * wb * phi_wall;
+      EXPECT_NEAR(a.row(1).dot(ca.ddq), rhs_wall, 1e-9);
+    }
+    ExpectVecNear(ca.f, a.transpose() * ca.lambda, 1e-12, "f = A' lambda");
+    Vec ddq(3);
+    EXPECT_TRUE(constrained_acceleration(robot, c.faces, mode, q.data(), dq.data(), tau.data(), ddq.data()));
+    ExpectVecNear(ddq, ca.ddq, 0.0, "constrained_acceleration");
+  }
+  // The impact onto the wall, and into the corner, removes exactly the normal
+  // velocity: A dq+ = 0 and M (dq+ - dq-) in the range of A'.
+  for (const Mode& mode : {Mode{1, false}, Mode{0, true}}) {
+    SCOPED_TRACE("impact into sigma " + std::to_string(mode.sigma()));
+    const ConstraintMat a = constraint_rows(robot, c.faces, mode, q);
+    ASSERT_GT(a.rows() ? (a * dq).cwiseAbs().maxCoeff() : 0.0, 0.1);
+    const Vec dqp = impact(robot, c.faces, mode, q, dq, 0.0);
+    ExpectVecNear(a * dqp, Vec::Zero(a.rows()), 1e-12, "A dq+");
+    const Vec r = mm * (dqp - dq);
+    const Eigen::VectorXd mu = (a * a.transpose()).ldlt().solve(Eigen::VectorXd(a * r));
+    ExpectVecNear(r, a.transpose() * mu, 1e-12, "M (dq+ - dq-) = A' mu");
+    // A velocity along the face is kept.
+    ExpectVecNear(impact(robot, c.faces, mode, q, dqp, 0.0), dqp, 1e-12, "tangential dq unchanged");
+  }
+  // Guards: on the table the wall is 0.1 m ahead, no backward edge; on the
+  // wall the tool is on the table's plane (the backward edge).
+  double g[kGuardCount];
+  guards(robot, c.faces, Mode{0, false}, q, dq, tau, g);
+  EXPECT_NEAR(g[0], 0.1, 1e-15);
+  EXPECT_EQ(g[1], 1.0);
+  guards(robot, c.faces, Mode{1, false}, q, dq, tau, g);
+  EXPECT_EQ(g[0], 1.0);
+  EXPECT_NEAR(g[1], 0.0, 1e-15);
+  guards(robot, c.faces, Mode{0, true}, q, dq, tau, g);
+  EXPECT_TRUE(std::isfinite(g[0]) && std::isfinite(g[1]));
+}
+
+// A passive run of the spatial chain from rest on the table: gravity slides
+// the tool along it; every sample keeps |phi| <= 1e-8 m (accurate mode).
+TEST(FaceChainTest, SpatialChainPassiveRunStaysOnTheTable) {
+  const SpatialCase c;
+  ReferenceParameters rp;
+  rp.waypoints_m = {TaskVec(c.p0), TaskVec(Vector3d(c.p0 + Vector3d(0.05, 0.0, 0.0)))};
+  rp.q_seed_rad = {c.q0[0], c.q0[1], c.q0[2]};
+  ControllerParameters cp;
+  cp.type = ControllerType::none;
+  cp.mb = {0.2, 0.2, 0.2};
+  cp.bhat0 = {0.0, 0.0, 0.0};
+  const SystemModel sys{c.robot, c.faces, Reference(rp, c.robot), ControlLaw(cp, c.robot), SensorModel(SensorParameters{})};
+  SimulationOptions opt;
+  opt.duration_s = 0.5;
+  InitialState init;
+  init.q = c.q0;
+  const SimulationResult res = simulate(sys, opt, init);
+  ASSERT_TRUE(res.ok()) << res.message;
+  ASSERT_GT(res.trace.samples.size(), 400u);
+  double worst = 0.0, moved = 0.0;
+  for (const Sample& s : res.trace.samples) {
+    worst = std::max(worst, s.phi);
+    moved = std::max(moved, (Vector3d(s.p[0], s.p[1], s.p[2]) - c.p0).norm());
+  }
+  EXPECT_LE(worst, 1e-8);
+  EXPECT_GT(moved, 1e-3);  // it does slide
 }
 
 }  // namespace
