@@ -29,3 +29,9 @@ target_compile_options(bench_front PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(bench_front PRIVATE SWITCHTUNE_TUNER_EXE="$<TARGET_FILE:tuner>")
 target_link_libraries(bench_front PRIVATE switchtune::tuning switchtune_io nlohmann_json::nlohmann_json benchmark::benchmark Threads::Threads)
 add_dependencies(bench_front tuner)
+
+# Per-call costs of the URDF robots (UR5e, Panda via KdlChain) and the paper-urdf cycle (docs/performance.md, "URDF robots (KDL)").
+add_executable(bench_robot bench_robot.cpp)
+target_compile_options(bench_robot PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(bench_robot PRIVATE SWITCHTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_robot PRIVATE switchtune_io benchmark::benchmark Threads::Threads)
