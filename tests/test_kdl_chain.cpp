@@ -545,6 +545,84 @@ TEST(KdlChainTest, PolarizedCoriolisSatisfiesP2OnARandomSixJointChain) {
 }
 
 // ---------------------------------------------------------------------------
+// The chain's own recursions against KDL's solvers
+// ---------------------------------------------------------------------------
+
+// M, c, G, h, the tool point, J and Jdot dq come from KdlChain's own
+// kinematics pass, Newton-Euler and composite-rigid-body recursions; KDL's
+// solvers (kdl_terms) are their yardstick: within 1e-12 relative to each
+// quantity's size (at least 1), on the UR5e and the Panda (data/robots), the
+// paper arm (absolute and relative, mass-scaled), and random chains of 1 to 8
+// joints with prismatic joints, fixed joints (a massive one among them), a
+// massless link and a fixed joint before the first moving one.
+ChainDescription mixed_chain(std::mt19937_64& rng, int n) {
+  ChainDescription d = random_chain(rng, n);
+  std::uniform_int_distribution<int> pick(0, 3);
+  for (ChainJoint& j : d.joints)
+    if (pick(rng) == 0) j.type = ChainJointType::prismatic;
+  if (n >= 3) d.joints[1].child.mass_kg = 0.0, d.joints[1].child.ixx = d.joints[1].child.iyy = d.joints[1].child.izz = 0.0,
+              d.joints[1].child.ixy = d.joints[1].child.ixz = d.joints[1].child.iyz = 0.0;
+  ChainJoint fixed = d.joints.back();
+  fixed.name = "fixed_mid";
+  fixed.child.name = "fixed_mid_link";
+  fixed.type = ChainJointType::fixed;
+  d.joints.insert(d.joints.begin() + n / 2, fixed);  // a massive link rigidly on a moving one
+  ChainJoint before = fixed;
+  before.name = "fixed_base";
+  before.child.name = "fixed_base_link";
+  d.joints.insert(d.joints.begin(), before);  // moves with the base: its mass never counts
+  d.gravity_m_per_s2 = {0.3, -2.0, -9.81};
+  return d;
+}
+
+TEST(KdlChainTest, OwnRecursionsAgreeWithKdlsSolversTo1e12) {
+  std::mt19937_64 rng(property_seed() + 25);
+  std::vector<std::pair<std::string, KdlChain>> chains;
+  auto arm = [](const char* file, const char* base) {
+    UrdfChainOptions o;
+    o.base_link = base;
+    o.tip_link = "flange";
+    return KdlChain(load_urdf_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/robots/" + file, o));
+  };
+  chains.emplace_back("UR5e", arm("ur5e.urdf", "base"));
+  chains.emplace_back("Panda", arm("panda.urdf", "panda_link0"));
+  chains.emplace_back("paper (absolute, x1.3)", paper_urdf_chain().scaled(1.3));
+  chains.emplace_back("paper (relative)", paper_urdf_chain(JointCoordinates::relative));
+  for (int n = 1; n <= kMaxJoints; ++n) chains.emplace_back("random " + std::to_string(n), KdlChain(mixed_chain(rng, n)));
+  double worst = 0.0;
+  for (const auto& [name, k] : chains) {
+    MaxDiff md;
+    const int n = k.dof();
+    for (int it = 0; it < property_count(100); ++it) {
+      const Vec q = random_vec(rng, n, -3.0, 3.0), dq = random_vec(rng, n, -3.0, 3.0);
+      KdlTerms own, ref, ref0;
+      k.terms(q, dq, own);
+      k.kdl_terms(q, dq, ref);
+      k.kdl_terms(q, Vec::Zero(n), ref0);  // h at dq = 0 is G
+      auto rel = [](const auto& a, const auto& b) { return max_abs(a - b) / std::max(1.0, max_abs(b)); };
+      md.add("M", rel(own.M, ref.M));
+      md.add("h", rel(own.h, ref.h));
+      md.add("J", rel(own.J, ref.J));
+      md.add("Jdq", rel(own.jdq, ref.jdq));
+      md.add("p", rel(own.p, ref.p));
+      Vec g, c, h;
+      k.gravity(q, g);
+      k.coriolis_vector(q, dq, c);
+      k.bias(q, dq, h);
+      md.add("G", rel(g, ref0.h));
+      md.add("c", rel(c, Vec(ref.h - ref0.h)));
+      md.add("bias", rel(h, ref.h));
+    }
+    md.print(("own recursions vs KDL, " + name + ":").c_str());
+    for (const auto& [what, v] : md.d) {
+      EXPECT_LE(v, kExact) << name << ": " << what;
+      worst = std::max(worst, v);
+    }
+  }
+  std::printf("[ own vs KDL ] worst relative difference %.3g\n", worst);
+}
+
+// ---------------------------------------------------------------------------
 // No heap allocation on the hot path
 // ---------------------------------------------------------------------------
 

@@ -161,6 +161,16 @@ struct KdlChainData {
   Eigen::Vector3d planar_axis = Eigen::Vector3d::Zero();
   std::string not_planar_why;  // why planar is false
   double reach_m = 0.0;        // sum of the distances between consecutive joint origins and the tool point at q = 0
+  // Per segment of `chain` (the joints' links, then the massless tool): the
+  // link's mass, centre of mass and inertia about it in the link frame's axes
+  // (the numbers inertia_of gives KDL), for the chain's own recursions.
+  struct LinkInertia {
+    double m = 0.0;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d ic = Eigen::Matrix3d::Zero();
+  };
+  std::vector<LinkInertia> links;
+  Eigen::Vector3d gravity_e = Eigen::Vector3d::Zero();
 };
 
 namespace {
@@ -276,6 +286,26 @@ void check(int rc, const KDL::SolverI& solver, const char* what) {
 // Per-thread solver bundles
 // ---------------------------------------------------------------------------
 
+// A rigid body's spatial inertia about the base origin, in base axes: mass m,
+// first moment h = m c (c the centre of mass) and the rotational inertia about
+// the origin Ib = Ic + m (|c|^2 1 - c c'). Additive over bodies.
+struct SpatialInertia {
+  double m = 0.0;
+  Eigen::Vector3d h = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d ib = Eigen::Matrix3d::Zero();
+  SpatialInertia& operator+=(const SpatialInertia& o) {
+    m += o.m;
+    h += o.h;
+    ib += o.ib;
+    return *this;
+  }
+  // Momentum of spatial velocity (w, v) (Plucker, at the base origin): angular n, linear l.
+  void times(const Eigen::Vector3d& w, const Eigen::Vector3d& v, Eigen::Vector3d& n, Eigen::Vector3d& l) const {
+    n = ib * w + h.cross(v);
+    l = m * v + w.cross(h);
+  }
+};
+
 // KDL's solvers keep a `const Chain&` and work in member buffers (non-const
 // methods), and KDL's Joint::pose (RotAxis) caches its last angle and
 // rotation in `mutable` members (joint.hpp, v1.5.1): even a const KDL::Chain
@@ -313,6 +343,14 @@ struct Bundle {
   KDL::Wrenches fext;
   KDL::Frame F;
   KDL::Twist tw;
+  // The chain's own recursions (own_kinematics, own_rne, own_crba): the
+  // state of the last kinematics pass, kept while q (relative) is unchanged.
+  bool kin_valid = false;
+  std::array<double, kMaxJoints> kin_q{};
+  std::array<Eigen::Vector3d, kMaxJoints> sw, sv;  // joint motion axes (spatial, at the base origin)
+  std::array<SpatialInertia, kMaxJoints> body;    // each moving body with its fixed followers
+  Eigen::Vector3d tool_p = Eigen::Vector3d::Zero();
+  std::array<Eigen::Vector3d, kMaxJoints> fn, fl;  // RNE's body forces
 };
 
 // A few chains per thread (the plant, a controller's model of another robot,
@@ -363,6 +401,12 @@ std::shared_ptr<const KdlChainData> make_data(const ChainDescription& desc) {
     ++k;
   }
   if (any_limit) d->limits = r;
+  for (const ChainJoint& j : desc.joints) {
+    const Eigen::Matrix3d r = rpy_matrix(j.child.com_rpy_rad);
+    d->links.push_back({j.child.mass_kg, j.child.com_xyz_m, r * tensor_of(j.child) * r.transpose()});
+  }
+  d->links.push_back({});  // the tool segment
+  d->gravity_e = desc.gravity_m_per_s2;
   find_planarity(*d, d->chain);
   d->reach_m = chain_reach(desc, d->chain);
 
@@ -456,18 +500,144 @@ void columns_from_relative(J& jac, int n, JointCoordinates c) {
 
 }  // namespace
 
+
+// ---------------------------------------------------------------------------
+// The chain's own recursions (issue 19, Speed): KDL's solvers each redo the
+// forward kinematics (a sine, a cosine and a frame product per segment) and
+// the tool point's Jdot dq costs KDL O(n^2) twists. Here one kinematics pass
+// (the segment poses as KDL's FK takes them) leaves every joint's motion axis
+// and every moving body's spatial inertia in base coordinates, kept in the
+// thread's bundle while q stays the same; recursive Newton-Euler, the
+// composite-rigid-body M and the tool point's J and Jdot dq work on it
+// (Featherstone, Rigid Body Dynamics Algorithms, chapters 5-6, in base
+// coordinates: no transforms between link frames). KDL's solvers remain the
+// yardstick (kdl_terms; tests/test_kdl_chain.cpp, to 1e-12).
+// ---------------------------------------------------------------------------
+
+namespace {
+
+// Joint axes, body inertias and the tool point at the relative q in b.qv.q.
+void own_kinematics(const KdlChainData& d, Bundle& b) {
+  const int n = d.n;
+  bool same = b.kin_valid;
+  for (int i = 0; i < n && same; ++i) same = b.kin_q[i] == b.qv.q(i);
+  if (same) return;
+  KDL::Frame f = KDL::Frame::Identity();
+  int j = -1;  // the moving body the segment belongs to (-1: the base)
+  for (unsigned i = 0; i < b.chain.getNrOfSegments(); ++i) {
+    const KDL::Segment& s = b.chain.getSegment(i);
+    const KDL::Joint& jt = s.getJoint();
+    if (jt.getType() != KDL::Joint::Fixed) {
+      ++j;
+      const Eigen::Vector3d z = eig(f.M * jt.JointAxis());
+      const bool prismatic = jt.getType() >= KDL::Joint::TransAxis;  // TransAxis, TransX, TransY, TransZ
+      if (prismatic) {
+        b.sw[j].setZero();
+        b.sv[j] = z;
+      } else {
+        b.sw[j] = z;
+        b.sv[j] = eig(f * jt.JointOrigin()).cross(z);
+      }
+      b.body[j] = SpatialInertia{};
+      f = f * s.pose(b.qv.q(j));
+    } else {
+      f = f * s.pose(0.0);
+    }
+    const KdlChainData::LinkInertia& li = d.links[i];
+    if (j < 0 || (li.m == 0.0 && li.ic.isZero(0.0))) continue;
+    Eigen::Matrix3d r;
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c) r(a, c) = f.M(a, c);
+    const Eigen::Vector3d c = r * li.c + eig(f.p);
+    SpatialInertia si;
+    si.m = li.m;
+    si.h = li.m * c;
+    si.ib = r * li.ic * r.transpose() + li.m * (c.squaredNorm() * Eigen::Matrix3d::Identity() - c * c.transpose());
+    b.body[j] += si;
+  }
+  b.tool_p = eig(f.p);
+  for (int i = 0; i < n; ++i) b.kin_q[i] = b.qv.q(i);
+  b.kin_valid = true;
+}
+
+// Recursive Newton-Euler at the kinematics of own_kinematics, joint speeds v
+// (relative), ddq = 0: tau = c(q, v) (+ G(q) with gravity) into `tau`; and the
+// last body's spatial velocity (w, vo) and acceleration (aw, av) without gravity.
+void own_rne(const KdlChainData& d, Bundle& b, const KDL::JntArray& v, bool with_gravity, KDL::JntArray& tau,
+             Eigen::Vector3d* w_out = nullptr, Eigen::Vector3d* vo_out = nullptr, Eigen::Vector3d* aw_out = nullptr,
+             Eigen::Vector3d* av_out = nullptr) {
+  const int n = d.n;
+  Eigen::Vector3d w = Eigen::Vector3d::Zero(), vo = Eigen::Vector3d::Zero();
+  Eigen::Vector3d aw = Eigen::Vector3d::Zero(), av = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d g = with_gravity ? d.gravity_e : Eigen::Vector3d::Zero();
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Vector3d jw = b.sw[j] * v(j), jv = b.sv[j] * v(j);
+    w += jw;
+    vo += jv;
+    // a_j = a_{j-1} + v_j x S_j v_j (motion cross product; ddq = 0).
+    aw += w.cross(jw);
+    av += w.cross(jv) + vo.cross(jw);
+    // f_j = I_j (a_j - [0; g]) + v_j x* (I_j v_j) (force cross product).
+    Eigen::Vector3d in, il, an, al;
+    b.body[j].times(w, vo, in, il);
+    b.body[j].times(aw, av - g, an, al);
+    b.fn[j] = an + w.cross(in) + vo.cross(il);
+    b.fl[j] = al + w.cross(il);
+  }
+  Eigen::Vector3d fn = Eigen::Vector3d::Zero(), fl = Eigen::Vector3d::Zero();
+  for (int j = n - 1; j >= 0; --j) {
+    fn += b.fn[j];
+    fl += b.fl[j];
+    tau(j) = b.sw[j].dot(fn) + b.sv[j].dot(fl);
+  }
+  if (w_out) *w_out = w;
+  if (vo_out) *vo_out = vo;
+  if (aw_out) *aw_out = aw;
+  if (av_out) *av_out = av;
+}
+
+// Composite-rigid-body M (relative coordinates) at the kinematics of own_kinematics.
+void own_crba(const KdlChainData& d, Bundle& b, Eigen::MatrixXd& m) {
+  const int n = d.n;
+  SpatialInertia ic;
+  for (int j = n - 1; j >= 0; --j) {
+    ic += b.body[j];
+    Eigen::Vector3d fn, fl;
+    ic.times(b.sw[j], b.sv[j], fn, fl);
+    for (int i = 0; i <= j; ++i) m(i, j) = m(j, i) = b.sw[i].dot(fn) + b.sv[i].dot(fl);
+  }
+}
+
+// The tool point's Jacobian (relative coordinates): column j the velocity of
+// the tool point under S_j, Sv_j + Sw_j x p.
+void own_tool_jacobian(const KdlChainData& d, const Bundle& b, Jac3& J) {
+  J.resize(3, d.n);
+  for (int j = 0; j < d.n; ++j) J.col(j) = b.sv[j] + b.sw[j].cross(b.tool_p);
+}
+
+// The tool point's acceleration at ddq = 0 (Jdot dq) from the last body's
+// spatial velocity and acceleration: av + aw x p + w x pdot, pdot = vo + w x p.
+Eigen::Vector3d tool_acceleration(const Eigen::Vector3d& p, const Eigen::Vector3d& w, const Eigen::Vector3d& vo,
+                                  const Eigen::Vector3d& aw, const Eigen::Vector3d& av) {
+  return av + aw.cross(p) + w.cross(vo + w.cross(p));
+}
+
+}  // namespace
+
 void KdlChain::mass_matrix(const Vec& q, Mat& M) const {
   Bundle& b = bundle_for(*d_);
   const int n = d_->n;
   to_relative(q, n, coordinates_, b.qv.q);
-  check(b.dyn.JntToMass(b.qv.q, b.M), b.dyn, "ChainDynParam::JntToMass");
+  own_kinematics(*d_, b);
+  own_crba(*d_, b, b.M.data);
   mass_from_relative(b.M.data, n, coordinates_, mass_scale_, M);
 }
 
 void KdlChain::gravity(const Vec& q, Vec& G) const {
   Bundle& b = bundle_for(*d_);
   to_relative(q, d_->n, coordinates_, b.qv.q);
-  check(b.dyn.JntToGravity(b.qv.q, b.out), b.dyn, "ChainDynParam::JntToGravity");
+  own_kinematics(*d_, b);
+  own_rne(*d_, b, b.zero, true, b.out);
   from_relative(b.out, d_->n, coordinates_, mass_scale_, G);
 }
 
@@ -475,7 +645,8 @@ void KdlChain::coriolis_vector(const Vec& q, const Vec& v, Vec& c) const {
   Bundle& b = bundle_for(*d_);
   to_relative(q, d_->n, coordinates_, b.qv.q);
   to_relative(v, d_->n, coordinates_, b.qv.qdot);
-  check(b.dyn.JntToCoriolis(b.qv.q, b.qv.qdot, b.out), b.dyn, "ChainDynParam::JntToCoriolis");
+  own_kinematics(*d_, b);
+  own_rne(*d_, b, b.qv.qdot, false, b.out);
   from_relative(b.out, d_->n, coordinates_, mass_scale_, c);
 }
 
@@ -483,7 +654,8 @@ void KdlChain::bias(const Vec& q, const Vec& v, Vec& h) const {
   Bundle& b = bundle_for(*d_);
   to_relative(q, d_->n, coordinates_, b.qv.q);
   to_relative(v, d_->n, coordinates_, b.qv.qdot);
-  check(b.rne.CartToJnt(b.qv.q, b.qv.qdot, b.zero, b.fext, b.out), b.rne, "ChainIdSolver_RNE::CartToJnt");
+  own_kinematics(*d_, b);
+  own_rne(*d_, b, b.qv.qdot, true, b.out);
   from_relative(b.out, d_->n, coordinates_, mass_scale_, h);
 }
 
@@ -503,8 +675,8 @@ void KdlChain::coriolis_times(const Vec& q, const Vec& dq, const Vec& w, Vec& ou
 void KdlChain::tool_point(const Vec& q, Eigen::Vector3d& p) const {
   Bundle& b = bundle_for(*d_);
   to_relative(q, d_->n, coordinates_, b.qv.q);
-  check(b.fk.JntToCart(b.qv.q, b.F), b.fk, "ChainFkSolverPos_recursive::JntToCart");
-  p = eig(b.F.p);
+  own_kinematics(*d_, b);
+  p = b.tool_p;
 }
 
 void KdlChain::pose(const Vec& q, Eigen::Isometry3d& T) const {
@@ -520,8 +692,8 @@ void KdlChain::pose(const Vec& q, Eigen::Isometry3d& T) const {
 void KdlChain::tool_jacobian(const Vec& q, Jac3& J) const {
   Bundle& b = bundle_for(*d_);
   to_relative(q, d_->n, coordinates_, b.qv.q);
-  check(b.jac.JntToJac(b.qv.q, b.J), b.jac, "ChainJntToJacSolver::JntToJac");
-  J = b.J.data.topRows<3>();
+  own_kinematics(*d_, b);
+  own_tool_jacobian(*d_, b, J);
   columns_from_relative(J, d_->n, coordinates_);
 }
 
@@ -537,8 +709,10 @@ void KdlChain::tool_jdot_qdot(const Vec& q, const Vec& dq, Eigen::Vector3d& a) c
   Bundle& b = bundle_for(*d_);
   to_relative(q, d_->n, coordinates_, b.qv.q);
   to_relative(dq, d_->n, coordinates_, b.qv.qdot);
-  check(b.jacdot.JntToJacDot(b.qv, b.tw), b.jacdot, "ChainJntToJacDotSolver::JntToJacDot");
-  a = eig(b.tw.vel);
+  own_kinematics(*d_, b);
+  Eigen::Vector3d w, vo, aw, av;
+  own_rne(*d_, b, b.qv.qdot, false, b.out, &w, &vo, &aw, &av);
+  a = tool_acceleration(b.tool_p, w, vo, aw, av);
 }
 
 void KdlChain::jdot_qdot6(const Vec& q, const Vec& dq, Vec6& a) const {
@@ -571,6 +745,23 @@ double KdlChain::potential_energy(const Vec& q) const {
 }
 
 void KdlChain::terms(const Vec& q, const Vec& dq, KdlTerms& t) const {
+  Bundle& b = bundle_for(*d_);
+  const int n = d_->n;
+  to_relative(q, n, coordinates_, b.qv.q);
+  to_relative(dq, n, coordinates_, b.qv.qdot);
+  own_kinematics(*d_, b);
+  own_crba(*d_, b, b.M.data);
+  Eigen::Vector3d w, vo, aw, av;
+  own_rne(*d_, b, b.qv.qdot, true, b.out, &w, &vo, &aw, &av);
+  mass_from_relative(b.M.data, n, coordinates_, mass_scale_, t.M);
+  from_relative(b.out, n, coordinates_, mass_scale_, t.h);
+  own_tool_jacobian(*d_, b, t.J);
+  columns_from_relative(t.J, n, coordinates_);
+  t.jdq = tool_acceleration(b.tool_p, w, vo, aw, av);
+  t.p = b.tool_p;
+}
+
+void KdlChain::kdl_terms(const Vec& q, const Vec& dq, KdlTerms& t) const {
   Bundle& b = bundle_for(*d_);
   const int n = d_->n;
   to_relative(q, n, coordinates_, b.qv.q);

@@ -114,6 +114,10 @@ struct JointRange {
 struct KdlChainData;  // kdl_chain.cpp: the KDL::Chain, gravity, limits, planarity
 
 /// Immutable robot model from a ChainDescription. Cheap to copy (shared data).
+/// M, c, G, the tool point, J and Jdot dq come from the chain's own recursions
+/// (one kinematics pass per q, kept per thread while q is unchanged; recursive
+/// Newton-Euler, composite rigid bodies), KDL's solvers are their yardstick
+/// (kdl_terms) and give the tool frame (pose, jacobian6, jdot_qdot6).
 /// Thread-safe: every const method may run on any number of threads at once.
 /// After the first call on a thread, no method allocates (except
 /// description() users copying strings).
@@ -177,6 +181,12 @@ class KdlChain {
   bool same_chain(const KdlChain& o) const;
   /// M, h, J, Jdot dq and p together (same values as the separate calls).
   void terms(const Vec& q, const Vec& dq, KdlTerms& t) const;
+  /// terms() from KDL's own solvers (ChainDynParam::JntToMass, ChainIdSolver_RNE,
+  /// ChainJntToJacSolver, ChainFkSolverPos_recursive, ChainJntToJacDotSolver):
+  /// the yardstick of the chain's own recursions, which M, c, G, h, the tool
+  /// point, J and Jdot dq come from (tests/test_kdl_chain.cpp: within 1e-12).
+  /// pose, jacobian6, jdot_qdot6 and potential_energy stay KDL's.
+  void kdl_terms(const Vec& q, const Vec& dq, KdlTerms& t) const;
 
   /// A copy whose M, c and G (and energies) are multiplied by `mass_scale`
   /// (controller-model mismatch: all masses and inertias scaled; exact, nothing
