@@ -10,9 +10,10 @@
 //                                               (a plane normal n: A = n' J);
 //   ToolJdotQdot, ToolJacobian, ToolPoint, Bias the pieces of Terms (Bias: one RNE);
 //   IkStep                                      NumericIk::solve warm-started one
-//                                               sample (0.24 m/s * 1 ms) away, and
-//                                               rates (what the reference costs per
-//                                               sample before it is cached);
+//                                               sample (0.24 m/s * 1 ms) along a line
+//                                               from the last, and rates (what the
+//                                               reference costs per sample before it
+//                                               is cached);
 //   Sample                                      one control sample of the fast
 //                                               integrator: 3 RHS evaluations (terms +
 //                                               the KKT solve; Bogacki-Shampine with
@@ -189,22 +190,23 @@ void robot_call(benchmark::State& state, const Arm& arm, int which) {
       break;
     }
     case 7: {
-      // The reference's IK per sample (before caching): a solve warm-started
-      // from the last sample's q toward a point 0.24 mm away, and the rates.
+      // The reference's IK per sample (before caching), as along a path: from
+      // s.q[0], targets 0.24 mm apart (0.24 m/s for 1 ms) along a line, each
+      // solve warm-started from the last solution, and the rates there. The
+      // orientation is the seed's (NumericIk's default).
       ReferenceParameters p;
       p.q_seed_rad.assign(s.q[0].data(), s.q[0].data() + r.dof());
       const NumericIk ik(r, p);
-      std::vector<TaskVec> targets;
-      for (const Vec& q : s.q) targets.push_back(r.tool_point(q) + TaskVec::Constant(3, 0.24e-3 / std::sqrt(3.0)));
-      std::size_t k = 0;
-      const TaskVec v = TaskVec::Constant(3, 0.1), a = TaskVec::Constant(3, 0.2);
-      Vec dq, ddq;
+      const TaskVec p0 = r.tool_point(s.q[0]);
+      const TaskVec step = TaskVec::Constant(3, 0.24e-3 / std::sqrt(3.0));
+      const TaskVec v = step * 1e3, a = TaskVec::Zero(3);
+      Vec q = s.q[0], dq, ddq;
+      int k = 0;
       for (auto _ : state) {
-        Vec q = s.q[k];
-        benchmark::DoNotOptimize(ik.solve(targets[k], q));
+        if (++k == 200) k = 0, q = s.q[0];  // back to the start every 200 samples (48 mm)
+        benchmark::DoNotOptimize(ik.solve(p0 + k * step, q));
         ik.rates(q, v, a, dq, ddq);
         benchmark::DoNotOptimize(ddq);
-        k = (k + 1) % targets.size();
       }
       break;
     }
