@@ -28,6 +28,7 @@
 //   build/bin/bench_robot                                   # everything
 //   build/bin/bench_robot --benchmark_filter='Ur5e|Panda'   # per call
 //   build/bin/bench_robot --benchmark_filter=Cycle
+//   build/bin/bench_robot --benchmark_filter='Ur5eSample/real_time'   # 1 and 2 threads
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Cholesky>
@@ -252,6 +253,9 @@ ROBOT_BENCH(ToolJdotQdot, 8)
 ROBOT_BENCH(ToolJacobian, 9)
 ROBOT_BENCH(ToolPoint, 10)
 ROBOT_BENCH(Bias, 11)
+// The sample on 2 threads at once (each its own solver bundle): wall time per
+// sample and thread; 2 threads scale perfectly if it equals the 1-thread time.
+BENCHMARK(BM_Ur5eSample)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 static void BM_PaperCycleFast(benchmark::State& s) { run_cycle(s, "paper.yaml", "fast"); }
 static void BM_PaperUrdfCycleFast(benchmark::State& s) { run_cycle(s, "paper-urdf.yaml", "fast"); }
