@@ -270,6 +270,35 @@ TEST(CliTest, PaperOnItsUrdfAgreesWithTheAnalyticRunTo1e9Rad) {
   }
 }
 
+// The real arms on their table-wall tasks (issue 19): both integrator modes
+// run the whole task, the tool stays on its face (constraint residual <= 1e-8 m
+// on every face, summary.json), and the tool reaches the wall (a switch).
+TEST(CliTest, RealArmsRunTheirTableWallTasksOnTheFaces) {
+  TempDir tmp;
+  for (const char* arm : {"ur5e", "panda"}) {
+    for (const char* mode : {"fast", "accurate"}) {
+      SCOPED_TRACE(std::string(arm) + " " + mode);
+      const fs::path out = tmp / (std::string(arm) + "-" + mode);
+      const CliResult r = run_simulate(tmp, {kSourceDir + "/data/scenarios/" + arm + "-table-wall.yaml", "--set",
+                                             std::string("simulation.integrator=") + mode, "--set", "simulation.duration_s=4.2",
+                                             "--out", out.string(), "--quiet"});
+      ASSERT_EQ(r.rc, 0) << r.err;
+      const auto j = nlohmann::json::parse(read_text(out / "summary.json"));
+      ASSERT_TRUE(j["metrics"].contains("constraint_residual_max")) << j["metrics"].dump().substr(0, 300);
+      EXPECT_LE(j["metrics"]["constraint_residual_max"].get<double>(), 1e-8);
+      std::istringstream t(read_text(out / "trace.csv"));
+      std::string line;
+      std::getline(t, line);
+      EXPECT_NE(line.find(",z,"), std::string::npos) << "3-D task columns";
+      const auto cols = split(line, ',');
+      const std::size_t is = std::find(cols.begin(), cols.end(), "sigma") - cols.begin();
+      std::set<std::string> sigmas;
+      while (std::getline(t, line)) sigmas.insert(split(line, ',')[is]);
+      EXPECT_TRUE(sigmas.count("2")) << "never on the wall";
+    }
+  }
+}
+
 TEST(CliTest, ScenarioFileArgumentIsUsedAndNamedInResults) {
   TempDir tmp;
   const std::string path = kSourceDir + "/data/scenarios/paper-smoothed.yaml";

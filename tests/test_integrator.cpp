@@ -135,7 +135,7 @@ IntegratorOptions fast_options(double h, int order = 3, FastBackend b = FastBack
 Vec integrate(Plant& p, const IntegratorOptions& o, double t_end) {
   const auto integ = make_integrator(o, 2, &p.ctx);
   EXPECT_EQ(integ->setup_status().status, AdvanceStatus::reached);
-  Vec y = p.y0;
+  StateVec y = p.y0;
   EXPECT_EQ(integ->reset(0.0, y).status, AdvanceStatus::reached);
   const AdvanceResult r = integ->advance(t_end, y);
   EXPECT_EQ(r.status, AdvanceStatus::reached) << r.flag_name;
@@ -190,7 +190,7 @@ TEST(NativeRkTest, RootMatchesSundialsAndTheAnalyticCrossing) {
       p.robot = PlanarArm(ap);
       p.ctx.tau = Vec::Zero(2);
       const auto integ = make_integrator(fast_options(1e-3, order, b), 2, &p.ctx);
-      Vec y = p.y0;
+      StateVec y = p.y0;
       ASSERT_EQ(integ->reset(0.0, y).status, AdvanceStatus::reached);
       AdvanceResult r;
       for (int k = 1; k <= 2000; ++k) {  // sample by sample, as the simulator calls it
@@ -222,7 +222,7 @@ TEST(NativeRkTest, BadSetUpIsAStatusRepeatedByEveryCall) {
     EXPECT_EQ(s.status, AdvanceStatus::failure);
     EXPECT_EQ(s.flag, -22) << "ARK_ILL_INPUT";
     EXPECT_NE(s.flag_name.find("set-up failed"), std::string::npos) << s.flag_name;
-    Vec y = Vec::Zero(4);
+    StateVec y = Vec::Zero(4);
     EXPECT_EQ(integ->reset(0.0, y).status, AdvanceStatus::failure);
     EXPECT_EQ(integ->advance(1e-3, y).status, AdvanceStatus::failure);
   }
@@ -237,7 +237,7 @@ TEST(AccurateModeTest, Erk8SetUpFailureIsAStatus) {
   EXPECT_EQ(s.status, AdvanceStatus::failure);
   EXPECT_LT(s.flag, 0);
   EXPECT_NE(s.flag_name.find("set-up failed in ERKStepSStolerances"), std::string::npos) << s.flag_name;
-  Vec y = Vec::Zero(4);
+  StateVec y = Vec::Zero(4);
   EXPECT_EQ(integ->reset(0.0, y).status, AdvanceStatus::failure);
   EXPECT_EQ(integ->advance(1e-3, y).status, AdvanceStatus::failure);
 }
@@ -246,7 +246,7 @@ TEST(NativeRkTest, NanRightHandSideIsAFailureWithAMessage) {
   Plant p;
   p.ctx.tau[0] = std::numeric_limits<double>::quiet_NaN();
   const auto integ = make_integrator(fast_options(1e-3), 2, &p.ctx);
-  Vec y = p.y0;
+  StateVec y = p.y0;
   ASSERT_EQ(integ->reset(0.0, y).status, AdvanceStatus::reached);
   const AdvanceResult r = integ->advance(1e-3, y);
   EXPECT_EQ(r.status, AdvanceStatus::failure);
@@ -262,7 +262,7 @@ TEST(NativeRkTest, AStepThatOverflowsIsAFailureNotAState) {
   Plant p;
   p.ctx.tau << 1e300, -1e300;
   const auto integ = make_integrator(fast_options(1e3), 2, &p.ctx);
-  Vec y = p.y0;
+  StateVec y = p.y0;
   ASSERT_EQ(integ->reset(0.0, y).status, AdvanceStatus::reached);
   const AdvanceResult r = integ->advance(1e3, y);
   std::cout << "[ measured ] overflowing step: flag " << r.flag << " (" << r.flag_name << ")\n";
@@ -367,7 +367,7 @@ TEST(IntegratorFailureTest, SetupFailureIsRecordedAtSetupAndRepeatedByEveryCall)
   EXPECT_EQ(s.status, AdvanceStatus::failure);
   EXPECT_LT(s.flag, 0);
   EXPECT_NE(s.flag_name.find("set-up failed in CVodeSStolerances"), std::string::npos) << s.flag_name;
-  Vec y = Vec::Zero(4);
+  StateVec y = Vec::Zero(4);
   const AdvanceResult r = integ->reset(0.0, y);
   EXPECT_EQ(r.status, AdvanceStatus::failure);
   EXPECT_EQ(r.flag, s.flag);

@@ -157,11 +157,12 @@ std::set<std::string> written_keys(const YAML::Node& y) {
   return written;
 }
 
-/// The paper scenario on the URDF arm, every optional field set (parsed, not built:
-/// orientation and posture do not fit this arm).
+/// The UR5e scenario, every optional field set (parsed, not built: the
+/// posture joint does not fit this arm).
 Scenario urdf_scenario_with_every_field() {
-  return load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/paper-urdf.yaml",
-                            {"reference.posture_joints=[1]", "reference.orientation_rpy_rad=[0, 0, 0]"});
+  return load_scenario_file(std::string(SWITCHTUNE_SOURCE_DIR) + "/data/scenarios/ur5e-table-wall.yaml",
+                            {"reference.posture_joints=[1]", "reference.orientation_rpy_rad=[0, 0, 0]",
+                             "robot.coordinates=relative"});
 }
 
 // The fields a scenario omits at their defaults: the URDF fields without a
@@ -171,7 +172,8 @@ const std::set<std::string> kOmittedWithoutUrdf = {"robot.urdf",        "robot.b
                                                    "robot.tip_link",    "robot.tool_offset_m",
                                                    "robot.coordinates", "robot.gravity_vector_m_per_s2",
                                                    "robot.urdf_fnv1a",  "reference.q_seed_rad",
-                                                   "reference.orientation_rpy_rad", "reference.posture_joints"};
+                                                   "reference.orientation_rpy_rad", "reference.posture_joints",
+                                                   "environment.faces"};
 const std::set<std::string> kOmittedWithUrdf = {"robot.link_lengths_m", "robot.masses_kg", "robot.gravity_m_per_s2",
                                                 "robot.coriolis"};
 
@@ -322,6 +324,47 @@ TEST(UrdfScenarioTest, BadUrdfFieldsNameTheFieldAndTheValue) {
                                 std::regex("controller\\.model_length_scale: 1\\.1: must be 1 for a URDF robot")));
   EXPECT_TRUE(std::regex_search(input_error_of([&] { (void)build_system(parse_scenario(base, src, {"controller.model_coriolis=paper_eq61"})); }),
                                 std::regex("controller\\.model_coriolis: paper_eq61: a URDF robot has the Christoffel C only")));
+}
+
+
+TEST(UrdfScenarioTest, FacesMustFitTheRobotAndTheReference) {
+  const std::string base = read_text(kScenarioDir + "/ur5e-table-wall.yaml");
+  const std::string src = kScenarioDir + "/bad.yaml";
+  const SystemModel ok = build_system(parse_scenario(base, src));
+  EXPECT_EQ(ok.guide.dim(), 3);
+  EXPECT_EQ(ok.guide.face_count(), 2);
+  const struct {
+    const char *from, *to, *re;
+  } cases[] = {
+      {"    - {normal: [1, 0, 0], offset_m: -0.6}   # the wall, x = -0.6\n",
+       "    - {normal: [1, 0, 0], offset_m: -0.6}   # the wall, x = -0.6\n    - {normal: [0, 1, 0], offset_m: 0.5}\n",
+       "environment\\.faces\\[2\\]: the tool never touches this face"},
+      {"[-0.6, -0.15, 0.25], [-0.6, -0.15, 0.0]", "[-0.6, -0.15, 0.25], [-0.5, -0.15, 0.1]",
+       "reference\\.waypoints_m: leg 2 leaves every face"},
+      {"    - {normal: [1, 0, 0], offset_m: -0.6}", "    - {normal: [0, 0, 0], offset_m: -0.6}",
+       "bad\\.yaml: environment\\.faces\\[1\\]\\.normal: .*must be finite and nonzero"},
+      {"    - {normal: [1, 0, 0], offset_m: -0.6}", "    - {normal: [1, 0], offset_m: -0.6}",
+       "bad\\.yaml: environment\\.faces\\[1\\]\\.normal: .*expected \\[x, y, z\\]"},
+      {"    - {normal: [1, 0, 0], offset_m: -0.6}", "    - {normal: [1, 0, 0], offset: -0.6}",
+       "bad\\.yaml: environment\\.faces\\[1\\]\\.offset: .*unknown key"},
+      {"  faces:\n", "  vertices_m: [[0, 1.2], [0.5, 1.2]]\n  old_faces:\n", "environment\\.old_faces: unknown field"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.to);
+    const std::string text = replaced(base, c.from, c.to);
+    ASSERT_FALSE(text.empty()) << "no '" << c.from << "' in ur5e-table-wall.yaml";
+    const std::string msg = input_error_of([&] { (void)build_system(parse_scenario(text, src)); });
+    EXPECT_TRUE(std::regex_search(msg, std::regex(c.re))) << msg;
+  }
+  // A 3-D robot needs faces; a planar one cannot take them.
+  const std::string no_faces = input_error_of([&] {
+    (void)build_system(parse_scenario(base, src, {"environment.faces=[]"}));
+  });
+  EXPECT_TRUE(std::regex_search(no_faces, std::regex("environment\\.faces"))) << no_faces;
+  const std::string planar = input_error_of([&] {
+    (void)build_system(parse_scenario(paper_urdf_yaml(), src, {"environment.faces=[{normal: [0, 0, 1], offset_m: 0}]"}));
+  });
+  EXPECT_TRUE(std::regex_search(planar, std::regex("environment\\.faces: 3-D faces need a robot whose tool moves in 3-D"))) << planar;
 }
 
 }  // namespace

@@ -796,8 +796,8 @@ class IgnoresKnownDerivative final : public FlowIntegrator {
  public:
   explicit IgnoresKnownDerivative(std::unique_ptr<FlowIntegrator> in) : in_(std::move(in)) {}
   AdvanceResult setup_status() const override { return in_->setup_status(); }
-  AdvanceResult reset(double t, const Vec& y) override { return in_->reset(t, y); }
-  AdvanceResult advance(double t_stop, Vec& y) override { return in_->advance(t_stop, y); }
+  AdvanceResult reset(double t, const StateVec& y) override { return in_->reset(t, y); }
+  AdvanceResult advance(double t_stop, StateVec& y) override { return in_->advance(t_stop, y); }
   long steps() override { return in_->steps(); }
 
  private:

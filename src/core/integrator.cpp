@@ -88,7 +88,7 @@ void record_message(int /*code*/, const char* module, const char* function, char
 class SundialsBase : public FlowIntegrator {
  public:
   AdvanceResult setup_status() const final { return setup_; }
-  AdvanceResult reset(double t, const Vec& y) final {
+  AdvanceResult reset(double t, const StateVec& y) final {
     if (setup_.status == AdvanceStatus::failure) return setup_;
     load(y);
     count_steps(num_steps());
@@ -103,7 +103,7 @@ class SundialsBase : public FlowIntegrator {
     last_nst_ = num_steps();
     return r;
   }
-  AdvanceResult advance(double t_stop, Vec& y) final {
+  AdvanceResult advance(double t_stop, StateVec& y) final {
     if (setup_.status == AdvanceStatus::failure) return setup_;
     AdvanceResult r;
     sunrealtype t = 0;
@@ -163,11 +163,11 @@ class SundialsBase : public FlowIntegrator {
   virtual std::string flag_name(int flag) = 0;
   virtual int root_return() const = 0;
 
-  void load(const Vec& y) {
+  void load(const StateVec& y) {
     double* p = N_VGetArrayPointer(y_);
     for (int i = 0; i < 2 * n_; ++i) p[i] = y[i];
   }
-  void store(Vec& y) const {
+  void store(StateVec& y) const {
     const double* p = N_VGetArrayPointer(y_);
     y.resize(2 * n_);
     for (int i = 0; i < 2 * n_; ++i) y[i] = p[i];

@@ -48,7 +48,7 @@ constexpr int kMaxStages = 13;        // Fehlberg 13-7-8, ARKODE's order-8 defau
 constexpr long kMaxStepsPerAdvance = 200000;  // as ERKStepSetMaxNumSteps in the ERKStep integrator
 /// The state [q; dq]: fixed size N (4 for the paper's arm) or dynamic up to 2 kMaxJoints.
 template <int N>
-using StateVec = Eigen::Matrix<double, N, 1, 0, (N == Eigen::Dynamic ? 2 * kMaxJoints : N), 1>;
+using FixedStateVec = Eigen::Matrix<double, N, 1, 0, (N == Eigen::Dynamic ? 2 * kMaxJoints : N), 1>;
 
 struct Tableau {
   int stages = 0;   ///< stages of the table
@@ -137,7 +137,7 @@ std::string str(double v) {
 
 template <int N>
 class NativeRk final : public FlowIntegrator {
-  using SVec = StateVec<N>;
+  using SVec = FixedStateVec<N>;
 
  public:
   NativeRk(const IntegratorOptions& opt, int n, FlowContext* ctx) : n_(n), h_(opt.fast_step_s), ctx_(ctx) {
@@ -174,7 +174,7 @@ class NativeRk final : public FlowIntegrator {
 
   AdvanceResult setup_status() const override { return setup_; }
 
-  AdvanceResult reset(double t, const Vec& y) override {
+  AdvanceResult reset(double t, const StateVec& y) override {
     if (setup_.status == AdvanceStatus::failure) return setup_;
     AdvanceResult r;
     r.t = t;
@@ -198,13 +198,13 @@ class NativeRk final : public FlowIntegrator {
     return r;
   }
 
-  void known_derivative(const Vec& f) override {
+  void known_derivative(const StateVec& f) override {
     if (f.size() != 2 * n_) return;
     k_[0] = f;
     k0_known_ = true;
   }
 
-  AdvanceResult advance(double t_stop, Vec& y) override {
+  AdvanceResult advance(double t_stop, StateVec& y) override {
     if (setup_.status == AdvanceStatus::failure) return setup_;
     AdvanceResult r;
     if (!(t_stop >= t_)) {

@@ -260,7 +260,7 @@ class ClosedLoop {
   SimulationResult& res_;
   SampleSink* sink_;
   Trace* rec_;  ///< the trace being recorded, or null
-  Vec f_sample_;  ///< [dq; ddq] at the last sample, with its tau and mode
+  StateVec f_sample_;  ///< [dq; ddq] at the last sample, with its tau and mode
   FlowIntegrator* integ_ = nullptr;
   long steps0_ = 0;
   double gamma_ = 0.0, eps_ = 0.0, reach_2d_ = 1.0;
@@ -269,7 +269,8 @@ class ClosedLoop {
   std::size_t ref_idx_ = 0;
   const SampledReference* sampled_ref_ = nullptr;  // joint reference at every sample, or null
   // state of the run
-  Vec y_, bhat_, qm_, dqm_, prev_tau_;
+  StateVec y_;
+  Vec bhat_, qm_, dqm_, prev_tau_;
   Mode mode_;
   SensorState sensor_;
   double last_event_t_ = -1.0;
@@ -506,7 +507,7 @@ bool ClosedLoop::flow(long k, bool restart) {
     // A stop within round-off of where we are (a reference vertex that falls
     // on a sample instant): nothing to integrate, the state is already there.
     const bool at_stop = stop - t <= 1e-12 * std::max(1.0, std::abs(t));
-    const Vec y_start = y_;
+    const StateVec y_start = y_;
     const double t_start = t;
     AdvanceResult r = at_stop ? AdvanceResult{AdvanceStatus::reached, stop, {0, 0}, 0, {}} : integ_->advance(stop, y_);
     if (!at_stop && r.status == AdvanceStatus::reached && r.t > t_start && (y_.array() == y_start.array()).all()) {

@@ -453,6 +453,50 @@ const std::vector<Field>& fields() {
       ST_FIELD("environment", "vertices_m", environment.vertices_m, "point list", "m",
                "≥ 2 finite points. Consecutive points must differ (≥ 1e-9 m).",
                "Guide polyline (see above). The default is the paper's L with its corner at (0.5, 1.2)."),
+      Field{{"environment", "faces", "list of {normal: [x, y, z], offset_m: d}", "m", "`[]` = the planar guide",
+             "≥ 1 face; each normal finite and nonzero (normalised), offset finite, \\|·\\| ≤ 1000; consecutive faces not "
+             "parallel; every face carries at least one leg of the reference (both ends on it), and every leg lies on "
+             "a face (\\|φ\\| ≤ 1e-9 m at both ends). Only for a robot whose tool moves in 3-D, which needs them.",
+             "Constraint faces n·p = d in 3-D (docs/robots.md): face k switches to face k+1 where the tool crosses face "
+             "k+1's plane. σ = k on face k, k.5 in the corner between faces k and k+1. Replaces `vertices_m`."},
+            [](const Reader& rd, const YAML::Node& n, const std::string& f, Scenario& sc, ParseState&) {
+              if (!n.IsSequence()) rd.fail(f, n, "expected a list of {normal: [x, y, z], offset_m: d}");
+              if (n.size() > 64) rd.fail(f, n, "more than 64 faces");
+              sc.faces.clear();
+              for (std::size_t i = 0; i < n.size(); ++i) {
+                const std::string fi = f + "[" + std::to_string(i) + "]";
+                const YAML::Node& e = n[i];
+                if (!e.IsMap()) rd.fail(fi, e, "expected {normal: [x, y, z], offset_m: d}");
+                for (const auto& kv : e) {
+                  const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+                  if (k != "normal" && k != "offset_m") rd.fail(fi + "." + k, kv.second, "unknown key (a face has normal and offset_m)");
+                }
+                if (!e["normal"]) rd.fail(fi + ".normal", e, "required");
+                if (!e["offset_m"]) rd.fail(fi + ".offset_m", e, "required");
+                const std::vector<double> nv = rd.numbers(e["normal"], fi + ".normal");
+                if (nv.size() != 3) rd.fail(fi + ".normal", e["normal"], "expected [x, y, z]");
+                const double nn = std::sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
+                if (!(nn > 0.0) || !std::isfinite(nn) || nn > 1e6)
+                  rd.fail(fi + ".normal", e["normal"], "must be finite and nonzero (it is normalised)");
+                const double d = rd.number(e["offset_m"], fi + ".offset_m");
+                if (!std::isfinite(d) || std::abs(d) > 1000.0) rd.fail(fi + ".offset_m", e["offset_m"], "must be finite, |d| <= 1000");
+                sc.faces.push_back(FacePlane{Eigen::Vector3d(nv[0], nv[1], nv[2]), d});
+              }
+              if (sc.faces.empty()) rd.fail(f, n, "needs at least one face (or leave it out for the planar guide)");
+            },
+            nullptr,
+            [](const Scenario& sc) {
+              if (sc.faces.empty()) return omitted();
+              YAML::Node l(YAML::NodeType::Sequence);
+              for (const FacePlane& fp : sc.faces) {
+                YAML::Node m;
+                m["normal"] = seq({fp.normal.x(), fp.normal.y(), fp.normal.z()});
+                m["offset_m"] = fp.offset_m;
+                m.SetStyle(YAML::EmitterStyle::Flow);
+                l.push_back(m);
+              }
+              return l;
+            }},
       ST_FIELD("environment", "restitution", environment.restitution, "number", "–", "0",
                "Impact at a switch: normal velocity after = −e × before. Only 0 (plastic) is accepted on the bilateral "
                "guide: with e > 0 the end effector would leave a guide that cannot be left (docs/model.md); restitution belongs "
@@ -717,7 +761,7 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source,
     rethrow_with_source(e, rd);
   }
   if (!st.fast_step_given) sc.simulation.integrator.fast_step_s = 1.0 / sc.simulation.control_rate_hz;
-  const int segs = static_cast<int>(sc.environment.vertices_m.size()) - 1;
+  const int segs = sc.face_count();
   if (sc.initial_sigma < 1 || sc.initial_sigma > segs)
     rd.fail("initial.sigma", YAML::Node(sc.initial_sigma), "must be a segment index in [1, " + std::to_string(segs) + "]");
   if (sc.initial_q_rad && sc.initial_q_rad->size() != joints)
@@ -740,10 +784,58 @@ Scenario load_default_scenario(const std::vector<std::string>& overrides) {
   return parse_scenario(embedded_paper_scenario_yaml(), "<embedded paper.yaml>", overrides);
 }
 
+namespace {
+/// |phi| of a point on a face n.p = d (n normalised here) [m].
+double face_distance(const FacePlane& f, const TaskVec& p) {
+  const double nn = f.normal.norm();
+  return std::abs(f.normal.dot(Eigen::Vector3d(p[0], p[1], p[2])) - f.offset_m) / nn;
+}
+}  // namespace
+
+FaceChain face_chain(const Scenario& sc, const RobotModel& robot) {
+  const int d = robot.task_dim();
+  if (sc.faces.empty()) {
+    if (d != 2)
+      throw InputError("environment.faces: required: this robot's tool moves in 3-D (environment.vertices_m is the planar guide)");
+    return FaceChain(sc.environment);
+  }
+  if (d != 3)
+    throw InputError("environment.faces: 3-D faces need a robot whose tool moves in 3-D; this one's moves in the x-y plane "
+                     "(use environment.vertices_m)");
+  // Each face's valid side from the reference: a leg with both ends on the
+  // face; every leg must lie on a face.
+  const auto& w = sc.reference.waypoints_m;
+  constexpr double kOnFace = 1e-9;
+  std::vector<std::optional<Eigen::Vector3d>> inside(sc.faces.size());
+  for (std::size_t j = 0; j + 1 < w.size(); ++j) {
+    if (w[j].size() != 3 || w[j + 1].size() != 3) break;  // Reference reports the dimension
+    bool on_some = false;
+    for (std::size_t k = 0; k < sc.faces.size(); ++k) {
+      if (face_distance(sc.faces[k], w[j]) > kOnFace || face_distance(sc.faces[k], w[j + 1]) > kOnFace) continue;
+      on_some = true;
+      if (!inside[k]) inside[k] = Eigen::Vector3d(0.5 * (w[j] + w[j + 1]));
+    }
+    if (!on_some) {
+      double best = std::numeric_limits<double>::infinity();
+      for (const FacePlane& f : sc.faces) best = std::min(best, std::max(face_distance(f, w[j]), face_distance(f, w[j + 1])));
+      throw InputError("reference.waypoints_m: leg " + std::to_string(j) + " leaves every face of environment.faces (its ends are " +
+                       number_text(best) + " m off the nearest face; both ends must be within 1e-9 m of one face)");
+    }
+  }
+  std::vector<Eigen::Vector3d> pts;
+  for (std::size_t k = 0; k < inside.size(); ++k) {
+    if (!inside[k])
+      throw InputError("environment.faces[" + std::to_string(k) + "]: the tool never touches this face (no leg of "
+                       "reference.waypoints_m lies on it)");
+    pts.push_back(*inside[k]);
+  }
+  return FaceChain::from_planes(sc.faces, pts, sc.environment.restitution, sc.environment.baumgarte_rate_per_s);
+}
+
 SystemModel build_system(const Scenario& sc) {
   try {
     const RobotModel robot = robot_model(sc);
-    Guide guide(sc.environment);
+    Guide guide = face_chain(sc, robot);
     Reference ref(sc.reference, robot);
     ControlLaw law(sc.controller, robot);
     SensorModel sensors(sc.sensors);

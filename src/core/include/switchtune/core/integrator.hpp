@@ -67,15 +67,15 @@ class FlowIntegrator {
   /// integrator could not be created; then every call fails the same way.
   virtual AdvanceResult setup_status() const = 0;
   /// Restart the integration at (t, y) (after a torque update or an impact).
-  virtual AdvanceResult reset(double t, const Vec& y) = 0;
+  virtual AdvanceResult reset(double t, const StateVec& y) = 0;
   /// Integrate until t_stop or the first guard crossing; y receives the state there.
-  virtual AdvanceResult advance(double t_stop, Vec& y) = 0;
+  virtual AdvanceResult advance(double t_stop, StateVec& y) = 0;
   /// The right-hand side f = [dq; ddq] at the current state with the
   /// context's mode and tau, already computed by the caller (the sample step's
   /// constrained dynamics, the same function): an integrator may take it as
   /// its next step's first stage instead of evaluating it again. Valid until
   /// the next reset or advance. Default: ignored.
-  virtual void known_derivative(const Vec& /*f*/) {}
+  virtual void known_derivative(const StateVec& /*f*/) {}
   /// Steps taken since construction (all runs).
   virtual long steps() = 0;
 };

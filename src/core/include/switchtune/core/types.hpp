@@ -19,6 +19,8 @@ inline constexpr int kMaxConstraints = 2;
 
 using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxJoints, 1>;
 using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, kMaxJoints>;
+/// The integrator's state y = [q; dq] (or its derivative [dq; ddq]): 2n entries.
+using StateVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 2 * kMaxJoints, 1>;
 using Vec2 = Eigen::Vector2d;
 /// Jacobian of the planar end-effector position: 2 x n.
 using Jac = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxJoints>;

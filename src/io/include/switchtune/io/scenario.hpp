@@ -35,6 +35,9 @@ struct Scenario {
   ArmParameters robot;          ///< the analytic planar arm (unused when urdf.path is set)
   UrdfRobot urdf;
   GuideParameters environment;
+  /// environment.faces: planes of a spatial face chain (a robot whose tool
+  /// moves in 3-D); empty: the planar guide of environment.vertices_m.
+  std::vector<FacePlane> faces;
   ReferenceParameters reference;
   ControllerParameters controller;
   SensorParameters sensors;
@@ -44,6 +47,8 @@ struct Scenario {
   SimulationOptions simulation;
   MetricsOptions metrics;
   std::vector<std::pair<std::string, std::string>> overridden_fields;  ///< (key, label) of overrides, for error messages
+  /// Number of constraint faces (segments of the planar guide, or environment.faces).
+  int face_count() const { return faces.empty() ? static_cast<int>(environment.vertices_m.size()) - 1 : static_cast<int>(faces.size()); }
   /// Number of joints n (of the URDF chain, or of the planar arm).
   int joints() const { return urdf.chain ? urdf.chain->dof() : static_cast<int>(robot.link_lengths_m.size()); }
 };
@@ -86,6 +91,12 @@ std::string with_source(const Scenario& sc, const std::string& message);
 /// Build the immutable system from a scenario. @throws InputError naming the
 /// scenario source and field (reach, singularity, ranges).
 SystemModel build_system(const Scenario& sc);
+/// The scenario's constraint faces for `robot`: the planar guide of
+/// environment.vertices_m (a robot whose tool moves in the x-y plane), or the
+/// spatial chain of environment.faces, each face's valid side taken from a
+/// reference leg on it. @throws InputError (a face no leg touches, a leg on no
+/// face, faces and robot of different dimensions).
+FaceChain face_chain(const Scenario& sc, const RobotModel& robot);
 InitialState initial_state(const Scenario& sc);
 
 /// The scenario with every default filled in, as YAML text (to_yaml of
