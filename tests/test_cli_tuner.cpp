@@ -144,6 +144,25 @@ TEST(TunerCliTest, RequireVerifiedSaysSoWhenNothingCanVerify) {
   EXPECT_EQ(read_text(tmp / "t/recommended_gains.yaml").find("verifier VERIFIED"), std::string::npos);
 }
 
+// Every gain set of the search space fails to simulate (kd far beyond what the
+// sampled loop takes): the tuner must not recommend a failed record. Exit 3,
+// one error line, the evaluations written, no recommended_gains or
+// tuned_scenario file, summary.json says so. (Before: exit 0 and a failed
+// record's gains "recommended".)
+TEST(TunerCliTest, NothingIsRecommendedWhenEveryEvaluationFailed) {
+  TempDir tmp;
+  const CliResult r = run_command(kTuner, tmp, {"--quick", "--max-evals", "12", "--bounds", "kd=1e8:1e9", "--no-plots", "--out",
+                                                (tmp / "t").string()});
+  EXPECT_EQ(r.rc, 3) << r.err;
+  EXPECT_TRUE(matches(r.err, "no gain set in the search space simulated \\(\\d+ evaluations; e\\.g\\. simulation ")) << r.err;
+  EXPECT_TRUE(fs::exists(tmp / "t/evaluations.csv"));
+  EXPECT_FALSE(fs::exists(tmp / "t/recommended_gains.yaml"));
+  EXPECT_FALSE(fs::exists(tmp / "t/tuned_scenario.yaml"));
+  const nlohmann::json s = nlohmann::json::parse(read_text(tmp / "t/summary.json"));
+  EXPECT_EQ(s["settings"][0]["recommendation"]["none_simulated"], true);
+  EXPECT_TRUE(s["settings"][0]["recommendation"]["verifier"]["gains_file"].is_null());
+}
+
 /// summary.json without the one block that may differ between runs.
 std::string summary_without_timing(const fs::path& p) {
   nlohmann::json j = nlohmann::json::parse(read_text(p));

@@ -330,9 +330,11 @@ nlohmann::json recommendation_json(const TuningSetting& s, const SettingFiles& f
   rec["verifier"] = check_json(s.rec_check);
   rec["verifier"]["integrator"] = "accurate";
   rec["verifier"]["trajectories"] = "nominal only";
-  rec["verifier"]["replay"] = f.replay;
-  rec["verifier"]["gains_file"] = f.gains_name;
-  rec["verifier"]["scenario_file"] = f.scenario_name;
+  const bool written = s.run.records[s.recommended].ok();  // no files when every evaluation failed
+  rec["verifier"]["replay"] = written ? nlohmann::json(f.replay) : nlohmann::json(nullptr);
+  rec["verifier"]["gains_file"] = written ? nlohmann::json(f.gains_name) : nlohmann::json(nullptr);
+  rec["verifier"]["scenario_file"] = written ? nlohmann::json(f.scenario_name) : nlohmann::json(nullptr);
+  if (!written) rec["none_simulated"] = true;
   return rec;
 }
 
@@ -419,6 +421,7 @@ TuningReport tuning_report(const std::vector<TuningSetting>& settings, const Rep
     rows.add(s);
     const SettingFiles f = setting_files(s, in, settings.size() > 1);
     sets_j.push_back(setting_json(s, in, f));
+    if (!s.run.records[s.recommended].ok()) continue;  // every evaluation failed: no gains to recommend
     setting_texts.emplace_back(f.gains_name, f.gains_text);
     setting_texts.emplace_back(f.scenario_name, f.scenario_text);
     out.replays.emplace_back(s.label, f.replay);

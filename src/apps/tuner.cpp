@@ -156,6 +156,15 @@ int run_settings(TunerSetup& setup, std::optional<int>& stop_code) {
     }
     verify_recommendation(s, setup.base.objective.require_verified);
     if (setup.base.objective.require_verified && !s.verified_found) rc = std::max(rc, cli::code(ExitCode::negative_verdict));
+    if (!s.run.records[s.recommended].ok()) {  // every in-space evaluation failed: nothing to recommend
+      std::cerr << "error: " << printable(s.scenario.source + ": [" + s.label + "] no gain set in the search space simulated (" +
+                                          std::to_string(s.run.records.size()) + " evaluations; e.g. " +
+                                          s.run.records[s.recommended].reason +
+                                          "): nothing is recommended and no recommended_gains file is written; "
+                                          "change --bounds (evaluations.csv has every failure)")
+                << "\n";
+      rc = std::max(rc, cli::code(ExitCode::simulation_failed));
+    }
     if (g_stop.load()) break;
   }
   return rc;
